@@ -1,0 +1,6 @@
+//! # tp2p-host
+//!
+//! Host-side tools of TP2P: preference datasets in, a Bradley–Terry ranking and `sigma_max` out,
+//! compiled to the task file that [`tp2p_monitor`] loads.
+
+pub use tp2p_monitor as monitor;

@@ -1,0 +1,3 @@
+//! The `tp2p` command-line tool.
+
+fn main() {}

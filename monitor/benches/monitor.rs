@@ -1,0 +1,2 @@
+//! Benchmarks: filled in by the monitor issue.
+fn main() {}
