@@ -4,3 +4,5 @@
 //! compiled to the task file that [`tp2p_monitor`] loads.
 
 pub use tp2p_monitor as monitor;
+
+pub mod bt;
