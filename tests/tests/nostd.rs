@@ -1,6 +1,6 @@
 //! Builds and runs `nostd-check/`, a freestanding `#![no_std]` binary with its own `_start` and
 //! panic handler, linked with `-nostdlib`. It fails to link if any dependency of tp2p-monitor
-//! pulls in std ("duplicate lang item panic_impl") or alloc ("no global memory allocator"), and
+//! pulls in std (`duplicate lang item panic_impl`) or alloc ("no global memory allocator"), and
 //! exits 0 only if the paper's Example 2 scores come out right on it.
 
 use std::path::Path;
