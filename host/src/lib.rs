@@ -6,3 +6,6 @@
 pub use tp2p_monitor as monitor;
 
 pub mod bt;
+pub mod cli;
+pub mod error;
+pub mod export;

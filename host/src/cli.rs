@@ -1,0 +1,349 @@
+//! The `tp2p` command line: clap definitions and one small function per subcommand.
+//!
+//! The subcommands only parse, call [`crate::export`] and print; the binary maps the returned
+//! [`HostError`] to an exit code ([`crate::error::Exit`]). Human output is a table; `--json`
+//! output is stable and documented in `docs/cli.md`.
+//!
+//! Integration points (not wired yet, they return [`HostError::NotYetAvailable`], exit 1):
+//! [`infer_cmd`] and [`compile_from_prefs`].
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use serde::Serialize;
+use tp2p_monitor::Params;
+
+use crate::error::HostError;
+use crate::export::{self, Compiled};
+
+/// TP2P: turn human preferences between robot behaviours into a task monitor.
+///
+/// Exit codes: 0 success, 1 runtime failure, 2 bad usage or bad input.
+#[derive(Debug, Parser)]
+#[command(name = "tp2p", version, propagate_version = true)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Rank the behaviours of a preference dataset with Bradley–Terry.
+    Infer(InferArgs),
+    /// Compile sigma_max (from a dataset or --sequence) into a task file.
+    Compile(CompileArgs),
+    /// Show what a task file holds.
+    Inspect(InspectArgs),
+    /// Score a sequence of events with a task file's monitor.
+    Score(ScoreArgs),
+    /// Print a task's automaton as Graphviz DOT.
+    Dot(DotArgs),
+    /// Run the paper's Example 2 end to end, in memory.
+    Demo(DemoArgs),
+}
+
+/// Preference dataset file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DatasetFormat {
+    /// One JSON object per line.
+    Jsonl,
+    /// Comma-separated values with a header row.
+    Csv,
+}
+
+/// Bradley–Terry estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Method {
+    /// Maximum likelihood by minorisation–maximisation (needs a strongly connected
+    /// comparison graph).
+    Mm,
+    /// Maximum a posteriori with a Gamma prior of strength --alpha (always identifiable).
+    Map,
+}
+
+/// How to read a preference dataset.
+#[derive(Debug, Clone, Args)]
+pub struct DatasetArgs {
+    /// Dataset format [default: from the file extension].
+    #[arg(long, value_enum)]
+    pub format: Option<DatasetFormat>,
+    /// Skip invalid records (reported on stderr) instead of failing on the first one.
+    #[arg(long)]
+    pub skip_invalid: bool,
+}
+
+/// How to fit Bradley–Terry.
+#[derive(Debug, Clone, Args)]
+pub struct FitArgs {
+    /// Estimator.
+    #[arg(long, value_enum, default_value_t = Method::Mm)]
+    pub method: Method,
+    /// Prior strength for --method map [default: the estimator's default].
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    pub alpha: Option<f64>,
+}
+
+/// The accepting WFA's weights (Def. 4.3).
+#[derive(Debug, Clone, Args)]
+pub struct WeightArgs {
+    /// Progress factor p > 1: weight of the next event of sigma_max.
+    #[arg(long, value_name = "P", default_value_t = Params::PAPER_PROGRESS, allow_negative_numbers = true)]
+    pub progress: f64,
+    /// Stationary factor c, 0 < c < 1: weight of every other event.
+    #[arg(long, value_name = "C", default_value_t = Params::PAPER_STATIONARY, allow_negative_numbers = true)]
+    pub stationary: f64,
+}
+
+/// `tp2p infer PREFS`.
+#[derive(Debug, Clone, Args)]
+pub struct InferArgs {
+    /// Preference dataset (.jsonl or .csv).
+    #[arg(value_name = "PREFS")]
+    pub prefs: PathBuf,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub dataset: DatasetArgs,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub fit: FitArgs,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `tp2p compile (PREFS | --sequence A,B,C) -o TASK.wfa`.
+#[derive(Debug, Clone, Args)]
+pub struct CompileArgs {
+    /// Preference dataset to infer sigma_max from (.jsonl or .csv).
+    #[arg(
+        value_name = "PREFS",
+        required_unless_present = "sequence",
+        conflicts_with = "sequence"
+    )]
+    pub prefs: Option<PathBuf>,
+    /// Compile this sigma_max instead: comma-separated event names, e.g. pickup_box,open_door.
+    #[arg(long, value_name = "A,B,C")]
+    pub sequence: Option<String>,
+    /// Task file to write (atomically; never one of the inputs).
+    #[arg(short, long, value_name = "TASK.wfa")]
+    pub output: PathBuf,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub weights: WeightArgs,
+    /// Dataset options (only with PREFS).
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
+    /// Estimator options (only with PREFS).
+    #[command(flatten)]
+    pub fit: FitArgs,
+    /// Print the task as JSON instead of a summary line.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `tp2p inspect TASK.wfa`.
+#[derive(Debug, Clone, Args)]
+pub struct InspectArgs {
+    /// Task file.
+    #[arg(value_name = "TASK.wfa")]
+    pub task: PathBuf,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `tp2p score TASK.wfa EVENT...`.
+#[derive(Debug, Clone, Args)]
+pub struct ScoreArgs {
+    /// Task file.
+    #[arg(value_name = "TASK.wfa")]
+    pub task: PathBuf,
+    /// Events in order; `-`, `eps` or `ε` is the empty event (unless the task has an event of
+    /// that name). Put `--` before names that start with `-`.
+    #[arg(value_name = "EVENT")]
+    pub events: Vec<String>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `tp2p dot TASK.wfa`.
+#[derive(Debug, Clone, Args)]
+pub struct DotArgs {
+    /// Task file.
+    #[arg(value_name = "TASK.wfa")]
+    pub task: PathBuf,
+    /// Write the DOT to this file (atomically) instead of stdout.
+    #[arg(short, long, value_name = "FILE.dot")]
+    pub output: Option<PathBuf>,
+}
+
+/// `tp2p demo`.
+#[derive(Debug, Clone, Args)]
+pub struct DemoArgs {
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl Cli {
+    /// Runs the parsed command, printing results to `out` and warnings to `err`.
+    ///
+    /// # Errors
+    /// The command's [`HostError`]; [`HostError::exit`] gives the exit code.
+    pub fn run(&self, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), HostError> {
+        match &self.command {
+            Command::Infer(a) => infer_cmd(a, out, err),
+            Command::Compile(a) => compile_cmd(a, out, err),
+            Command::Inspect(a) => inspect_cmd(a, out),
+            Command::Score(a) => score_cmd(a, out),
+            Command::Dot(a) => dot_cmd(a, out),
+            Command::Demo(a) => demo_cmd(a, out),
+        }
+    }
+}
+
+fn print(out: &mut dyn Write, text: &dyn std::fmt::Display) -> Result<(), HostError> {
+    write!(out, "{text}").map_err(HostError::Output)
+}
+
+fn print_json(out: &mut dyn Write, value: &impl Serialize) -> Result<(), HostError> {
+    let s = serde_json::to_string_pretty(value).map_err(HostError::Json)?;
+    writeln!(out, "{s}").map_err(HostError::Output)
+}
+
+/// `tp2p infer PREFS`: reads the dataset, fits Bradley–Terry and prints the ranking.
+///
+/// INTEGRATION POINT (lead): `prefs::Dataset::read_path(&args.prefs, &ReadOptions { format,
+/// skip_invalid })`, then `bt::fit(dataset.items().len(), &dataset.comparisons(), &FitParams {
+/// method, alpha })`, then print the per-item table (score, SE, wins, losses, P(best)) or JSON.
+/// Only this body changes; the flags are final.
+///
+/// # Errors
+/// [`HostError::NotYetAvailable`] (exit 1) until wired.
+pub fn infer_cmd(
+    args: &InferArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), HostError> {
+    let _ = (args, out, err);
+    Err(HostError::NotYetAvailable { command: "infer" })
+}
+
+/// Infers `sigma_max` from a dataset and compiles it.
+///
+/// INTEGRATION POINT (lead): read the dataset as in [`infer_cmd`], fit, take the top item as
+/// `sigma_max` (a word of event names), collect every event name of every item in the dataset
+/// as `vocabulary_extra`, then `export::compile_sequence(&sigma_max, &extra, params)`.
+///
+/// # Errors
+/// [`HostError::NotYetAvailable`] (exit 1) until wired.
+pub fn compile_from_prefs(
+    prefs: &Path,
+    dataset: &DatasetArgs,
+    fit: &FitArgs,
+    params: Params,
+    err: &mut dyn Write,
+) -> Result<Compiled, HostError> {
+    let _ = (prefs, dataset, fit, params, err);
+    Err(HostError::NotYetAvailable {
+        command: "compile PREFS",
+    })
+}
+
+/// `tp2p compile`: builds the task, warns if firmware would refuse it, writes it atomically.
+///
+/// # Errors
+/// Bad parameters or sequence, dataset errors, write errors.
+pub fn compile_cmd(
+    args: &CompileArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), HostError> {
+    let params = export::params(args.weights.progress, args.weights.stationary)?;
+    let task = match (&args.sequence, &args.prefs) {
+        (Some(seq), _) => export::compile_sequence(&export::parse_sequence(seq)?, &[], params)?,
+        (None, Some(prefs)) => compile_from_prefs(prefs, &args.dataset, &args.fit, params, err)?,
+        // clap requires one of the two.
+        (None, None) => return Err(HostError::EmptySequence),
+    };
+    if let Some(w) = task.capacity_warning() {
+        writeln!(err, "warning: {w}").map_err(HostError::Output)?;
+    }
+    let inputs: Vec<&Path> = args.prefs.iter().map(PathBuf::as_path).collect();
+    let size = export::write_task(&args.output, &task, &inputs)?;
+    let summary = task.summary(Some(&args.output), size);
+    if args.json {
+        return print_json(out, &summary);
+    }
+    let names: Vec<&str> = summary.sigma_max.iter().map(|e| e.name.as_str()).collect();
+    writeln!(
+        out,
+        "wrote {} ({size} bytes): sigma_max = {} ({} events, {} states), p = {}, c = {}, max score {}",
+        args.output.display(),
+        names.join(" → "),
+        summary.n_events,
+        summary.n_states,
+        summary.progress,
+        summary.stationary,
+        summary.max_score
+    )
+    .map_err(HostError::Output)
+}
+
+/// `tp2p inspect`.
+///
+/// # Errors
+/// [`HostError::Read`] or [`HostError::Load`] (exit 2).
+pub fn inspect_cmd(args: &InspectArgs, out: &mut dyn Write) -> Result<(), HostError> {
+    let summary = export::inspect(&args.task)?;
+    if args.json {
+        print_json(out, &summary)
+    } else {
+        print(out, &summary)
+    }
+}
+
+/// `tp2p score`.
+///
+/// # Errors
+/// As [`inspect_cmd`], and [`HostError::UnknownEvent`] (exit 2).
+pub fn score_cmd(args: &ScoreArgs, out: &mut dyn Write) -> Result<(), HostError> {
+    let loaded = export::read_task(&args.task)?;
+    let mut report = export::score(&loaded.task, &args.events)?;
+    report.path = Some(args.task.display().to_string());
+    if args.json {
+        print_json(out, &report)
+    } else {
+        print(out, &report)
+    }
+}
+
+/// `tp2p dot`.
+///
+/// # Errors
+/// As [`inspect_cmd`], and write errors with `-o`.
+pub fn dot_cmd(args: &DotArgs, out: &mut dyn Write) -> Result<(), HostError> {
+    let loaded = export::read_task(&args.task)?;
+    let text = export::dot(&loaded.task);
+    match &args.output {
+        Some(path) => export::write_atomic(path, text.as_bytes(), &[&args.task]),
+        None => print(out, &text),
+    }
+}
+
+/// `tp2p demo`.
+///
+/// # Errors
+/// Only output errors.
+pub fn demo_cmd(args: &DemoArgs, out: &mut dyn Write) -> Result<(), HostError> {
+    let report = export::demo()?;
+    if args.json {
+        print_json(out, &report)
+    } else {
+        print(out, &report)
+    }
+}
