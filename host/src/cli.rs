@@ -7,6 +7,9 @@
 //! Integration points (not wired yet, they return [`HostError::NotYetAvailable`], exit 1):
 //! [`infer_cmd`] and [`compile_from_prefs`].
 
+// Doc comments on the clap types are the `--help` text, where backticks would show literally.
+#![allow(clippy::doc_markdown)]
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -263,6 +266,8 @@ pub fn compile_cmd(
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> Result<(), HostError> {
+    let inputs: Vec<&Path> = args.prefs.iter().map(PathBuf::as_path).collect();
+    export::check_not_input(&args.output, &inputs)?;
     let params = export::params(args.weights.progress, args.weights.stationary)?;
     let task = match (&args.sequence, &args.prefs) {
         (Some(seq), _) => export::compile_sequence(&export::parse_sequence(seq)?, &[], params)?,
@@ -273,7 +278,6 @@ pub fn compile_cmd(
     if let Some(w) = task.capacity_warning() {
         writeln!(err, "warning: {w}").map_err(HostError::Output)?;
     }
-    let inputs: Vec<&Path> = args.prefs.iter().map(PathBuf::as_path).collect();
     let size = export::write_task(&args.output, &task, &inputs)?;
     let summary = task.summary(Some(&args.output), size);
     if args.json {
@@ -330,7 +334,7 @@ pub fn dot_cmd(args: &DotArgs, out: &mut dyn Write) -> Result<(), HostError> {
     let loaded = export::read_task(&args.task)?;
     let text = export::dot(&loaded.task);
     match &args.output {
-        Some(path) => export::write_atomic(path, text.as_bytes(), &[&args.task]),
+        Some(path) => export::write_atomic(path, text.as_bytes(), &[args.task.as_path()]),
         None => print(out, &text),
     }
 }

@@ -429,6 +429,20 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
+/// Refuses an output path that names one of the inputs (checked before any work is done, and
+/// again by [`write_atomic`]).
+///
+/// # Errors
+/// [`HostError::OverwritesInput`].
+pub fn check_not_input(output: &Path, inputs: &[&Path]) -> Result<(), HostError> {
+    if inputs.iter().any(|input| same_file(input, output)) {
+        return Err(HostError::OverwritesInput {
+            path: output.to_owned(),
+        });
+    }
+    Ok(())
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, flushed to disk,
 /// read back, then renamed over `path`. On any failure `path` is untouched and the temporary
 /// file removed. Refuses to write over any of `inputs`.
@@ -436,11 +450,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 /// # Errors
 /// [`HostError::OverwritesInput`], [`HostError::Write`], [`HostError::ReadBack`].
 pub fn write_atomic(path: &Path, bytes: &[u8], inputs: &[&Path]) -> Result<(), HostError> {
-    if inputs.iter().any(|input| same_file(input, path)) {
-        return Err(HostError::OverwritesInput {
-            path: path.to_owned(),
-        });
-    }
+    check_not_input(path, inputs)?;
     let write_err = |source| HostError::Write {
         path: path.to_owned(),
         source,
@@ -880,6 +890,8 @@ impl fmt::Display for DemoReport {
 }
 
 #[cfg(test)]
+// The paper's values are exact binary fractions, so they are compared exactly.
+#[allow(clippy::float_cmp, clippy::unreadable_literal)]
 mod tests {
     use super::*;
 
@@ -971,7 +983,11 @@ mod tests {
         // Firmware's default TaskFile refuses it, as the warning says.
         let bytes = t.to_bytes().unwrap();
         assert_eq!(
-            TaskFile::<'_>::load(&bytes),
+            TaskFile::<
+                '_,
+                { tp2p_monitor::format::DEFAULT_CAPACITY },
+                { tp2p_monitor::format::DEFAULT_CAPACITY },
+            >::load(&bytes),
             Err(LoadError::TooManyEvents { found: 71 })
         );
         let too_big: Vec<String> = (0..=HOST_CAPACITY).map(|i| format!("e{i}")).collect();
