@@ -63,7 +63,7 @@ pub enum Method {
     /// Maximum likelihood by minorisation–maximisation (needs a strongly connected
     /// comparison graph).
     Mm,
-    /// Maximum a posteriori with a Gamma prior of strength --alpha (always identifiable).
+    /// Maximum a posteriori with a prior of strength --alpha (identifiable on any data).
     Map,
 }
 
