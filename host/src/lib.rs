@@ -6,3 +6,4 @@
 pub use tp2p_monitor as monitor;
 
 pub mod bt;
+pub mod prefs;
