@@ -88,14 +88,24 @@ fn blank(rec: &csv::ByteRecord) -> bool {
     rec.len() == 1 && rec.get(0).is_some_and(|f| f.iter().all(u8::is_ascii_whitespace))
 }
 
-/// Where a record starts: (1-based line, byte offset).
-fn record_start(rec: &csv::ByteRecord) -> (usize, usize) {
-    rec.position().map_or((1, 0), |p| {
+/// Where a record starts: (1-based line, byte offset). The csv crate reports the position
+/// before any blank lines it skipped, so step over those.
+fn record_start(rec: &csv::ByteRecord, body: &[u8]) -> (usize, usize) {
+    let (mut line, mut byte) = rec.position().map_or((1, 0), |p| {
         (
             usize::try_from(p.line()).unwrap_or(usize::MAX),
             usize::try_from(p.byte()).unwrap_or(usize::MAX),
         )
-    })
+    });
+    while let Some(&c) = body.get(byte) {
+        match c {
+            b'\n' => line = line.saturating_add(1),
+            b'\r' => {}
+            _ => break,
+        }
+        byte += 1;
+    }
+    (line, byte)
 }
 
 /// Reads CSV from `reader` into `b`.
@@ -139,7 +149,7 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
     if !next(&mut rdr, &mut rec, b)? {
         return Ok(());
     }
-    let (hline, hstart) = record_start(&rec);
+    let (hline, hstart) = record_start(&rec, body);
     let mut columns: Vec<Col> = Vec::with_capacity(rec.len());
     for (i, raw) in rec.iter().enumerate() {
         let (line, col) = pos.line_col(hline, hstart, pos.field_start(hstart, i));
@@ -172,7 +182,7 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
 
     // Records.
     while next(&mut rdr, &mut rec, b)? {
-        let (line, start) = record_start(&rec);
+        let (line, start) = record_start(&rec, body);
         let at = |field: usize| pos.line_col(line, start, pos.field_start(start, field));
         if rec.len() != columns.len() {
             let (l, c) = at(columns.len().min(rec.len()));

@@ -70,7 +70,8 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
                 let problem = slot.take().unwrap_or_else(|| Problem::Json {
                     message: strip_position(&e.to_string()),
                 });
-                b.reject(line_no, char_column(line, e.column()) + bom, problem)?;
+                let column = token_start(line, e.column(), &problem);
+                b.reject(line_no, char_column(line, column) + bom, problem)?;
             }
         }
     }
@@ -82,6 +83,25 @@ fn parse_line<'a>(line: &'a str, slot: &Slot) -> Result<Raw<'a>, serde_json::Err
     let raw = JudgmentSeed { slot }.deserialize(&mut de)?;
     de.end()?;
     Ok(raw)
+}
+
+/// serde_json reports the end of the offending token; for problems about a string token (a
+/// field name or an event name) whose JSON text ends there, point at its opening quote instead.
+fn token_start(line: &str, byte_col: usize, problem: &Problem) -> usize {
+    let token = match problem {
+        Problem::UnknownField { field } => field.as_str(),
+        Problem::DuplicateField { field } => field,
+        Problem::WhitespaceInEvent { event, .. } => event.as_str(),
+        Problem::EmptyEvent { .. } => "",
+        _ => return byte_col,
+    };
+    let Ok(json) = serde_json::to_string(token) else {
+        return byte_col;
+    };
+    match line.get(..byte_col) {
+        Some(head) if head.ends_with(&json) => byte_col + 1 - json.len(),
+        _ => byte_col,
+    }
 }
 
 /// serde_json's Display appends " at line L column C"; we print our own position.
@@ -354,7 +374,7 @@ impl<'de> DeserializeSeed<'de> for EventName<'_> {
 impl EventName<'_> {
     fn wrong<E: de::Error>(&self, found: &str) -> E {
         self.0
-            .wrong_value("an event name (a JSON string) in the array", found)
+            .wrong_value("an event name (a string)", found)
     }
 
     fn check<E: de::Error>(&self, s: &str) -> Result<(), E> {
