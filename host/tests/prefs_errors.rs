@@ -25,6 +25,7 @@ const OK1: &str = r#"{"preferred": ["a"], "rejected": ["b"]}"#;
 /// (input, expected Display, expected Problem). Columns were counted by hand (1-based
 /// characters): the ruler `{"preferred": ["a"], "rejected": ` ends at column 33.
 #[test]
+#[allow(clippy::too_many_lines)] // one row per case
 fn jsonl_bad_lines() {
     let cases: Vec<(String, &str, Problem)> = vec![
         (
@@ -195,8 +196,11 @@ fn jsonl_bad_lines() {
 
 #[test]
 fn jsonl_not_utf8_names_the_column_of_the_bad_byte() {
-    let err = read(Format::Jsonl, b"{\"preferred\": [\"\xc3\xa9\"], \"rejected\": [\"b\xff\"]}\n")
-        .unwrap_err();
+    let err = read(
+        Format::Jsonl,
+        b"{\"preferred\": [\"\xc3\xa9\"], \"rejected\": [\"b\xff\"]}\n",
+    )
+    .unwrap_err();
     assert_eq!(err.to_string(), "prefs.jsonl:1:37: invalid UTF-8");
     assert_eq!(err.problem(), Some(&Problem::NotUtf8));
     let at = err.location().unwrap();
@@ -214,7 +218,11 @@ fn empty_inputs() {
         (Format::Csv, "preferred,rejected\n\n\n"),
     ] {
         let err = read(format, data.as_bytes()).unwrap_err();
-        let name = if format == Format::Csv { "prefs.csv" } else { "prefs.jsonl" };
+        let name = if format == Format::Csv {
+            "prefs.csv"
+        } else {
+            "prefs.jsonl"
+        };
         assert_eq!(
             err.to_string(),
             format!("{name}: no judgments: the file is empty or has only blank lines"),
@@ -367,7 +375,8 @@ fn the_first_bad_line_fails_the_whole_file() {
 
 #[test]
 fn skip_invalid_reports_every_dropped_line() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/prefs/some_invalid.jsonl");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/prefs/some_invalid.jsonl");
     let opts = ReadOptions {
         format: None,
         skip_invalid: true,
@@ -410,7 +419,10 @@ fn skip_invalid_reports_every_dropped_line() {
     assert_eq!(d.event_names(), ["a", "b", "c"]);
     // Without skip_invalid, the same file fails at line 2.
     let err = Dataset::read_path(&path, &ReadOptions::default()).unwrap_err();
-    assert!(err.to_string().ends_with("some_invalid.jsonl:2:2: invalid JSON: expected ident"));
+    assert!(
+        err.to_string()
+            .ends_with("some_invalid.jsonl:2:2: invalid JSON: expected ident")
+    );
 }
 
 #[test]
@@ -424,7 +436,14 @@ fn skip_invalid_with_nothing_left_is_an_error() {
         err.to_string(),
         "p.jsonl: no valid judgments: all 2 were invalid (first, at line 1: invalid JSON: expected value)"
     );
-    assert!(matches!(err, DatasetError::AllInvalid { skipped: 2, line: 1, .. }));
+    assert!(matches!(
+        err,
+        DatasetError::AllInvalid {
+            skipped: 2,
+            line: 1,
+            ..
+        }
+    ));
 }
 
 #[test]

@@ -67,7 +67,14 @@ fn event() -> impl Strategy<Value = String> {
     ]
 }
 
-type Row = (Vec<String>, Vec<String>, bool, Option<String>, Option<u16>, Option<u32>);
+type Row = (
+    Vec<String>,
+    Vec<String>,
+    bool,
+    Option<String>,
+    Option<u16>,
+    Option<u32>,
+);
 
 fn rows() -> impl Strategy<Value = Vec<Row>> {
     let word = || proptest::collection::vec(event(), 0..4);
@@ -91,7 +98,10 @@ fn csv_cell(s: &str) -> String {
 fn unlined(d: &Dataset) -> Vec<Judgment> {
     d.judgments()
         .iter()
-        .map(|j| Judgment { line: 0, ..j.clone() })
+        .map(|j| Judgment {
+            line: 0,
+            ..j.clone()
+        })
         .collect()
 }
 

@@ -10,11 +10,19 @@ fn data_dir() -> PathBuf {
 }
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/prefs").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/prefs")
+        .join(name)
 }
 
 fn jsonl(text: &str) -> Dataset {
-    Dataset::read(text.as_bytes(), "t.jsonl", Format::Jsonl, &ReadOptions::default()).unwrap()
+    Dataset::read(
+        text.as_bytes(),
+        "t.jsonl",
+        Format::Jsonl,
+        &ReadOptions::default(),
+    )
+    .unwrap()
 }
 
 fn words(d: &Dataset) -> Vec<String> {
@@ -25,7 +33,10 @@ fn words(d: &Dataset) -> Vec<String> {
 fn unlined(d: &Dataset) -> Vec<Judgment> {
     d.judgments()
         .iter()
-        .map(|j| Judgment { line: 0, ..j.clone() })
+        .map(|j| Judgment {
+            line: 0,
+            ..j.clone()
+        })
         .collect()
 }
 
@@ -105,9 +116,15 @@ fn csv_with_bom_crlf_spaces_and_any_column_order() {
     assert_eq!(words(&d), ["b a", "", "c"]);
     let j = d.judgments();
     assert_eq!(j.len(), 2);
-    assert_eq!((j[0].line, j[0].preferred, j[0].rejected, j[0].tie), (2, 0, 1, true));
+    assert_eq!(
+        (j[0].line, j[0].preferred, j[0].rejected, j[0].tie),
+        (2, 0, 1, true)
+    );
     assert_eq!(j[0].id.as_deref(), Some("x1"));
-    assert_eq!((j[1].line, j[1].preferred, j[1].rejected, j[1].tie), (4, 2, 0, false));
+    assert_eq!(
+        (j[1].line, j[1].preferred, j[1].rejected, j[1].tie),
+        (4, 2, 0, false)
+    );
     assert_eq!(j[1].id, None);
 }
 
@@ -154,7 +171,12 @@ fn warehouse_example_csv_and_jsonl_agree() {
     assert_eq!(unlined(&j), unlined(&c));
     assert_eq!(j.comparisons(), c.comparisons());
     // CSV records sit one line lower (the header).
-    assert!(j.judgments().iter().zip(c.judgments()).all(|(a, b)| a.line + 1 == b.line));
+    assert!(
+        j.judgments()
+            .iter()
+            .zip(c.judgments())
+            .all(|(a, b)| a.line + 1 == b.line)
+    );
 
     // Hand-checked facts about the file.
     assert_eq!(j.judgments().len(), 26);
@@ -175,10 +197,20 @@ fn warehouse_example_csv_and_jsonl_agree() {
             "toggle_door"
         ]
     );
-    let annotators: std::collections::BTreeSet<_> =
-        j.judgments().iter().filter_map(|x| x.annotator.as_deref()).collect();
-    assert_eq!(annotators.into_iter().collect::<Vec<_>>(), ["ann_a", "ann_b"]);
-    assert!(j.judgments().iter().all(|x| x.time_s.is_some() && x.id.is_some()));
+    let annotators: std::collections::BTreeSet<_> = j
+        .judgments()
+        .iter()
+        .filter_map(|x| x.annotator.as_deref())
+        .collect();
+    assert_eq!(
+        annotators.into_iter().collect::<Vec<_>>(),
+        ["ann_a", "ann_b"]
+    );
+    assert!(
+        j.judgments()
+            .iter()
+            .all(|x| x.time_s.is_some() && x.id.is_some())
+    );
     // The complete behaviour wins all but one (noisy) of its judgments.
     let full_wins = j.comparisons().iter().filter(|x| x.winner == 0).count();
     let full_losses = j.comparisons().iter().filter(|x| x.loser == 0).count();
@@ -187,8 +219,11 @@ fn warehouse_example_csv_and_jsonl_agree() {
 
 #[test]
 fn paper_example2_data() {
-    let d = Dataset::read_path(&data_dir().join("paper_example2.jsonl"), &ReadOptions::default())
-        .unwrap();
+    let d = Dataset::read_path(
+        &data_dir().join("paper_example2.jsonl"),
+        &ReadOptions::default(),
+    )
+    .unwrap();
     assert_eq!(d.items()[0].join(" "), "pickup_box open_door");
     assert_eq!(d.event_names(), ["pickup_box", "open_door"]);
     // The top word never loses.
@@ -218,7 +253,11 @@ fn write_jsonl_is_canonical() {
 
 #[test]
 fn round_trip_of_the_examples() {
-    for name in ["warehouse_prefs.jsonl", "warehouse_prefs.csv", "paper_example2.jsonl"] {
+    for name in [
+        "warehouse_prefs.jsonl",
+        "warehouse_prefs.csv",
+        "paper_example2.jsonl",
+    ] {
         let d = Dataset::read_path(&data_dir().join(name), &ReadOptions::default()).unwrap();
         let mut out = Vec::new();
         d.write_jsonl(&mut out).unwrap();
@@ -254,17 +293,30 @@ fn json_dump() {
 fn bench_one_million_judgments() {
     use std::fmt::Write as _;
     let mut text = String::new();
-    let ev = ["pickup_key", "open_door", "close_door", "drop_key", "pickup_box", "pickup_ball"];
+    let ev = [
+        "pickup_key",
+        "open_door",
+        "close_door",
+        "drop_key",
+        "pickup_box",
+        "pickup_ball",
+    ];
     let mut x: u64 = 1;
     let mut word = |s: &mut String| {
-        x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        let n = (x >> 60) as usize % 6;
+        x = x
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let n = usize::try_from((x >> 60) % 6).unwrap();
         s.push('[');
         for k in 0..n {
             if k > 0 {
                 s.push_str(", ");
             }
-            let _ = write!(s, "\"{}\"", ev[(x >> (8 * k + 8)) as usize % 6]);
+            let _ = write!(
+                s,
+                "\"{}\"",
+                ev[usize::try_from((x >> (8 * k + 8)) % 6).unwrap()]
+            );
         }
         s.push(']');
     };
@@ -273,7 +325,10 @@ fn bench_one_million_judgments() {
         word(&mut text);
         text.push_str(r#", "rejected": "#);
         word(&mut text);
-        let _ = writeln!(text, r#", "annotator": "ann_a", "time_s": 3.5, "id": {i}}}"#);
+        let _ = writeln!(
+            text,
+            r#", "annotator": "ann_a", "time_s": 3.5, "id": {i}}}"#
+        );
     }
     let opts = ReadOptions {
         format: None,

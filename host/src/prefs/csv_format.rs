@@ -71,7 +71,7 @@ impl Positions<'_> {
 
     fn line_col(&self, line: usize, start: usize, offset: usize) -> (usize, usize) {
         let before = self.body.get(start..offset).unwrap_or_default();
-        let newlines = before.iter().filter(|&&c| c == b'\n').count();
+        let newlines = before.split(|&c| c == b'\n').count() - 1;
         let head = self.body.get(..offset).unwrap_or_default();
         let line_start = head.iter().rposition(|&c| c == b'\n').map_or(0, |i| i + 1);
         let text = head.get(line_start..).unwrap_or_default();
@@ -85,7 +85,10 @@ impl Positions<'_> {
 }
 
 fn blank(rec: &csv::ByteRecord) -> bool {
-    rec.len() == 1 && rec.get(0).is_some_and(|f| f.iter().all(u8::is_ascii_whitespace))
+    rec.len() == 1
+        && rec
+            .get(0)
+            .is_some_and(|f| f.iter().all(u8::is_ascii_whitespace))
 }
 
 /// Where a record starts: (1-based line, byte offset). The csv crate reports the position
@@ -153,7 +156,9 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
     let mut columns: Vec<Col> = Vec::with_capacity(rec.len());
     for (i, raw) in rec.iter().enumerate() {
         let (line, col) = pos.line_col(hline, hstart, pos.field_start(hstart, i));
-        let name = utf8(raw).map_err(|_| b.fatal(line, col, Problem::NotUtf8))?.trim();
+        let name = utf8(raw)
+            .map_err(|_| b.fatal(line, col, Problem::NotUtf8))?
+            .trim();
         let Some(c) = Col::ALL.iter().copied().find(|c| c.name() == name) else {
             return Err(b.fatal(
                 line,
@@ -227,7 +232,10 @@ struct Row<'r> {
 }
 
 /// The judgment of one record, or the index of the bad field and what is wrong with it.
-fn parse_record<'r>(rec: &'r csv::ByteRecord, columns: &[Col]) -> Result<Row<'r>, (usize, Problem)> {
+fn parse_record<'r>(
+    rec: &'r csv::ByteRecord,
+    columns: &[Col],
+) -> Result<Row<'r>, (usize, Problem)> {
     let mut p = Row::default();
     for (i, (raw, &col)) in rec.iter().zip(columns).enumerate() {
         let text = utf8(raw).map_err(|_| (i, Problem::NotUtf8))?;

@@ -29,10 +29,10 @@ impl fmt::Display for Location {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum Problem {
-    /// The line is not valid JSON (serde_json's message, without its position).
+    /// The line is not valid JSON (`serde_json`'s message, without its position).
     #[error("invalid JSON: {message}")]
     Json {
-        /// serde_json's description, e.g. "expected `,` or `}`".
+        /// `serde_json`'s description, e.g. "expected `,` or `}`".
         message: String,
     },
     /// The line is valid JSON but not an object.
@@ -164,7 +164,9 @@ pub enum DatasetError {
         file: String,
     },
     /// With `skip_invalid`, every judgment was invalid, so nothing is left.
-    #[error("{file}: no valid judgments: all {skipped} were invalid (first, at line {line}: {reason})")]
+    #[error(
+        "{file}: no valid judgments: all {skipped} were invalid (first, at line {line}: {reason})"
+    )]
     AllInvalid {
         /// The file name.
         file: String,

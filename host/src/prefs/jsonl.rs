@@ -1,5 +1,5 @@
 //! The JSON Lines reader: one judgment object per line, parsed in place with serde visitors
-//! that record *which* rule was broken, so errors carry serde_json's column and our wording.
+//! that record *which* rule was broken, so errors carry `serde_json`'s column and our wording.
 
 use std::borrow::Cow;
 use std::cell::Cell;
@@ -10,7 +10,7 @@ use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visit
 
 use super::{Builder, DatasetError, Parsed, Problem, char_column, check_event, utf8};
 
-/// The problem a visitor found; serde_json's error only carries a message and a position, so
+/// The problem a visitor found; `serde_json`'s error only carries a message and a position, so
 /// the kind travels beside it.
 type Slot = Cell<Option<Problem>>;
 
@@ -85,7 +85,7 @@ fn parse_line<'a>(line: &'a str, slot: &Slot) -> Result<Raw<'a>, serde_json::Err
     Ok(raw)
 }
 
-/// serde_json reports the end of the offending token; for problems about a string token (a
+/// `serde_json` reports the end of the offending token; for problems about a string token (a
 /// field name or an event name) whose JSON text ends there, point at its opening quote instead.
 fn token_start(line: &str, byte_col: usize, problem: &Problem) -> usize {
     let token = match problem {
@@ -104,7 +104,7 @@ fn token_start(line: &str, byte_col: usize, problem: &Problem) -> usize {
     }
 }
 
-/// serde_json's Display appends " at line L column C"; we print our own position.
+/// `serde_json`'s Display appends " at line L column C"; we print our own position.
 fn strip_position(msg: &str) -> String {
     match msg.rfind(" at line ") {
         Some(i) => msg.get(..i).unwrap_or(msg).to_string(),
@@ -260,7 +260,9 @@ impl<'de> Visitor<'de> for JudgmentSeed<'_> {
             id: None,
         };
         while let Some(key) = map.next_key_seed(KeySeed { slot })? {
-            let seen_before = seen.get_mut(key as usize).map(|s| std::mem::replace(s, true));
+            let seen_before = seen
+                .get_mut(key as usize)
+                .map(|s| std::mem::replace(s, true));
             if seen_before == Some(true) {
                 return Err(fail(slot, Problem::DuplicateField { field: key.name() }));
             }
@@ -373,8 +375,7 @@ impl<'de> DeserializeSeed<'de> for EventName<'_> {
 
 impl EventName<'_> {
     fn wrong<E: de::Error>(&self, found: &str) -> E {
-        self.0
-            .wrong_value("an event name (a string)", found)
+        self.0.wrong_value("an event name (a string)", found)
     }
 
     fn check<E: de::Error>(&self, s: &str) -> Result<(), E> {
@@ -501,7 +502,6 @@ impl<'de> Visitor<'de> for TimeS<'_> {
     reject!('de; bool, str, seq, map);
 
     fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
-        #[allow(clippy::cast_precision_loss)] // seconds beyond 2^53 need no exactness
         Ok(Some(v as f64))
     }
 

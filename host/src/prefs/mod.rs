@@ -162,9 +162,8 @@ impl Dataset {
     /// [`Dataset::read`].
     pub fn read_path(path: &Path, opts: &ReadOptions) -> Result<Self, DatasetError> {
         let name = path.display().to_string();
-        let format = match opts.format.or_else(|| Format::from_path(path)) {
-            Some(f) => f,
-            None => return Err(DatasetError::UnknownFormat { path: name }),
+        let Some(format) = opts.format.or_else(|| Format::from_path(path)) else {
+            return Err(DatasetError::UnknownFormat { path: name });
         };
         let file = std::fs::File::open(path).map_err(|source| DatasetError::Io {
             path: name.clone(),
@@ -370,8 +369,7 @@ impl Builder {
 
     fn add<S: AsRef<str>>(&mut self, p: Parsed<'_, S>) -> Result<(), DatasetError> {
         let same = p.preferred.len() == p.rejected.len()
-            && p
-                .preferred
+            && p.preferred
                 .iter()
                 .zip(p.rejected)
                 .all(|(a, b)| a.as_ref() == b.as_ref());
@@ -424,7 +422,7 @@ impl Builder {
 }
 
 /// 1-based character column of the byte at 1-based byte column `byte_col` of `line`
-/// (serde_json counts bytes).
+/// (`serde_json` counts bytes).
 fn char_column(line: &str, byte_col: usize) -> usize {
     line.char_indices()
         .take_while(|&(i, _)| i < byte_col)
