@@ -6,6 +6,19 @@
 //! [items](Dataset::items) (the distinct words, numbered in order of first appearance) and
 //! [`Comparison`]s between them.
 //!
+//! ```
+//! use tp2p_host::prefs::{Dataset, Format, ReadOptions};
+//! let text = r#"{"preferred": ["pickup_box", "open_door"], "rejected": ["open_door"]}
+//! {"preferred": ["open_door"], "rejected": [], "tie": true}
+//! "#;
+//! let d = Dataset::read(text.as_bytes(), "prefs.jsonl", Format::Jsonl, &ReadOptions::default())?;
+//! assert_eq!(d.items()[0], ["pickup_box", "open_door"]);
+//! assert_eq!(d.items().len(), 3); // the empty word is item 2
+//! assert_eq!(d.comparisons().len(), 3); // the tie is half a win each way
+//! assert_eq!(d.event_names(), ["pickup_box", "open_door"]);
+//! # Ok::<(), tp2p_host::prefs::DatasetError>(())
+//! ```
+//!
 //! # Formats
 //! **JSON Lines** (`.jsonl`, `.ndjson`, `.json`): one judgment per line, blank lines skipped:
 //! ```text
