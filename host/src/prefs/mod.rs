@@ -32,7 +32,7 @@
 //! **CSV** (`.csv`): a header with the required columns `preferred,rejected` and any of
 //! `tie,annotator,time_s,id`, in any order. Events in a cell are separated by whitespace; an
 //! empty cell is the empty word. `tie` is `true`/`false`/`1`/`0` (case-insensitive) or empty
-//! (false); empty `annotator`, `time_s`, `id` cells are absent.
+//! (false); those cells are trimmed, and empty `annotator`, `time_s`, `id` cells are absent.
 //!
 //! # Rules
 //! - Event names are case-sensitive, non-empty and contain no whitespace (CSV could not
