@@ -9,3 +9,4 @@ pub mod bt;
 pub mod cli;
 pub mod error;
 pub mod export;
+pub mod prefs;
