@@ -1,0 +1,209 @@
+//! `choix.opt_pairwise`: minimiser of `F(θ) = α·Σθ² − Σ weight·log σ(θ_w − θ_l)`.
+//!
+//! choix hands this objective to scipy's Newton-CG with a dense Hessian. We run the same
+//! Newton method without ever forming an `n × n` matrix: over the aggregated pairs, the Hessian
+//! is `H = 2αI + Σ_{i<j} c_ij (e_i − e_j)(e_i − e_j)ᵀ` with `c_ij = (w_ij + w_ji) p(1 − p)`,
+//! `p = σ(θ_i − θ_j)`, so `Hv` costs one sweep over the pairs. Each Newton system `H d = −g` is
+//! solved inexactly by conjugate gradients preconditioned with `diag(H)` (forcing term
+//! `min(0.5, √‖g‖)·‖g‖`, as scipy), followed by a backtracking Armijo line search.
+//! For α = 0 (only reached when the MLE exists) `H` is singular along `1`; the gradient is
+//! orthogonal to `1`, and we project each step onto `Σθ = 0`.
+//!
+//! Stopping follows scipy's `xtol` (which choix's `tol` sets): converged when the mean absolute
+//! Newton update `‖Δθ‖₁ / n` is `<= tol`.
+
+use super::data::{Aggregated, centre, sigmoid};
+use super::{FitError, FitParams, Method, Termination};
+
+/// Outcome: scores, Newton steps, termination, final mean absolute change.
+pub(crate) type Outcome = (Vec<f64>, usize, Termination, f64);
+
+/// `F(θ)` (negative penalised log-likelihood).
+fn objective(agg: &Aggregated, alpha: f64, theta: &[f64]) -> f64 {
+    alpha * theta.iter().map(|t| t * t).sum::<f64>() - agg.log_likelihood(theta)
+}
+
+/// Gradient of `F` into `g` and pair curvatures `c_ij` into `curv`.
+fn gradient(agg: &Aggregated, alpha: f64, theta: &[f64], g: &mut [f64], curv: &mut [f64]) {
+    for (gi, &t) in g.iter_mut().zip(theta) {
+        *gi = 2.0 * alpha * t;
+    }
+    for (p, c) in agg.pairs.iter().zip(curv.iter_mut()) {
+        let prob = sigmoid(theta[p.i] - theta[p.j]);
+        let total = p.wij + p.wji;
+        // d/dθ_i of −[w_ij log p + w_ji log(1 − p)] = total·p − w_ij.
+        let gi = total * prob - p.wij;
+        g[p.i] += gi;
+        g[p.j] -= gi;
+        *c = total * prob * (1.0 - prob);
+    }
+}
+
+/// `out = H v`.
+pub(crate) fn hess_vec(agg: &Aggregated, alpha: f64, curv: &[f64], v: &[f64], out: &mut [f64]) {
+    for (o, &x) in out.iter_mut().zip(v) {
+        *o = 2.0 * alpha * x;
+    }
+    for (p, &c) in agg.pairs.iter().zip(curv) {
+        let d = c * (v[p.i] - v[p.j]);
+        out[p.i] += d;
+        out[p.j] -= d;
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Workspace of the preconditioned CG solve.
+struct Cg {
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    hp: Vec<f64>,
+    diag: Vec<f64>,
+}
+
+impl Cg {
+    fn new(n: usize) -> Self {
+        Self {
+            r: vec![0.0; n],
+            z: vec![0.0; n],
+            p: vec![0.0; n],
+            hp: vec![0.0; n],
+            diag: vec![0.0; n],
+        }
+    }
+
+    /// Approximately solves `H d = −g` (relative residual `eta`), at most `max_cg` steps.
+    fn solve(
+        &mut self,
+        agg: &Aggregated,
+        alpha: f64,
+        curv: &[f64],
+        g: &[f64],
+        eta: f64,
+        d: &mut [f64],
+    ) {
+        let n = g.len();
+        self.diag.iter_mut().for_each(|x| *x = 2.0 * alpha);
+        for (p, &c) in agg.pairs.iter().zip(curv) {
+            self.diag[p.i] += c;
+            self.diag[p.j] += c;
+        }
+        for x in &mut self.diag {
+            // Unjudged items with α = 0 cannot reach here (NoMle); guard anyway.
+            if !(*x > f64::MIN_POSITIVE) {
+                *x = 1.0;
+            }
+        }
+        d.iter_mut().for_each(|x| *x = 0.0);
+        for (r, &gi) in self.r.iter_mut().zip(g) {
+            *r = -gi;
+        }
+        let r0 = dot(&self.r, &self.r).sqrt();
+        if r0 == 0.0 {
+            return;
+        }
+        for k in 0..n {
+            self.z[k] = self.r[k] / self.diag[k];
+        }
+        self.p.copy_from_slice(&self.z);
+        let mut rz = dot(&self.r, &self.z);
+        let max_cg = 2 * n + 10;
+        for _ in 0..max_cg {
+            hess_vec(agg, alpha, curv, &self.p, &mut self.hp);
+            let php = dot(&self.p, &self.hp);
+            if !(php > 0.0) {
+                break;
+            }
+            let step = rz / php;
+            for k in 0..n {
+                d[k] += step * self.p[k];
+                self.r[k] -= step * self.hp[k];
+            }
+            if dot(&self.r, &self.r).sqrt() <= eta * r0 {
+                break;
+            }
+            for k in 0..n {
+                self.z[k] = self.r[k] / self.diag[k];
+            }
+            let rz_new = dot(&self.r, &self.z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for k in 0..n {
+                self.p[k] = self.z[k] + beta * self.p[k];
+            }
+        }
+    }
+}
+
+/// Runs Newton-CG from θ = 0.
+pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitError> {
+    let n = agg.n_items;
+    let alpha = params.alpha;
+    let mut theta = vec![0.0; n];
+    let mut trial = vec![0.0; n];
+    let mut g = vec![0.0; n];
+    let mut d = vec![0.0; n];
+    let mut curv = vec![0.0; agg.pairs.len()];
+    let mut cg = Cg::new(n);
+    let mut f = objective(agg, alpha, &theta);
+    let mut iterations = 0;
+    loop {
+        gradient(agg, alpha, &theta, &mut g, &mut curv);
+        let gnorm = dot(&g, &g).sqrt();
+        if gnorm == 0.0 {
+            return Ok((theta, iterations, Termination::Converged, 0.0));
+        }
+        let eta = gnorm.sqrt().min(0.5);
+        cg.solve(agg, alpha, &curv, &g, eta, &mut d);
+        if alpha == 0.0 {
+            centre(&mut d);
+        }
+        let slope = dot(&g, &d);
+        if !(slope < 0.0) {
+            // No descent direction left at working precision: θ is a minimiser.
+            return Ok((theta, iterations, Termination::Converged, 0.0));
+        }
+        // Backtracking Armijo; the small absolute slack absorbs round-off in F near the optimum.
+        let slack = 1e-12 * f.abs().max(1.0);
+        let mut t = 1.0;
+        let mut f_new = f;
+        let mut accepted = false;
+        for _ in 0..60 {
+            for k in 0..n {
+                trial[k] = theta[k] + t * d[k];
+            }
+            f_new = objective(agg, alpha, &trial);
+            if f_new.is_finite() && f_new <= f + 1e-4 * t * slope + slack {
+                accepted = true;
+                break;
+            }
+            t *= 0.5;
+        }
+        iterations += 1;
+        if !accepted {
+            // F cannot be decreased along a descent direction at working precision.
+            if theta.iter().any(|x| !x.is_finite()) {
+                return Err(FitError::NonFinite {
+                    method: Method::Map,
+                    iteration: iterations,
+                });
+            }
+            centre(&mut theta);
+            return Ok((theta, iterations, Termination::Converged, 0.0));
+        }
+        let delta = t * d.iter().map(|x| x.abs()).sum::<f64>() / n as f64;
+        std::mem::swap(&mut theta, &mut trial);
+        f = f_new;
+        if delta <= params.tol {
+            centre(&mut theta);
+            return Ok((theta, iterations, Termination::Converged, delta));
+        }
+        if iterations >= params.max_iter {
+            centre(&mut theta);
+            return Ok((theta, iterations, Termination::MaxIterations, delta));
+        }
+    }
+}
