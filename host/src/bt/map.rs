@@ -10,7 +10,9 @@
 //! orthogonal to `1`, and we project each step onto `Σθ = 0`.
 //!
 //! Stopping follows scipy's `xtol` (which choix's `tol` sets): converged when the mean absolute
-//! Newton update `‖Δθ‖₁ / n` is `<= tol`.
+//! Newton update `‖Δθ‖₁ / n` is `<= tol`, or when every gradient component is at the round-off
+//! level of its sum (`64ε·(weight of the item's comparisons + 1)`), where a further step would
+//! only amplify noise; `final_delta` is then the last step actually taken.
 
 use super::data::{Aggregated, centre, sigmoid};
 use super::{FitError, FitParams, Method, Termination};
@@ -75,6 +77,17 @@ impl Cg {
         }
     }
 
+    /// `z = diag⁻¹ r`, projected onto `Σz = 0` when `H` is singular along `1` (α = 0), which
+    /// keeps the CG iterates in the subspace where `H` is positive definite.
+    fn precondition(&mut self, project: bool) {
+        for ((z, r), d) in self.z.iter_mut().zip(&self.r).zip(&self.diag) {
+            *z = r / d;
+        }
+        if project {
+            centre(&mut self.z);
+        }
+    }
+
     /// Approximately solves `H d = −g` (relative residual `eta`), at most `max_cg` steps.
     fn solve(
         &mut self,
@@ -83,6 +96,7 @@ impl Cg {
         curv: &[f64],
         g: &[f64],
         eta: f64,
+        project: bool,
         d: &mut [f64],
     ) {
         let n = g.len();
@@ -105,9 +119,7 @@ impl Cg {
         if r0 == 0.0 {
             return;
         }
-        for k in 0..n {
-            self.z[k] = self.r[k] / self.diag[k];
-        }
+        self.precondition(project);
         self.p.copy_from_slice(&self.z);
         let mut rz = dot(&self.r, &self.z);
         let max_cg = 2 * n + 10;
@@ -125,9 +137,7 @@ impl Cg {
             if dot(&self.r, &self.r).sqrt() <= eta * r0 {
                 break;
             }
-            for k in 0..n {
-                self.z[k] = self.r[k] / self.diag[k];
-            }
+            self.precondition(project);
             let rz_new = dot(&self.r, &self.z);
             let beta = rz_new / rz;
             rz = rz_new;
@@ -150,14 +160,27 @@ pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitEr
     let mut cg = Cg::new(n);
     let mut f = objective(agg, alpha, &theta);
     let mut iterations = 0;
+    let mut last_delta = 0.0;
+    let weight_scale: Vec<f64> = agg.wins.iter().zip(&agg.losses).map(|(w, l)| w + l).collect();
+    let project = alpha == 0.0;
     loop {
         gradient(agg, alpha, &theta, &mut g, &mut curv);
-        let gnorm = dot(&g, &g).sqrt();
-        if gnorm == 0.0 {
-            return Ok((theta, iterations, Termination::Converged, 0.0));
+        if alpha == 0.0 {
+            // Σg = 0 exactly in theory; remove round-off so that H d = −g stays consistent.
+            centre(&mut g);
         }
+        // At the optimum to working precision, the gradient is round-off in sums of `O(weight)`
+        // terms; a Newton step from there would only amplify that noise.
+        let at_noise_floor = g.iter().zip(&weight_scale).zip(&theta).all(|((gi, s), t)| {
+            gi.abs() <= 64.0 * f64::EPSILON * (s + 2.0 * alpha * t.abs() + 1.0)
+        });
+        if at_noise_floor {
+            centre(&mut theta);
+            return Ok((theta, iterations, Termination::Converged, last_delta));
+        }
+        let gnorm = dot(&g, &g).sqrt();
         let eta = gnorm.sqrt().min(0.5);
-        cg.solve(agg, alpha, &curv, &g, eta, &mut d);
+        cg.solve(agg, alpha, &curv, &g, eta, project, &mut d);
         if alpha == 0.0 {
             centre(&mut d);
         }
@@ -167,7 +190,7 @@ pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitEr
             return Ok((theta, iterations, Termination::Converged, 0.0));
         }
         // Backtracking Armijo; the small absolute slack absorbs round-off in F near the optimum.
-        let slack = 1e-12 * f.abs().max(1.0);
+        let slack = 1e-13 * (1.0 + f.abs());
         let mut t = 1.0;
         let mut f_new = f;
         let mut accepted = false;
@@ -197,6 +220,7 @@ pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitEr
         let delta = t * d.iter().map(|x| x.abs()).sum::<f64>() / n as f64;
         std::mem::swap(&mut theta, &mut trial);
         f = f_new;
+        last_delta = delta;
         if delta <= params.tol {
             centre(&mut theta);
             return Ok((theta, iterations, Termination::Converged, delta));
