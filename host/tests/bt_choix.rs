@@ -15,14 +15,22 @@ fn fixtures() -> Vec<PathBuf> {
         .filter(|p| p.extension().is_some_and(|e| e == "json"))
         .collect();
     files.sort();
-    assert!(files.len() >= 10, "expected the committed fixtures in {}", dir.display());
+    assert!(
+        files.len() >= 10,
+        "expected the committed fixtures in {}",
+        dir.display()
+    );
     files
 }
 
 fn check(name: &str, n: usize, comps: &[Comparison], method: Method, alpha: f64, want: &[f64]) {
     let params = FitParams::new(method, alpha, 1e-12, 1_000_000).unwrap();
     let got = fit(n, comps, &params).unwrap();
-    assert_eq!(got.termination, Termination::Converged, "{name} {method} alpha={alpha}");
+    assert_eq!(
+        got.termination,
+        Termination::Converged,
+        "{name} {method} alpha={alpha}"
+    );
     assert_eq!(got.scores.len(), want.len());
     for (i, (g, w)) in got.scores.iter().zip(want).enumerate() {
         assert!(

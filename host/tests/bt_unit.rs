@@ -41,9 +41,14 @@ fn normal_cdf(x: f64) -> f64 {
     let t = 1.0 / (1.0 + 0.327_591_1 * z);
     let poly = t
         * (0.254_829_592
-            + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
     let erf = 1.0 - poly * (-z * z).exp();
-    if x >= 0.0 { 0.5 * (1.0 + erf) } else { 0.5 * (1.0 - erf) }
+    if x >= 0.0 {
+        0.5 * (1.0 + erf)
+    } else {
+        0.5 * (1.0 - erf)
+    }
 }
 
 #[test]
@@ -166,7 +171,15 @@ fn ties_are_half_wins() {
 
 #[test]
 fn weights_equal_repetition() {
-    let base = [c(0, 1), c(1, 2), c(2, 0), c(0, 2), c(3, 0), c(1, 3), c(2, 3)];
+    let base = [
+        c(0, 1),
+        c(1, 2),
+        c(2, 0),
+        c(0, 2),
+        c(3, 0),
+        c(1, 3),
+        c(2, 3),
+    ];
     let mut doubled = Vec::new();
     let mut weighted = Vec::new();
     for x in base {
@@ -208,7 +221,12 @@ fn max_iterations_is_data_not_error() {
     }
     // One MM step from θ = 0 is choix's first update: log((W + α)/(D + α)), centred, with
     // D_i = (#comparisons of i) / 2 since all weights are 1.
-    let f = fit(3, &data, &FitParams::new(Method::Mm, 0.1, 1e-12, 1).unwrap()).unwrap();
+    let f = fit(
+        3,
+        &data,
+        &FitParams::new(Method::Mm, 0.1, 1e-12, 1).unwrap(),
+    )
+    .unwrap();
     let raw: Vec<f64> = [(2.0, 1.5), (1.0, 2.0), (2.0, 1.5)]
         .iter()
         .map(|(w, d): &(f64, f64)| ((w + 0.1) / (d + 0.1)).ln())
@@ -333,7 +351,11 @@ fn three_cycle_p_best_is_one_third() {
     assert_eq!(top.item, 0);
     assert_eq!(top.tied_with, vec![1, 2]);
     assert_eq!(inf.summary.ranking, vec![0, 1, 2]);
-    assert!((top.p_best.unwrap() - 1.0 / 3.0).abs() < 0.02, "{:?}", top.p_best);
+    assert!(
+        (top.p_best.unwrap() - 1.0 / 3.0).abs() < 0.02,
+        "{:?}",
+        top.p_best
+    );
     let sens = inf.summary.sensitivity.unwrap();
     assert!(!sens.sigma_max_flips, "ties must not count as flips");
     assert_eq!(sens.points.len(), 4);
@@ -398,7 +420,14 @@ fn json_field_names_are_stable() {
     assert_eq!(v["fit"]["termination"], "converged");
     assert!(v["fit"]["scores"].is_array());
     assert!(v["identifiability"]["mle_exists"].as_bool().unwrap());
-    for key in ["p_best", "margin", "margin_se", "runner_up", "item", "tied_with"] {
+    for key in [
+        "p_best",
+        "margin",
+        "margin_se",
+        "runner_up",
+        "item",
+        "tied_with",
+    ] {
         assert!(v["summary"]["top"].get(key).is_some(), "{key}");
     }
     for key in ["item", "rank", "score", "se", "wins", "losses"] {
@@ -411,7 +440,15 @@ fn json_field_names_are_stable() {
 fn mm_with_prior_matches_its_fixed_point_equation() {
     // Independent check of choix's MM semantics: at the fixed point,
     // θ = centre(log((W + α)/(D + α))) with D_i = Σ 1/(w_i + w_j), w = n·softmax(θ).
-    let data = [c(0, 1), c(0, 2), c(1, 2), c(3, 1), c(0, 3), c(2, 3), c(2, 3)];
+    let data = [
+        c(0, 1),
+        c(0, 2),
+        c(1, 2),
+        c(3, 1),
+        c(0, 3),
+        c(2, 3),
+        c(2, 3),
+    ];
     let alpha = 0.7;
     let f = fit(4, &data, &params(Method::Mm, alpha)).unwrap();
     let e: Vec<f64> = f.scores.iter().map(|t| t.exp()).collect();
@@ -425,7 +462,9 @@ fn mm_with_prior_matches_its_fixed_point_equation() {
         den[x.winner] += v;
         den[x.loser] += v;
     }
-    let raw: Vec<f64> = (0..4).map(|i| ((wins[i] + alpha) / (den[i] + alpha)).ln()).collect();
+    let raw: Vec<f64> = (0..4)
+        .map(|i| ((wins[i] + alpha) / (den[i] + alpha)).ln())
+        .collect();
     let mean = raw.iter().sum::<f64>() / 4.0;
     for (s, r) in f.scores.iter().zip(&raw) {
         assert!((s - (r - mean)).abs() < 1e-10);

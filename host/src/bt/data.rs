@@ -27,7 +27,10 @@ pub(crate) struct Aggregated {
 }
 
 /// Validates `comparisons` against `n_items` and aggregates them.
-pub(crate) fn aggregate(n_items: usize, comparisons: &[Comparison]) -> Result<Aggregated, FitError> {
+pub(crate) fn aggregate(
+    n_items: usize,
+    comparisons: &[Comparison],
+) -> Result<Aggregated, FitError> {
     if n_items == 0 {
         return Err(FitError::NoItems);
     }
@@ -64,7 +67,7 @@ pub(crate) fn aggregate(n_items: usize, comparisons: &[Comparison]) -> Result<Ag
             keyed.push((c.loser, c.winner, 0.0, c.weight));
         }
     }
-    keyed.sort_unstable_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    keyed.sort_unstable_by_key(|k| (k.0, k.1));
     let mut pairs: Vec<Pair> = Vec::new();
     for (i, j, wij, wji) in keyed {
         match pairs.last_mut() {

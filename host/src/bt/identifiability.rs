@@ -60,16 +60,16 @@ impl Identifiability {
             parts.push("there are no comparisons".to_owned());
         }
         if !self.never_lose.is_empty() {
-            parts.push(format!(
-                "items never losing: [{}]",
-                list(&self.never_lose)
-            ));
+            parts.push(format!("items never losing: [{}]", list(&self.never_lose)));
         }
         if !self.never_win.is_empty() {
             parts.push(format!("items never winning: [{}]", list(&self.never_win)));
         }
         if !self.unjudged.is_empty() {
-            parts.push(format!("items in no comparison: [{}]", list(&self.unjudged)));
+            parts.push(format!(
+                "items in no comparison: [{}]",
+                list(&self.unjudged)
+            ));
         }
         if self.n_strong_components > 1 {
             parts.push(format!(

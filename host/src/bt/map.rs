@@ -64,16 +64,19 @@ struct Cg {
     p: Vec<f64>,
     hp: Vec<f64>,
     diag: Vec<f64>,
+    /// Project onto `Σz = 0` (α = 0).
+    project: bool,
 }
 
 impl Cg {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, project: bool) -> Self {
         Self {
             r: vec![0.0; n],
             z: vec![0.0; n],
             p: vec![0.0; n],
             hp: vec![0.0; n],
             diag: vec![0.0; n],
+            project,
         }
     }
 
@@ -96,9 +99,9 @@ impl Cg {
         curv: &[f64],
         g: &[f64],
         eta: f64,
-        project: bool,
         d: &mut [f64],
     ) {
+        let project = self.project;
         let n = g.len();
         self.diag.iter_mut().for_each(|x| *x = 2.0 * alpha);
         for (p, &c) in agg.pairs.iter().zip(curv) {
@@ -107,11 +110,11 @@ impl Cg {
         }
         for x in &mut self.diag {
             // Unjudged items with α = 0 cannot reach here (NoMle); guard anyway.
-            if !(*x > f64::MIN_POSITIVE) {
+            if x.is_nan() || *x <= f64::MIN_POSITIVE {
                 *x = 1.0;
             }
         }
-        d.iter_mut().for_each(|x| *x = 0.0);
+        d.fill(0.0);
         for (r, &gi) in self.r.iter_mut().zip(g) {
             *r = -gi;
         }
@@ -126,13 +129,15 @@ impl Cg {
         for _ in 0..max_cg {
             hess_vec(agg, alpha, curv, &self.p, &mut self.hp);
             let php = dot(&self.p, &self.hp);
-            if !(php > 0.0) {
+            if php.is_nan() || php <= 0.0 {
                 break;
             }
             let step = rz / php;
-            for k in 0..n {
-                d[k] += step * self.p[k];
-                self.r[k] -= step * self.hp[k];
+            for (di, pi) in d.iter_mut().zip(&self.p) {
+                *di += step * pi;
+            }
+            for (ri, hpi) in self.r.iter_mut().zip(&self.hp) {
+                *ri -= step * hpi;
             }
             if dot(&self.r, &self.r).sqrt() <= eta * r0 {
                 break;
@@ -141,8 +146,8 @@ impl Cg {
             let rz_new = dot(&self.r, &self.z);
             let beta = rz_new / rz;
             rz = rz_new;
-            for k in 0..n {
-                self.p[k] = self.z[k] + beta * self.p[k];
+            for (pi, zi) in self.p.iter_mut().zip(&self.z) {
+                *pi = zi + beta * *pi;
             }
         }
     }
@@ -154,40 +159,49 @@ pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitEr
     let alpha = params.alpha;
     let mut theta = vec![0.0; n];
     let mut trial = vec![0.0; n];
-    let mut g = vec![0.0; n];
-    let mut d = vec![0.0; n];
+    let mut grad = vec![0.0; n];
+    let mut dir = vec![0.0; n];
     let mut curv = vec![0.0; agg.pairs.len()];
-    let mut cg = Cg::new(n);
+    let mut cg = Cg::new(n, alpha == 0.0);
     let mut f = objective(agg, alpha, &theta);
     let mut iterations = 0;
     let mut last_delta = 0.0;
-    let weight_scale: Vec<f64> = agg.wins.iter().zip(&agg.losses).map(|(w, l)| w + l).collect();
-    let project = alpha == 0.0;
+    let weight_scale: Vec<f64> = agg
+        .wins
+        .iter()
+        .zip(&agg.losses)
+        .map(|(w, l)| w + l)
+        .collect();
     loop {
-        gradient(agg, alpha, &theta, &mut g, &mut curv);
+        gradient(agg, alpha, &theta, &mut grad, &mut curv);
         if alpha == 0.0 {
-            // Σg = 0 exactly in theory; remove round-off so that H d = −g stays consistent.
-            centre(&mut g);
+            // Σg = 0 exactly in theory; remove round-off so that `H d = −g` stays consistent.
+            centre(&mut grad);
         }
         // At the optimum to working precision, the gradient is round-off in sums of `O(weight)`
         // terms; a Newton step from there would only amplify that noise.
-        let at_noise_floor = g.iter().zip(&weight_scale).zip(&theta).all(|((gi, s), t)| {
-            gi.abs() <= 64.0 * f64::EPSILON * (s + 2.0 * alpha * t.abs() + 1.0)
-        });
+        let at_noise_floor = grad
+            .iter()
+            .zip(&weight_scale)
+            .zip(&theta)
+            .all(|((gi, s), t)| {
+                gi.abs() <= 64.0 * f64::EPSILON * (s + 2.0 * alpha * t.abs() + 1.0)
+            });
         if at_noise_floor {
             centre(&mut theta);
             return Ok((theta, iterations, Termination::Converged, last_delta));
         }
-        let gnorm = dot(&g, &g).sqrt();
+        let gnorm = dot(&grad, &grad).sqrt();
         let eta = gnorm.sqrt().min(0.5);
-        cg.solve(agg, alpha, &curv, &g, eta, project, &mut d);
+        cg.solve(agg, alpha, &curv, &grad, eta, &mut dir);
         if alpha == 0.0 {
-            centre(&mut d);
+            centre(&mut dir);
         }
-        let slope = dot(&g, &d);
-        if !(slope < 0.0) {
+        let slope = dot(&grad, &dir);
+        if slope.is_nan() || slope >= 0.0 {
             // No descent direction left at working precision: θ is a minimiser.
-            return Ok((theta, iterations, Termination::Converged, 0.0));
+            centre(&mut theta);
+            return Ok((theta, iterations, Termination::Converged, last_delta));
         }
         // Backtracking Armijo; the small absolute slack absorbs round-off in F near the optimum.
         let slack = 1e-13 * (1.0 + f.abs());
@@ -195,8 +209,8 @@ pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitEr
         let mut f_new = f;
         let mut accepted = false;
         for _ in 0..60 {
-            for k in 0..n {
-                trial[k] = theta[k] + t * d[k];
+            for ((x, th), di) in trial.iter_mut().zip(&theta).zip(&dir) {
+                *x = th + t * di;
             }
             f_new = objective(agg, alpha, &trial);
             if f_new.is_finite() && f_new <= f + 1e-4 * t * slope + slack {
@@ -215,9 +229,9 @@ pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitEr
                 });
             }
             centre(&mut theta);
-            return Ok((theta, iterations, Termination::Converged, 0.0));
+            return Ok((theta, iterations, Termination::Converged, last_delta));
         }
-        let delta = t * d.iter().map(|x| x.abs()).sum::<f64>() / n as f64;
+        let delta = t * dir.iter().map(|x| x.abs()).sum::<f64>() / n as f64;
         std::mem::swap(&mut theta, &mut trial);
         f = f_new;
         last_delta = delta;

@@ -17,7 +17,7 @@
 //! - [`summarize`] / [`infer`]: Laplace standard errors, P(top item is best), the margin to the
 //!   runner-up, and an α-sensitivity check that warns when `sigma_max` flips with the prior.
 //!
-//! # The default prior: `Map`, α = 0.5 ⇒ θ_i ~ N(0, 1)
+//! # The default prior: `Map`, α = 0.5 ⇒ `θ_i ~ N(0, 1)`
 //!
 //! `choix.opt_pairwise` penalises with `alpha * np.sum(params**2)` (verified in `choix/opt.py`),
 //! i.e. a prior density `∝ exp(−α θ²) = exp(−θ² / (2σ²))` with `σ² = 1 / (2α)`. (choix's
@@ -156,7 +156,7 @@ pub struct FitParams {
 }
 
 impl Default for FitParams {
-    /// `Map`, α = 0.5 (θ_i ~ N(0, 1), see the module docs), `tol = 1e-9`, `max_iter = 10_000`
+    /// `Map`, α = 0.5 (`θ_i ~ N(0, 1)`, see the module docs), `tol = 1e-9`, `max_iter = 10_000`
     /// (choix's MM default cap; Newton needs tens of steps).
     fn default() -> Self {
         Self {

@@ -217,7 +217,7 @@ pub fn alpha_sensitivity(
     let mut points = Vec::new();
     for alpha in alpha_grid(params.alpha) {
         let refit;
-        let f = if alpha == params.alpha {
+        let f = if alpha.to_bits() == params.alpha.to_bits() {
             base
         } else {
             refit = fit(n_items, comparisons, &FitParams { alpha, ..*params })?;
@@ -278,9 +278,11 @@ fn laplace_covariance(agg: &Aggregated, fit: &Fit) -> Result<DMatrix<f64>, Strin
         h.add_scalar_mut(1.0 / n as f64);
     }
     let Some(chol) = h.cholesky() else {
-        return Err("the information matrix is not positive definite at the fit (scores \
+        return Err(
+            "the information matrix is not positive definite at the fit (scores \
                     are not identified; use alpha > 0)"
-            .to_owned());
+                .to_owned(),
+        );
     };
     let k = chol.inverse();
     let row_mean: Vec<f64> = (0..n).map(|i| k.row(i).sum() / n as f64).collect();
@@ -316,28 +318,28 @@ fn p_best(
         .collect();
     cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     cands.truncate(MAX_CANDIDATES);
-    let k = cands.len();
-    if k == 0 || options.draws == 0 {
-        return Ok((1.0, k));
+    let n_cand = cands.len();
+    if n_cand == 0 || options.draws == 0 {
+        return Ok((1.0, n_cand));
     }
-    let idx: Vec<usize> = cands.iter().map(|c| c.1).collect();
+    let idx: Vec<usize> = cands.iter().map(|cand| cand.1).collect();
     let mu: Vec<f64> = idx.iter().map(|&i| scores[i] - scores[top]).collect();
-    let c = DMatrix::from_fn(k, k, |a, b| {
+    let cov = DMatrix::from_fn(n_cand, n_cand, |a, b| {
         let (i, j) = (idx[a], idx[b]);
         sigma[(i, j)] - sigma[(i, top)] - sigma[(j, top)] + sigma[(top, top)]
     });
-    let Some(chol) = c.cholesky() else {
+    let Some(chol) = cov.cholesky() else {
         return Err("the covariance of score differences is singular".to_owned());
     };
     let l = chol.l();
     let mut rng = StdRng::seed_from_u64(options.seed);
-    let mut z = vec![0.0; k];
+    let mut z = vec![0.0; n_cand];
     let mut hits = 0usize;
     for _ in 0..options.draws {
         for zi in &mut z {
             *zi = StandardNormal.sample(&mut rng);
         }
-        let best = (0..k).all(|a| {
+        let best = (0..n_cand).all(|a| {
             let mut d = mu[a];
             for (b, zb) in z.iter().enumerate().take(a + 1) {
                 d += l[(a, b)] * zb;
@@ -348,7 +350,7 @@ fn p_best(
             hits += 1;
         }
     }
-    Ok((hits as f64 / options.draws as f64, k))
+    Ok((hits as f64 / options.draws as f64, n_cand))
 }
 
 /// Summarises `fit` (obtained from `comparisons` with `params`): ranking, standard errors,
@@ -416,9 +418,11 @@ pub fn summarize(
         None => (None, 0),
     };
     let margin_se = match (&sigma, runner_up) {
-        (Some(s), Some(r)) => {
-            Some((s[(top, top)] + s[(r, r)] - 2.0 * s[(top, r)]).max(0.0).sqrt())
-        }
+        (Some(s), Some(r)) => Some(
+            (s[(top, top)] + s[(r, r)] - 2.0 * s[(top, r)])
+                .max(0.0)
+                .sqrt(),
+        ),
         _ => None,
     };
     let top_key = tie_key(scores[top]);
@@ -429,7 +433,7 @@ pub fn summarize(
         tied_with: order
             .iter()
             .copied()
-            .filter(|&i| i != top && tie_key(scores[i]) == top_key)
+            .filter(|&i| i != top && tie_key(scores[i]).total_cmp(&top_key).is_eq())
             .collect(),
         p_best: p,
         p_best_draws: if p.is_some() { options.draws } else { 0 },
