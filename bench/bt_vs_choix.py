@@ -106,13 +106,15 @@ def main():
     def fmt(x, spec):
         return "—" if x is None else format(x, spec)
 
-    print(f"alpha = {a}, seed = {args.seed}, choix {choix.__version__ if hasattr(choix, '__version__') else ''}".rstrip())
+    from importlib.metadata import version
+    print(f"alpha = {a}, seed = {args.seed}, choix {version('choix')}, numpy {version('numpy')}, "
+          f"scipy {version('scipy')}; Rust: best of {args.repeat}")
     print()
     print("| items/comparisons | choix function | choix (s) | tp2p method | tp2p (s) | choix / tp2p | max abs score diff |")
     print("|---|---|---|---|---|---|---|")
     for size, name, ct, rname, rt, diff in rows:
         ratio = ct / rt if (ct is not None and rt) else None
-        print(f"| {size} | {name} | {fmt(ct, '.4f')} | {rname or '—'} | {fmt(rt, '.4f')} | "
+        print(f"| {size} | {name} | {fmt(ct, '.3g')} | {rname or '—'} | {fmt(rt, '.3g')} | "
               f"{fmt(ratio, '.0f')} | {fmt(diff, '.1e')} |")
 
 
