@@ -4,8 +4,6 @@
 //! [`HostError`] to an exit code ([`crate::error::Exit`]). Human output is a table; `--json`
 //! output is stable and documented in `docs/cli.md`.
 //!
-//! Integration points (not wired yet, they return [`HostError::NotYetAvailable`], exit 1):
-//! [`infer_cmd`] and [`compile_from_prefs`].
 
 // Doc comments on the clap types are the `--help` text, where backticks would show literally.
 #![allow(clippy::doc_markdown)]
@@ -17,8 +15,11 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use serde::Serialize;
 use tp2p_monitor::Params;
 
+use crate::bt;
 use crate::error::HostError;
 use crate::export::{self, Compiled};
+use crate::infer;
+use crate::prefs::{Dataset, Format, ReadOptions};
 
 /// TP2P: turn human preferences between robot behaviours into a task monitor.
 ///
@@ -44,7 +45,7 @@ pub enum Command {
     Score(ScoreArgs),
     /// Print a task's automaton as Graphviz DOT.
     Dot(DotArgs),
-    /// Run the paper's Example 2 end to end, in memory.
+    /// Run the pipeline on the built-in warehouse dataset (or --paper: Example 2), in memory.
     Demo(DemoArgs),
 }
 
@@ -82,11 +83,62 @@ pub struct DatasetArgs {
 #[derive(Debug, Clone, Args)]
 pub struct FitArgs {
     /// Estimator.
-    #[arg(long, value_enum, default_value_t = Method::Mm)]
+    #[arg(long, value_enum, default_value_t = Method::Map)]
     pub method: Method,
-    /// Prior strength for --method map [default: the estimator's default].
-    #[arg(long, value_name = "A", allow_negative_numbers = true)]
-    pub alpha: Option<f64>,
+    /// Prior strength: map penalises alpha·Σθ² (θ ~ N(0, 1/(2·alpha))); mm adds alpha
+    /// pseudo-wins as choix.mm_pairwise does. 0 asks for the plain MLE, refused when it does
+    /// not exist.
+    #[arg(long, value_name = "A", default_value_t = bt::FitParams::default().alpha, allow_negative_numbers = true)]
+    pub alpha: f64,
+}
+
+impl FitArgs {
+    /// Validated fit parameters (default tolerance and iteration cap).
+    ///
+    /// # Errors
+    /// [`HostError::Fit`] naming the bad value.
+    pub fn params(&self) -> Result<bt::FitParams, HostError> {
+        let d = bt::FitParams::default();
+        let method = match self.method {
+            Method::Mm => bt::Method::Mm,
+            Method::Map => bt::Method::Map,
+        };
+        bt::FitParams::new(method, self.alpha, d.tol, d.max_iter)
+            .map_err(|e| HostError::Fit(bt::FitError::Params(e)))
+    }
+}
+
+impl DatasetArgs {
+    /// Reads the dataset at `path` with these options.
+    ///
+    /// # Errors
+    /// [`HostError::Dataset`] naming file:line:column.
+    pub fn read(&self, path: &Path) -> Result<Dataset, HostError> {
+        let opts = ReadOptions {
+            format: self.format.map(|f| match f {
+                DatasetFormat::Jsonl => Format::Jsonl,
+                DatasetFormat::Csv => Format::Csv,
+            }),
+            skip_invalid: self.skip_invalid,
+        };
+        Ok(Dataset::read_path(path, &opts)?)
+    }
+}
+
+/// Reports lines skipped with `--skip-invalid` on `err`.
+fn report_skipped(dataset: &Dataset, err: &mut dyn Write) -> Result<(), HostError> {
+    for s in dataset.skipped() {
+        writeln!(
+            err,
+            "skipped {}:{}:{}: {}",
+            dataset.source(),
+            s.line,
+            s.column,
+            s.reason
+        )
+        .map_err(HostError::Output)?;
+    }
+    Ok(())
 }
 
 /// The accepting WFA's weights (Def. 4.3).
@@ -112,6 +164,9 @@ pub struct InferArgs {
     #[command(flatten)]
     #[allow(missing_docs)]
     pub fit: FitArgs,
+    /// Rows of the ranking table [default: all].
+    #[arg(long, value_name = "N")]
+    pub top: Option<usize>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -187,6 +242,9 @@ pub struct DotArgs {
 /// `tp2p demo`.
 #[derive(Debug, Clone, Args)]
 pub struct DemoArgs {
+    /// Run the paper's Example 2 (sigma_max = pickup_box open_door) instead of the warehouse.
+    #[arg(long)]
+    pub paper: bool,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -218,32 +276,33 @@ fn print_json(out: &mut dyn Write, value: &impl Serialize) -> Result<(), HostErr
     writeln!(out, "{s}").map_err(HostError::Output)
 }
 
-/// `tp2p infer PREFS`: reads the dataset, fits Bradley–Terry and prints the ranking.
-///
-/// INTEGRATION POINT (lead): `prefs::Dataset::read_path(&args.prefs, &ReadOptions { format,
-/// skip_invalid })`, then `bt::fit(dataset.items().len(), &dataset.comparisons(), &FitParams {
-/// method, alpha })`, then print the per-item table (score, SE, wins, losses, P(best)) or JSON.
-/// Only this body changes; the flags are final.
+/// `tp2p infer PREFS`: reads the dataset, fits Bradley–Terry and prints the ranking with its
+/// uncertainty.
 ///
 /// # Errors
-/// [`HostError::NotYetAvailable`] (exit 1) until wired.
+/// Dataset errors, invalid parameters, [`HostError::NoMle`].
 pub fn infer_cmd(
     args: &InferArgs,
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> Result<(), HostError> {
-    let _ = (args, out, err);
-    Err(HostError::NotYetAvailable { command: "infer" })
+    let params = args.fit.params()?;
+    let dataset = args.dataset.read(&args.prefs)?;
+    report_skipped(&dataset, err)?;
+    let mut report = infer::infer_dataset(&dataset, &params, &bt::SummaryOptions::default())?;
+    report.rows = args.top;
+    if args.json {
+        print_json(out, &report)
+    } else {
+        print(out, &report)
+    }
 }
 
-/// Infers `sigma_max` from a dataset and compiles it.
-///
-/// INTEGRATION POINT (lead): read the dataset as in [`infer_cmd`], fit, take the top item as
-/// `sigma_max` (a word of event names), collect every event name of every item in the dataset
-/// as `vocabulary_extra`, then `export::compile_sequence(&sigma_max, &extra, params)`.
+/// Infers `sigma_max` from a dataset and compiles it; every event name of the dataset goes into
+/// the vocabulary, so the monitor recognises off-task events too.
 ///
 /// # Errors
-/// [`HostError::NotYetAvailable`] (exit 1) until wired.
+/// As [`infer_cmd`], and [`HostError::EmptySigmaMax`] when the top word is empty.
 pub fn compile_from_prefs(
     prefs: &Path,
     dataset: &DatasetArgs,
@@ -251,10 +310,32 @@ pub fn compile_from_prefs(
     params: Params,
     err: &mut dyn Write,
 ) -> Result<Compiled, HostError> {
-    let _ = (prefs, dataset, fit, params, err);
-    Err(HostError::NotYetAvailable {
-        command: "compile PREFS",
-    })
+    let fit_params = fit.params()?;
+    let data = dataset.read(prefs)?;
+    report_skipped(&data, err)?;
+    let report = infer::infer_dataset(&data, &fit_params, &bt::SummaryOptions::default())?;
+    if report.sigma_max.is_empty() {
+        return Err(HostError::EmptySigmaMax {
+            dataset: data.source().to_owned(),
+        });
+    }
+    let p_best = report
+        .summary
+        .top
+        .p_best
+        .map_or_else(String::new, |p| format!(" (P(best) = {p:.2})"));
+    writeln!(
+        err,
+        "sigma_max from {}: {}{p_best}",
+        data.source(),
+        infer::word_text(&report.sigma_max)
+    )
+    .map_err(HostError::Output)?;
+    for w in &report.warnings {
+        writeln!(err, "warning: {w}").map_err(HostError::Output)?;
+    }
+    let extra: Vec<String> = data.event_names().into_iter().map(str::to_owned).collect();
+    export::compile_sequence(&report.sigma_max, &extra, params)
 }
 
 /// `tp2p compile`: builds the task, warns if firmware would refuse it, writes it atomically.
@@ -344,7 +425,15 @@ pub fn dot_cmd(args: &DotArgs, out: &mut dyn Write) -> Result<(), HostError> {
 /// # Errors
 /// Only output errors.
 pub fn demo_cmd(args: &DemoArgs, out: &mut dyn Write) -> Result<(), HostError> {
-    let report = export::demo()?;
+    if args.paper {
+        let report = export::demo()?;
+        return if args.json {
+            print_json(out, &report)
+        } else {
+            print(out, &report)
+        };
+    }
+    let report = crate::demo::warehouse()?;
     if args.json {
         print_json(out, &report)
     } else {

@@ -152,6 +152,30 @@ pub enum HostError {
     /// JSON output could not be produced.
     #[error("cannot produce JSON output")]
     Json(#[source] serde_json::Error),
+    /// A preference dataset could not be read (the message names `file:line:column`).
+    #[error(transparent)]
+    Dataset(#[from] crate::prefs::DatasetError),
+    /// Bradley–Terry fitting failed.
+    #[error("cannot fit Bradley–Terry")]
+    Fit(#[source] crate::bt::FitError),
+    /// `alpha = 0` on data whose maximum-likelihood estimate does not exist.
+    #[error(
+        "{dataset}: the maximum-likelihood estimate does not exist (alpha = 0): {reason}; use          alpha > 0 (the default, map with alpha = 0.5, is a N(0, 1) prior on the scores)"
+    )]
+    NoMle {
+        /// The dataset.
+        dataset: String,
+        /// Which items never lose / never win, components.
+        reason: String,
+    },
+    /// The top-ranked behaviour is the empty word, which is not a task.
+    #[error(
+        "{dataset}: the top-ranked behaviour is the empty word (nothing happened); there is no sigma_max to compile"
+    )]
+    EmptySigmaMax {
+        /// The dataset.
+        dataset: String,
+    },
     /// The command needs a part of tp2p that is not wired in yet.
     #[error("`tp2p {command}` is not yet available in this build")]
     NotYetAvailable {
@@ -160,18 +184,23 @@ pub enum HostError {
     },
 }
 
+/// Reading a named input: a missing, unreadable or invalid file is the input's fault.
+fn io_exit(e: &io::Error) -> Exit {
+    match e.kind() {
+        io::ErrorKind::NotFound
+        | io::ErrorKind::PermissionDenied
+        | io::ErrorKind::IsADirectory
+        | io::ErrorKind::InvalidInput
+        | io::ErrorKind::InvalidData => Exit::BadInput,
+        _ => Exit::Failure,
+    }
+}
+
 impl HostError {
     /// Which exit code this error maps to.
     pub fn exit(&self) -> Exit {
         match self {
-            Self::Read { source, .. } => match source.kind() {
-                io::ErrorKind::NotFound
-                | io::ErrorKind::PermissionDenied
-                | io::ErrorKind::IsADirectory
-                | io::ErrorKind::InvalidInput
-                | io::ErrorKind::InvalidData => Exit::BadInput,
-                _ => Exit::Failure,
-            },
+            Self::Read { source, .. } => io_exit(source),
             Self::Load { .. }
             | Self::Progress { .. }
             | Self::Stationary { .. }
@@ -180,7 +209,19 @@ impl HostError {
             | Self::TooLarge { .. }
             | Self::Build(_)
             | Self::UnknownEvent { .. }
-            | Self::OverwritesInput { .. } => Exit::BadInput,
+            | Self::OverwritesInput { .. }
+            | Self::NoMle { .. }
+            | Self::EmptySigmaMax { .. } => Exit::BadInput,
+            Self::Dataset(e) => match e {
+                crate::prefs::DatasetError::Io { source, .. } => io_exit(source),
+                _ => Exit::BadInput,
+            },
+            Self::Fit(e) => match e {
+                crate::bt::FitError::Params(_) | crate::bt::FitError::NoMle { .. } => {
+                    Exit::BadInput
+                }
+                _ => Exit::Failure,
+            },
             Self::Write { .. }
             | Self::Output(_)
             | Self::Encode(_)

@@ -7,6 +7,8 @@ pub use tp2p_monitor as monitor;
 
 pub mod bt;
 pub mod cli;
+pub mod demo;
 pub mod error;
 pub mod export;
+pub mod infer;
 pub mod prefs;

@@ -155,6 +155,7 @@ fn inspect_score_dot() {
         ("score_empty", &["score", "t.wfa"]),
         ("dot", &["dot", "t.wfa"]),
         ("demo", &["demo"]),
+        ("demo_paper", &["demo", "--paper"]),
     ] {
         let (code, t) = run(dir.path(), args);
         assert_eq!(code, 0, "{t}");
@@ -335,8 +336,8 @@ fn bad_input_table() {
         ),
         (&["score"], 2),
         (&["frobnicate"], 2),
-        (&["infer", "prefs.jsonl"], 1),
-        (&["compile", "prefs.jsonl", "-o", "x.wfa"], 1),
+        (&["infer", "prefs.jsonl"], 2),
+        (&["compile", "prefs.jsonl", "-o", "x.wfa"], 2),
         (
             &["compile", "--sequence", "a", "-o", "no_such_dir/x.wfa"],
             1,

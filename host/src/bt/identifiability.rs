@@ -47,14 +47,19 @@ pub struct Identifiability {
 impl Identifiability {
     /// One-line human-readable diagnosis, used in [`crate::bt::FitError::NoMle`].
     pub fn explain(&self) -> String {
-        fn list(items: &[usize]) -> String {
+        self.explain_with(|i| i.to_string())
+    }
+
+    /// [`Identifiability::explain`] with items named by `label` (e.g. their words).
+    pub fn explain_with(&self, label: impl Fn(usize) -> String) -> String {
+        let list = |items: &[usize]| -> String {
             const SHOWN: usize = 10;
-            let mut s: Vec<String> = items.iter().take(SHOWN).map(ToString::to_string).collect();
+            let mut s: Vec<String> = items.iter().take(SHOWN).map(|&i| label(i)).collect();
             if items.len() > SHOWN {
                 s.push(format!("… ({} in all)", items.len()));
             }
             s.join(", ")
-        }
+        };
         let mut parts = Vec::new();
         if self.n_comparisons == 0 {
             parts.push("there are no comparisons".to_owned());
