@@ -2,7 +2,7 @@
 //!
 //! Every variant says whether the *input* was at fault ([`Exit::BadInput`], exit 2: a missing or
 //! corrupt file, an unknown event, a bad parameter) or the run failed for another reason
-//! ([`Exit::Failure`], exit 1: a disk error, a feature not built yet), so scripts can tell
+//! ([`Exit::Failure`], exit 1: a disk error, an internal check), so scripts can tell
 //! "fix your command" from "try again".
 
 use std::io;
@@ -176,12 +176,6 @@ pub enum HostError {
         /// The dataset.
         dataset: String,
     },
-    /// The command needs a part of tp2p that is not wired in yet.
-    #[error("`tp2p {command}` is not yet available in this build")]
-    NotYetAvailable {
-        /// The subcommand, e.g. "infer".
-        command: &'static str,
-    },
 }
 
 /// Reading a named input: a missing, unreadable or invalid file is the input's fault.
@@ -228,8 +222,7 @@ impl HostError {
             | Self::Verify(_)
             | Self::RoundTrip
             | Self::ReadBack { .. }
-            | Self::Json(_)
-            | Self::NotYetAvailable { .. } => Exit::Failure,
+            | Self::Json(_) => Exit::Failure,
         }
     }
 
@@ -261,12 +254,7 @@ mod tests {
             source: io::Error::other("disk on fire"),
         };
         assert_eq!(disk.exit(), Exit::Failure);
-        assert_eq!(
-            HostError::NotYetAvailable { command: "infer" }
-                .exit()
-                .code(),
-            1
-        );
+        assert_eq!(HostError::RoundTrip.exit().code(), 1);
         assert_eq!(HostError::EmptySequence.exit().code(), 2);
         assert!(HostError::Output(io::Error::from(io::ErrorKind::BrokenPipe)).is_broken_pipe());
         assert!(!HostError::Output(io::Error::other("x")).is_broken_pipe());
