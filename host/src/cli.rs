@@ -271,6 +271,19 @@ fn print(out: &mut dyn Write, text: &dyn std::fmt::Display) -> Result<(), HostEr
     write!(out, "{text}").map_err(HostError::Output)
 }
 
+/// Prints `value` as JSON with `--json`, else as its human table.
+fn emit(
+    out: &mut dyn Write,
+    json: bool,
+    value: &(impl Serialize + std::fmt::Display),
+) -> Result<(), HostError> {
+    if json {
+        print_json(out, value)
+    } else {
+        print(out, value)
+    }
+}
+
 fn print_json(out: &mut dyn Write, value: &impl Serialize) -> Result<(), HostError> {
     let s = serde_json::to_string_pretty(value).map_err(HostError::Json)?;
     writeln!(out, "{s}").map_err(HostError::Output)
@@ -291,11 +304,7 @@ pub fn infer_cmd(
     report_skipped(&dataset, err)?;
     let mut report = infer::infer_dataset(&dataset, &params, &bt::SummaryOptions::default())?;
     report.rows = args.top;
-    if args.json {
-        print_json(out, &report)
-    } else {
-        print(out, &report)
-    }
+    emit(out, args.json, &report)
 }
 
 /// Infers `sigma_max` from a dataset and compiles it; every event name of the dataset goes into
@@ -385,11 +394,7 @@ pub fn compile_cmd(
 /// [`HostError::Read`] or [`HostError::Load`] (exit 2).
 pub fn inspect_cmd(args: &InspectArgs, out: &mut dyn Write) -> Result<(), HostError> {
     let summary = export::inspect(&args.task)?;
-    if args.json {
-        print_json(out, &summary)
-    } else {
-        print(out, &summary)
-    }
+    emit(out, args.json, &summary)
 }
 
 /// `tp2p score`.
@@ -400,11 +405,7 @@ pub fn score_cmd(args: &ScoreArgs, out: &mut dyn Write) -> Result<(), HostError>
     let loaded = export::read_task(&args.task)?;
     let mut report = export::score(&loaded.task, &args.events)?;
     report.path = Some(args.task.display().to_string());
-    if args.json {
-        print_json(out, &report)
-    } else {
-        print(out, &report)
-    }
+    emit(out, args.json, &report)
 }
 
 /// `tp2p dot`.
@@ -427,16 +428,8 @@ pub fn dot_cmd(args: &DotArgs, out: &mut dyn Write) -> Result<(), HostError> {
 pub fn demo_cmd(args: &DemoArgs, out: &mut dyn Write) -> Result<(), HostError> {
     if args.paper {
         let report = export::demo()?;
-        return if args.json {
-            print_json(out, &report)
-        } else {
-            print(out, &report)
-        };
+        return emit(out, args.json, &report);
     }
     let report = crate::demo::warehouse()?;
-    if args.json {
-        print_json(out, &report)
-    } else {
-        print(out, &report)
-    }
+    emit(out, args.json, &report)
 }

@@ -5,41 +5,9 @@
 
 use std::io::BufRead;
 
-use super::{Builder, DatasetError, Parsed, Problem, utf8};
+use super::{Builder, DatasetError, Field, Parsed, Problem, utf8};
 
 const BOM: &[u8] = "\u{feff}".as_bytes();
-
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
-enum Col {
-    Preferred,
-    Rejected,
-    Tie,
-    Annotator,
-    TimeS,
-    Id,
-}
-
-impl Col {
-    const ALL: [Self; 6] = [
-        Self::Preferred,
-        Self::Rejected,
-        Self::Tie,
-        Self::Annotator,
-        Self::TimeS,
-        Self::Id,
-    ];
-
-    fn name(self) -> &'static str {
-        match self {
-            Self::Preferred => "preferred",
-            Self::Rejected => "rejected",
-            Self::Tie => "tie",
-            Self::Annotator => "annotator",
-            Self::TimeS => "time_s",
-            Self::Id => "id",
-        }
-    }
-}
 
 /// Maps byte offsets of the input to 1-based (line, character column).
 struct Positions<'a> {
@@ -153,13 +121,13 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
         return Ok(());
     }
     let (hline, hstart) = record_start(&rec, body);
-    let mut columns: Vec<Col> = Vec::with_capacity(rec.len());
+    let mut columns: Vec<Field> = Vec::with_capacity(rec.len());
     for (i, raw) in rec.iter().enumerate() {
         let (line, col) = pos.line_col(hline, hstart, pos.field_start(hstart, i));
         let name = utf8(raw)
             .map_err(|_| b.fatal(line, col, Problem::NotUtf8))?
             .trim();
-        let Some(c) = Col::ALL.iter().copied().find(|c| c.name() == name) else {
+        let Some(c) = Field::from_name(name) else {
             return Err(b.fatal(
                 line,
                 col,
@@ -173,7 +141,7 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
         }
         columns.push(c);
     }
-    for required in [Col::Preferred, Col::Rejected] {
+    for required in [Field::Preferred, Field::Rejected] {
         if !columns.contains(&required) {
             return Err(b.fatal(
                 hline,
@@ -234,7 +202,7 @@ struct Row<'r> {
 /// The judgment of one record, or the index of the bad field and what is wrong with it.
 fn parse_record<'r>(
     rec: &'r csv::ByteRecord,
-    columns: &[Col],
+    columns: &[Field],
 ) -> Result<Row<'r>, (usize, Problem)> {
     let mut p = Row::default();
     for (i, (raw, &col)) in rec.iter().zip(columns).enumerate() {
@@ -251,17 +219,17 @@ fn parse_record<'r>(
         };
         let t = text.trim();
         match col {
-            Col::Preferred => p.preferred.extend(text.split_whitespace()),
-            Col::Rejected => p.rejected.extend(text.split_whitespace()),
-            Col::Tie => {
+            Field::Preferred => p.preferred.extend(text.split_whitespace()),
+            Field::Rejected => p.rejected.extend(text.split_whitespace()),
+            Field::Tie => {
                 p.tie = match t.to_ascii_lowercase().as_str() {
                     "" | "false" | "0" => false,
                     "true" | "1" => true,
                     _ => return Err(wrong("true, false, 1, 0 or an empty cell")),
                 };
             }
-            Col::Annotator => p.annotator = (!t.is_empty()).then(|| t.to_string()),
-            Col::TimeS => {
+            Field::Annotator => p.annotator = (!t.is_empty()).then(|| t.to_string()),
+            Field::TimeS => {
                 if !t.is_empty() {
                     let seconds = "a non-negative number of seconds or an empty cell";
                     match t.parse::<f64>() {
@@ -270,7 +238,7 @@ fn parse_record<'r>(
                     }
                 }
             }
-            Col::Id => p.id = (!t.is_empty()).then(|| t.to_string()),
+            Field::Id => p.id = (!t.is_empty()).then(|| t.to_string()),
         }
     }
     Ok(p)

@@ -8,7 +8,7 @@ use std::io::BufRead;
 
 use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visitor};
 
-use super::{Builder, DatasetError, Parsed, Problem, char_column, check_event, utf8};
+use super::{Builder, DatasetError, Field as Key, Parsed, Problem, char_column, check_event, utf8};
 
 /// The problem a visitor found; `serde_json`'s error only carries a message and a position, so
 /// the kind travels beside it.
@@ -214,29 +214,6 @@ impl JudgmentSeed<'_> {
     }
 }
 
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Key {
-    Preferred,
-    Rejected,
-    Tie,
-    Annotator,
-    TimeS,
-    Id,
-}
-
-impl Key {
-    fn name(self) -> &'static str {
-        match self {
-            Self::Preferred => "preferred",
-            Self::Rejected => "rejected",
-            Self::Tie => "tie",
-            Self::Annotator => "annotator",
-            Self::TimeS => "time_s",
-            Self::Id => "id",
-        }
-    }
-}
-
 impl<'de> Visitor<'de> for JudgmentSeed<'_> {
     type Value = Raw<'de>;
 
@@ -310,21 +287,13 @@ impl Visitor<'_> for KeySeed<'_> {
     }
 
     fn visit_str<E: de::Error>(self, s: &str) -> Result<Key, E> {
-        Ok(match s {
-            "preferred" => Key::Preferred,
-            "rejected" => Key::Rejected,
-            "tie" => Key::Tie,
-            "annotator" => Key::Annotator,
-            "time_s" => Key::TimeS,
-            "id" => Key::Id,
-            other => {
-                return Err(fail(
-                    self.slot,
-                    Problem::UnknownField {
-                        field: other.to_string(),
-                    },
-                ));
-            }
+        Key::from_name(s).ok_or_else(|| {
+            fail(
+                self.slot,
+                Problem::UnknownField {
+                    field: s.to_string(),
+                },
+            )
         })
     }
 }

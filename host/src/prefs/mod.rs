@@ -62,6 +62,43 @@ use serde::Serialize;
 
 use crate::bt::Comparison;
 pub use error::{DatasetError, FIELDS, Location, Problem};
+
+/// The fields of a judgment, shared by the JSON Lines keys and the CSV columns ([`FIELDS`]).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Field {
+    Preferred,
+    Rejected,
+    Tie,
+    Annotator,
+    TimeS,
+    Id,
+}
+
+impl Field {
+    const ALL: [Self; 6] = [
+        Self::Preferred,
+        Self::Rejected,
+        Self::Tie,
+        Self::Annotator,
+        Self::TimeS,
+        Self::Id,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Preferred => "preferred",
+            Self::Rejected => "rejected",
+            Self::Tie => "tie",
+            Self::Annotator => "annotator",
+            Self::TimeS => "time_s",
+            Self::Id => "id",
+        }
+    }
+
+    fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.name() == name)
+    }
+}
 use intern::Interner;
 
 /// The file format of a dataset.
