@@ -61,10 +61,10 @@ pub enum DatasetFormat {
 /// Bradley–Terry estimator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Method {
-    /// Maximum likelihood by minorisation–maximisation (needs a strongly connected
-    /// comparison graph).
+    /// The paper's fixed point (Zermelo/Hunter MM) with choix.mm_pairwise's pseudo-count
+    /// prior of strength --alpha.
     Mm,
-    /// Maximum a posteriori with a prior of strength --alpha (identifiable on any data).
+    /// Maximum a posteriori, penalty alpha·Σθ² as in choix.opt_pairwise (Newton).
     Map,
 }
 
