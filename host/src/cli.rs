@@ -185,6 +185,10 @@ pub struct CompileArgs {
     /// Compile this sigma_max instead: comma-separated event names, e.g. pickup_box,open_door.
     #[arg(long, value_name = "A,B,C")]
     pub sequence: Option<String>,
+    /// Further event names the monitor should know (as off-task events), e.g. pickup_ball,drop_box.
+    /// A dataset's own event names are always included.
+    #[arg(long, value_name = "X,Y")]
+    pub events: Option<String>,
     /// Task file to write (atomically; never one of the inputs).
     #[arg(short, long, value_name = "TASK.wfa")]
     pub output: PathBuf,
@@ -307,8 +311,8 @@ pub fn infer_cmd(
     emit(out, args.json, &report)
 }
 
-/// Infers `sigma_max` from a dataset and compiles it; every event name of the dataset goes into
-/// the vocabulary, so the monitor recognises off-task events too.
+/// Infers `sigma_max` from a dataset and compiles it; every event name of the dataset, and then
+/// `extra`, goes into the vocabulary, so the monitor recognises off-task events too.
 ///
 /// # Errors
 /// As [`infer_cmd`], and [`HostError::EmptySigmaMax`] when the top word is empty.
@@ -317,6 +321,7 @@ pub fn compile_from_prefs(
     dataset: &DatasetArgs,
     fit: &FitArgs,
     params: Params,
+    extra: &[String],
     err: &mut dyn Write,
 ) -> Result<Compiled, HostError> {
     let fit_params = fit.params()?;
@@ -343,8 +348,9 @@ pub fn compile_from_prefs(
     for w in &report.warnings {
         writeln!(err, "warning: {w}").map_err(HostError::Output)?;
     }
-    let extra: Vec<String> = data.event_names().into_iter().map(str::to_owned).collect();
-    export::compile_sequence(&report.sigma_max, &extra, params)
+    let mut vocabulary: Vec<String> = data.event_names().into_iter().map(str::to_owned).collect();
+    vocabulary.extend_from_slice(extra);
+    export::compile_sequence(&report.sigma_max, &vocabulary, params)
 }
 
 /// `tp2p compile`: builds the task, warns if firmware would refuse it, writes it atomically.
@@ -359,9 +365,15 @@ pub fn compile_cmd(
     let inputs: Vec<&Path> = args.prefs.iter().map(PathBuf::as_path).collect();
     export::check_not_input(&args.output, &inputs)?;
     let params = export::params(args.weights.progress, args.weights.stationary)?;
+    let extra = match &args.events {
+        Some(list) => export::parse_names(list, "--events list")?,
+        None => Vec::new(),
+    };
     let task = match (&args.sequence, &args.prefs) {
-        (Some(seq), _) => export::compile_sequence(&export::parse_sequence(seq)?, &[], params)?,
-        (None, Some(prefs)) => compile_from_prefs(prefs, &args.dataset, &args.fit, params, err)?,
+        (Some(seq), _) => export::compile_sequence(&export::parse_sequence(seq)?, &extra, params)?,
+        (None, Some(prefs)) => {
+            compile_from_prefs(prefs, &args.dataset, &args.fit, params, &extra, err)?
+        }
         // clap requires one of the two.
         (None, None) => return Err(HostError::EmptySequence),
     };

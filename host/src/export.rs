@@ -62,8 +62,17 @@ pub fn parse_sequence(arg: &str) -> Result<Vec<String>, HostError> {
     if arg.trim().is_empty() {
         return Err(HostError::EmptySequence);
     }
+    parse_names(arg, "sequence")
+}
+
+/// Splits a comma-separated list of event names (`--events a,b`); `what` names the list in
+/// errors.
+///
+/// # Errors
+/// [`HostError::EmptyEventName`] for an empty name between commas.
+pub fn parse_names(arg: &str, what: &'static str) -> Result<Vec<String>, HostError> {
     let names: Vec<String> = arg.split(',').map(|s| s.trim().to_owned()).collect();
-    check_names(&names, "sequence")?;
+    check_names(&names, what)?;
     Ok(names)
 }
 

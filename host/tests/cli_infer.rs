@@ -235,3 +235,48 @@ fn paper_example2_from_preferences() {
     assert_eq!(v["progress"], 2);
     assert_eq!(v["done"], true);
 }
+
+#[test]
+fn extra_events_join_the_vocabulary() {
+    let dir = TempDir::new().unwrap();
+    let d = dir.path();
+    let (code, _, err) = tp2p(
+        &[
+            "compile",
+            "--sequence",
+            "a,b",
+            "--events",
+            "c, d,a",
+            "-o",
+            "t.wfa",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{err}");
+    let v = json(&["inspect", "--json", d.join("t.wfa").to_str().unwrap()]);
+    assert_eq!(v["vocabulary"], serde_json::json!(["a", "b", "c", "d"]));
+    let v = json(&[
+        "score",
+        "--json",
+        d.join("t.wfa").to_str().unwrap(),
+        "a",
+        "d",
+        "b",
+    ]);
+    assert_eq!(v["score"], 1.171875);
+    let (code, _, err) = tp2p(
+        &[
+            "compile",
+            "--sequence",
+            "a",
+            "--events",
+            "c,,d",
+            "-o",
+            "u.wfa",
+        ],
+        d,
+    );
+    assert_eq!(code, 2);
+    assert_eq!(err, "error: event name 2 of the --events list is empty\n");
+    assert!(!d.join("u.wfa").exists());
+}
