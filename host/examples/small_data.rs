@@ -40,7 +40,7 @@ fn main() -> anyhow::Result<()> {
     let mut rng = StdRng::seed_from_u64(0x7470_3270);
     for (n, m) in [(8, 15), (20, 15), (8, 60), (20, 60), (20, 200), (20, 1000)] {
         let (mut exists, mut right, mut p_sum, mut confident, mut confident_right) =
-            (0, 0, 0.0, 0, 0);
+            (0usize, 0usize, 0.0, 0usize, 0usize);
         for _ in 0..datasets {
             let theta: Vec<f64> = (0..n).map(|_| StandardNormal.sample(&mut rng)).collect();
             let comparisons: Vec<Comparison> = (0..m)
