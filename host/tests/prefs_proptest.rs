@@ -1,8 +1,10 @@
 //! Property tests: no input panics, and generated datasets read the same from JSONL and CSV
 //! and survive `write_jsonl`.
 
+mod common;
+use common::unlined;
 use proptest::prelude::*;
-use tp2p_host::prefs::{Dataset, Format, Judgment, ReadOptions};
+use tp2p_host::prefs::{Dataset, Format, ReadOptions};
 
 fn all_options() -> [ReadOptions; 2] {
     [
@@ -93,16 +95,6 @@ fn rows() -> impl Strategy<Value = Vec<Row>> {
 
 fn csv_cell(s: &str) -> String {
     format!("\"{}\"", s.replace('"', "\"\""))
-}
-
-fn unlined(d: &Dataset) -> Vec<Judgment> {
-    d.judgments()
-        .iter()
-        .map(|j| Judgment {
-            line: 0,
-            ..j.clone()
-        })
-        .collect()
 }
 
 proptest! {

@@ -1,9 +1,11 @@
 //! Reading datasets: items, judgments, ties, formats, the example data and round trips.
 
+mod common;
+use common::unlined;
 use std::path::{Path, PathBuf};
 
 use tp2p_host::bt::Comparison;
-use tp2p_host::prefs::{Dataset, Format, Judgment, ReadOptions};
+use tp2p_host::prefs::{Dataset, Format, ReadOptions};
 
 fn data_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/data")
@@ -27,17 +29,6 @@ fn jsonl(text: &str) -> Dataset {
 
 fn words(d: &Dataset) -> Vec<String> {
     d.items().iter().map(|w| w.join(" ")).collect()
-}
-
-/// Judgments without their line numbers (which differ between formats and after rewriting).
-fn unlined(d: &Dataset) -> Vec<Judgment> {
-    d.judgments()
-        .iter()
-        .map(|j| Judgment {
-            line: 0,
-            ..j.clone()
-        })
-        .collect()
 }
 
 #[test]
