@@ -61,7 +61,7 @@ fn main() -> anyhow::Result<()> {
                 })
                 .collect();
             let ident = check_identifiability(n, &comparisons);
-            exists += usize::from(ident.mle_exists && ident.unjudged.is_empty());
+            exists += usize::from(ident.has_mle());
             let inf = infer(n, &comparisons, &params, &options)?;
             let best = (0..n)
                 .max_by(|&a, &b| theta[a].total_cmp(&theta[b]))

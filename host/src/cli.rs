@@ -328,11 +328,7 @@ pub fn compile_from_prefs(
     let data = dataset.read(prefs)?;
     report_skipped(&data, err)?;
     let report = infer::infer_dataset(&data, &fit_params, &bt::SummaryOptions::default())?;
-    if report.sigma_max.is_empty() {
-        return Err(HostError::EmptySigmaMax {
-            dataset: data.source().to_owned(),
-        });
-    }
+    let task = infer::compile_sigma_max(&data, &report, params, extra)?;
     let p_best = report
         .summary
         .top
@@ -348,9 +344,7 @@ pub fn compile_from_prefs(
     for w in &report.warnings {
         writeln!(err, "warning: {w}").map_err(HostError::Output)?;
     }
-    let mut vocabulary: Vec<String> = data.event_names().into_iter().map(str::to_owned).collect();
-    vocabulary.extend_from_slice(extra);
-    export::compile_sequence(&report.sigma_max, &vocabulary, params)
+    Ok(task)
 }
 
 /// `tp2p compile`: builds the task, warns if firmware would refuse it, writes it atomically.

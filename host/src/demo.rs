@@ -10,7 +10,7 @@ use std::fmt;
 use std::io::Cursor;
 
 use serde::Serialize;
-use tp2p_monitor::{Params, RewardShaper};
+use tp2p_monitor::{Params, RewardShaper, ScoreChange};
 
 use crate::bt::{FitParams, SummaryOptions};
 use crate::error::HostError;
@@ -67,8 +67,7 @@ pub fn warehouse() -> Result<WarehouseDemo, HostError> {
     let mut inference =
         infer::infer_dataset(&data, &FitParams::default(), &SummaryOptions::default())?;
     inference.rows = Some(5);
-    let extra: Vec<String> = data.event_names().into_iter().map(str::to_owned).collect();
-    let task = export::compile_sequence(&inference.sigma_max, &extra, Params::paper())?;
+    let task = infer::compile_sigma_max(&data, &inference, Params::paper(), &[])?;
     let bytes = task.to_bytes()?;
     let shaper = RewardShaper::paper(DEMO_R_P, DEMO_R_C).map_err(|_| HostError::RoundTrip)?;
     let cases: [(&str, &[&str]); 5] = [
@@ -110,11 +109,15 @@ pub fn warehouse() -> Result<WarehouseDemo, HostError> {
     for (note, events) in cases {
         let tokens: Vec<String> = events.iter().map(|&e| e.to_owned()).collect();
         let report = export::score(&task, &tokens)?;
-        let mut m = task.wfa().monitor();
+        // Def. 4.7 looks only at whether the score rose or fell, which the report's log-scores say.
+        let mut before = 0.0; // ln f(ε)
         let mut shaped_return = 0.0;
-        for e in export::resolve_events(&task, &tokens)? {
-            let step = m.step(e).map_err(|_| HostError::RoundTrip)?;
-            shaped_return += shaper.reward(0.0, &step, m.len(), false).shaping;
+        for step in &report.steps {
+            let change = ScoreChange::between(&before, &step.log_score);
+            shaped_return += shaper
+                .reward_for_change(0.0, change)
+                .map_or(0.0, |r| r.shaping);
+            before = step.log_score;
         }
         runs.push(DemoRun {
             note,

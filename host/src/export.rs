@@ -864,13 +864,7 @@ impl fmt::Display for DemoReport {
         let words: Vec<String> = self
             .behaviours
             .iter()
-            .map(|b| {
-                if b.events.is_empty() {
-                    "(empty)".to_owned()
-                } else {
-                    b.events.join(" ")
-                }
-            })
+            .map(|b| crate::infer::word_text(&b.events))
             .collect();
         let w = words
             .iter()

@@ -10,8 +10,11 @@ use std::fmt;
 
 use serde::Serialize;
 
+use tp2p_monitor::Params;
+
 use crate::bt::{self, FitError, FitParams, Identifiability, Summary, SummaryOptions};
 use crate::error::HostError;
+use crate::export::{self, Compiled};
 use crate::prefs::{Dataset, Format, Skipped};
 
 /// Below this P(best) the report warns that `sigma_max` is uncertain.
@@ -56,6 +59,32 @@ pub fn word_text(word: &[String]) -> String {
     }
 }
 
+/// Compiles the `sigma_max` of `report` (inferred from `dataset`) into a task. The vocabulary
+/// is every event name of the dataset, then `extra`, so the monitor recognises off-task events.
+///
+/// # Errors
+/// [`HostError::EmptySigmaMax`] when the top word is empty, and the errors of
+/// [`export::compile_sequence`].
+pub fn compile_sigma_max(
+    dataset: &Dataset,
+    report: &InferReport,
+    params: Params,
+    extra: &[String],
+) -> Result<Compiled, HostError> {
+    if report.sigma_max.is_empty() {
+        return Err(HostError::EmptySigmaMax {
+            dataset: dataset.source().to_owned(),
+        });
+    }
+    let mut vocabulary: Vec<String> = dataset
+        .event_names()
+        .into_iter()
+        .map(str::to_owned)
+        .collect();
+    vocabulary.extend_from_slice(extra);
+    export::compile_sequence(&report.sigma_max, &vocabulary, params)
+}
+
 /// Ranks the behaviours of `dataset`.
 ///
 /// # Errors
@@ -91,7 +120,7 @@ pub fn infer_dataset(
     let sigma_max = words.get(top).cloned().unwrap_or_default();
     let mut warnings = Vec::new();
     let ident = &inference.identifiability;
-    if !ident.mle_exists || !ident.unjudged.is_empty() {
+    if !ident.has_mle() {
         warnings.push(format!(
             "no finite maximum-likelihood estimate: {}; the prior ({} alpha = {}) sets the scale \
              of the scores and can decide sigma_max",
@@ -184,7 +213,7 @@ impl fmt::Display for InferReport {
             id.n_strong_components,
             id.never_lose.len(),
             id.never_win.len(),
-            if id.mle_exists && id.unjudged.is_empty() {
+            if id.has_mle() {
                 "the MLE exists"
             } else {
                 "no finite MLE; the prior regularises"

@@ -45,6 +45,13 @@ pub struct Identifiability {
 }
 
 impl Identifiability {
+    /// Whether the MLE over *all* `n_items` exists: the judged items' beat graph is strongly
+    /// connected and no item is left unjudged (an unjudged item's θ is undefined). This is the
+    /// condition `fit` checks for α = 0.
+    pub fn has_mle(&self) -> bool {
+        self.mle_exists && self.unjudged.is_empty()
+    }
+
     /// One-line human-readable diagnosis, used in [`crate::bt::FitError::NoMle`].
     pub fn explain(&self) -> String {
         self.explain_with(|i| i.to_string())

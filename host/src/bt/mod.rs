@@ -313,7 +313,7 @@ pub fn fit(
     let agg = data::aggregate(n_items, comparisons)?;
     if params.alpha == 0.0 && n_items > 1 {
         let ident = check_identifiability(n_items, comparisons);
-        if !(ident.mle_exists && ident.unjudged.is_empty()) {
+        if !ident.has_mle() {
             return Err(FitError::NoMle {
                 reason: ident.explain(),
                 identifiability: Box::new(ident),
