@@ -69,7 +69,7 @@ pub fn warehouse() -> Result<WarehouseDemo, HostError> {
     inference.rows = Some(5);
     let task = infer::compile_sigma_max(&data, &inference, Params::paper(), &[])?;
     let bytes = task.to_bytes()?;
-    let shaper = RewardShaper::paper(DEMO_R_P, DEMO_R_C).map_err(|_| HostError::RoundTrip)?;
+    let shaper = RewardShaper::paper(DEMO_R_P, DEMO_R_C).map_err(HostError::Shape)?;
     let cases: [(&str, &[&str]); 5] = [
         (
             "the whole task",

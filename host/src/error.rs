@@ -149,6 +149,9 @@ pub enum HostError {
         /// The file.
         path: PathBuf,
     },
+    /// Reward-shaping constants were refused by the monitor.
+    #[error("invalid reward shaping")]
+    Shape(#[source] tp2p_monitor::ShapeError),
     /// JSON output could not be produced.
     #[error("cannot produce JSON output")]
     Json(#[source] serde_json::Error),
@@ -222,6 +225,7 @@ impl HostError {
             | Self::Verify(_)
             | Self::RoundTrip
             | Self::ReadBack { .. }
+            | Self::Shape(_)
             | Self::Json(_) => Exit::Failure,
         }
     }
