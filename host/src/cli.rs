@@ -45,6 +45,8 @@ pub enum Command {
     Score(ScoreArgs),
     /// Print a task's automaton as Graphviz DOT.
     Dot(DotArgs),
+    /// Plan on the product of a transition system (JSON graph) with a task (Lemma 4.6).
+    Plan(PlanArgs),
     /// Run the pipeline on the built-in warehouse dataset (or --paper: Example 2), in memory.
     Demo(DemoArgs),
 }
@@ -243,6 +245,38 @@ pub struct DotArgs {
     pub output: Option<PathBuf>,
 }
 
+/// What `tp2p plan` optimises (see docs/plan.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PlanObjective {
+    /// Follow sigma_max exactly (f = p^n), maximising Σ R − λ·steps (Lemma 4.6).
+    Exact,
+    /// Maximise the log-score k ln p + m ln c first, then Σ R − λ·steps (Alg. 1 line 7).
+    Soft,
+}
+
+/// `tp2p plan SYSTEM.json --wfa TASK.wfa`.
+#[derive(Debug, Clone, Args)]
+pub struct PlanArgs {
+    /// Transition system as a JSON graph (states, initial, edges; see docs/plan.md).
+    #[arg(value_name = "SYSTEM.json")]
+    pub system: PathBuf,
+    /// Task file (from tp2p compile).
+    #[arg(long, value_name = "TASK.wfa")]
+    pub wfa: PathBuf,
+    /// Objective.
+    #[arg(long, value_enum, default_value_t = PlanObjective::Exact)]
+    pub objective: PlanObjective,
+    /// Cost λ of one step; every reward must be ≤ λ [default: max(0, largest reward)].
+    #[arg(long, value_name = "L", allow_negative_numbers = true)]
+    pub step_cost: Option<f64>,
+    /// Give up (exit 1) after expanding this many product states.
+    #[arg(long, value_name = "N", default_value_t = crate::plan::PlanConfig::DEFAULT_MAX_EXPANDED)]
+    pub max_expanded: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// `tp2p demo`.
 #[derive(Debug, Clone, Args)]
 pub struct DemoArgs {
@@ -266,6 +300,20 @@ impl Cli {
             Command::Inspect(a) => inspect_cmd(a, out),
             Command::Score(a) => score_cmd(a, out),
             Command::Dot(a) => dot_cmd(a, out),
+            Command::Plan(a) => crate::plan::report::plan_cmd(
+                &a.system,
+                &a.wfa,
+                &crate::plan::report::PlanOptions {
+                    objective: match a.objective {
+                        PlanObjective::Exact => crate::plan::Objective::Exact,
+                        PlanObjective::Soft => crate::plan::Objective::Soft,
+                    },
+                    step_cost: a.step_cost,
+                    max_expanded: a.max_expanded,
+                },
+                a.json,
+                out,
+            ),
             Command::Demo(a) => demo_cmd(a, out),
         }
     }

@@ -171,6 +171,22 @@ pub enum HostError {
         /// Which items never lose / never win, components.
         reason: String,
     },
+    /// A transition-system file is invalid (the message names the file and field).
+    #[error(transparent)]
+    System(#[from] crate::plan::graph::SystemError),
+    /// The planner could not answer (budget) or cannot price the rewards (step cost).
+    #[error("cannot plan")]
+    Plan(#[source] crate::plan::PlanError),
+    /// The search finished: no run follows the task (the report says more).
+    #[error(
+        "no plan: no run of the system satisfies the {objective} objective ({expanded} product          states searched)"
+    )]
+    NoPlan {
+        /// The objective's name.
+        objective: &'static str,
+        /// Product states searched.
+        expanded: usize,
+    },
     /// The top-ranked behaviour is the empty word, which is not a task.
     #[error(
         "{dataset}: the top-ranked behaviour is the empty word (nothing happened); there is no sigma_max to compile"
@@ -208,7 +224,13 @@ impl HostError {
             | Self::UnknownEvent { .. }
             | Self::OverwritesInput { .. }
             | Self::NoMle { .. }
-            | Self::EmptySigmaMax { .. } => Exit::BadInput,
+            | Self::EmptySigmaMax { .. }
+            | Self::System(_) => Exit::BadInput,
+            Self::Plan(e) => match e {
+                crate::plan::PlanError::Budget { .. } => Exit::Failure,
+                _ => Exit::BadInput,
+            },
+            Self::NoPlan { .. } => Exit::Failure,
             Self::Dataset(e) => match e {
                 crate::prefs::DatasetError::Io { source, .. } => io_exit(source),
                 _ => Exit::BadInput,

@@ -1,0 +1,295 @@
+//! `tp2p plan SYSTEM.json --wfa TASK.wfa`: plan on the product of a JSON graph system with a
+//! task file and report the run (human table or `--json`, documented in `docs/plan.md`).
+
+use std::fmt;
+use std::io::Write;
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::graph::GraphSystem;
+use super::{EventMap, Objective, PlanConfig, PlanOutcome, TransitionSystem, plan};
+use crate::error::HostError;
+use crate::export::{self, Kind};
+
+/// One step of a reported plan, by name.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReportStep {
+    /// Action name.
+    pub action: String,
+    /// State before.
+    pub from: String,
+    /// State after.
+    pub to: String,
+    /// Event name, `None` for ε.
+    pub event: Option<String>,
+    /// What it did to the monitor.
+    pub kind: Kind,
+    /// Progress after the step.
+    pub progress: u16,
+    /// Reward.
+    pub reward: f64,
+}
+
+/// A product state `(s, k)` by name.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProductState {
+    /// System state.
+    pub state: String,
+    /// WFA progress `k`.
+    pub progress: u16,
+}
+
+/// What `tp2p plan` prints.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanReport {
+    /// `found` or `unreachable`.
+    pub status: &'static str,
+    /// The system file.
+    pub system: String,
+    /// The task file.
+    pub task: String,
+    /// `sigma_max`, by name.
+    pub sigma_max: Vec<String>,
+    /// The objective.
+    pub objective: Objective,
+    /// `λ`, the step cost.
+    pub step_cost: f64,
+    /// The steps (empty when unreachable).
+    pub steps: Vec<ReportStep>,
+    /// Product states visited (initial first).
+    pub states: Vec<ProductState>,
+    /// `Σ R`.
+    pub total_reward: f64,
+    /// `Σ (λ − R)`.
+    pub cost: f64,
+    /// Final progress.
+    pub progress: u16,
+    /// `|sigma_max|`.
+    pub n: u16,
+    /// Off-task events.
+    pub deviations: u64,
+    /// `f(w)` of the plan's word.
+    pub score: f64,
+    /// `ln f(w)`.
+    pub log_score: f64,
+    /// `f(sigma_max) = pⁿ`.
+    pub max_score: f64,
+    /// Whether all of `sigma_max` is done.
+    pub done: bool,
+    /// Whether the word is exactly `sigma_max`.
+    pub exact: bool,
+    /// Product states expanded.
+    pub expanded: usize,
+    /// System events the task does not know (treated as off-task).
+    pub unknown_events: Vec<String>,
+}
+
+/// Options of `tp2p plan`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanOptions {
+    /// The objective.
+    pub objective: Objective,
+    /// `λ`; `None` = `max(0, largest reward)`.
+    pub step_cost: Option<f64>,
+    /// Search budget.
+    pub max_expanded: usize,
+}
+
+/// Plans for the system file `system_path` and the task file `task_path`.
+///
+/// # Errors
+/// File and field errors (exit 2), [`HostError::Plan`] for a budget overrun or an invalid step
+/// cost. An unreachable task is not an error here: the report says so ([`PlanReport::status`]).
+pub fn plan_files(
+    system_path: &Path,
+    task_path: &Path,
+    options: &PlanOptions,
+) -> Result<PlanReport, HostError> {
+    let system = GraphSystem::read_path(system_path)?;
+    let loaded = export::read_task(task_path)?;
+    let task = &loaded.task;
+    let names = system.events();
+    let events = EventMap::new(&names, |n| task.event(n));
+    let step_cost = options
+        .step_cost
+        .unwrap_or_else(|| system.max_reward().unwrap_or(0.0).max(0.0));
+    let config = PlanConfig {
+        objective: options.objective,
+        step_cost,
+        max_expanded: options.max_expanded,
+    };
+    let outcome = plan(&system, task.wfa(), &events, &config).map_err(HostError::Plan)?;
+    let mut report = PlanReport {
+        status: "unreachable",
+        system: system_path.display().to_string(),
+        task: task_path.display().to_string(),
+        sigma_max: task
+            .sigma_max_names()
+            .into_iter()
+            .map(str::to_owned)
+            .collect(),
+        objective: options.objective,
+        step_cost,
+        steps: Vec::new(),
+        states: Vec::new(),
+        total_reward: 0.0,
+        cost: 0.0,
+        progress: 0,
+        n: task.wfa().len(),
+        deviations: 0,
+        score: 0.0,
+        log_score: f64::NEG_INFINITY,
+        max_score: task.wfa().max_score(),
+        done: false,
+        exact: false,
+        expanded: 0,
+        unknown_events: events
+            .unknown()
+            .map(|i| system.event_name(i).to_owned())
+            .collect(),
+    };
+    match outcome {
+        PlanOutcome::Unreachable { expanded } => report.expanded = expanded,
+        PlanOutcome::Found(p) => {
+            report.status = "found";
+            report.steps = p
+                .steps
+                .iter()
+                .zip(p.states.windows(2))
+                .map(|(s, w)| ReportStep {
+                    action: system.action_name(s.action).to_owned(),
+                    from: w.first().map_or("?", |x| system.state_name(x.0)).to_owned(),
+                    to: w.get(1).map_or("?", |x| system.state_name(x.0)).to_owned(),
+                    event: s.event.map(|e| system.event_name(e).to_owned()),
+                    kind: s.kind.into(),
+                    progress: s.progress,
+                    reward: s.reward,
+                })
+                .collect();
+            report.states = p
+                .states
+                .iter()
+                .map(|(s, k)| ProductState {
+                    state: system.state_name(*s).to_owned(),
+                    progress: *k,
+                })
+                .collect();
+            report.total_reward = p.total_reward;
+            report.cost = p.cost;
+            report.progress = p.progress;
+            report.deviations = p.deviations;
+            report.score = p.score;
+            report.log_score = p.log_score;
+            report.done = p.done();
+            report.exact = p.exact();
+            report.expanded = p.expanded;
+        }
+    }
+    Ok(report)
+}
+
+/// `tp2p plan`: prints the report; an unreachable task prints it and then fails with
+/// [`HostError::NoPlan`] (exit 1), so scripts can tell.
+///
+/// # Errors
+/// As [`plan_files`], and [`HostError::NoPlan`].
+pub fn plan_cmd(
+    system: &Path,
+    task: &Path,
+    options: &PlanOptions,
+    json: bool,
+    out: &mut dyn Write,
+) -> Result<(), HostError> {
+    let report = plan_files(system, task, options)?;
+    if json {
+        let s = serde_json::to_string_pretty(&report).map_err(HostError::Json)?;
+        writeln!(out, "{s}").map_err(HostError::Output)?;
+    } else {
+        write!(out, "{report}").map_err(HostError::Output)?;
+    }
+    if report.status == "found" {
+        Ok(())
+    } else {
+        Err(HostError::NoPlan {
+            objective: report.objective.name(),
+            expanded: report.expanded,
+        })
+    }
+}
+
+impl fmt::Display for PlanReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "system: {}", self.system)?;
+        writeln!(
+            f,
+            "task:   {} (sigma_max = {})",
+            self.task,
+            self.sigma_max.join(" ")
+        )?;
+        match self.objective {
+            Objective::Exact => writeln!(
+                f,
+                "objective: exact — follow sigma_max exactly (f = p^n), maximise Σ R − λ·steps \
+                 (λ = {})",
+                self.step_cost
+            )?,
+            Objective::Soft => writeln!(
+                f,
+                "objective: soft — maximise ln f = k ln p + m ln c, then Σ R − λ·steps (λ = {})",
+                self.step_cost
+            )?,
+        }
+        if !self.unknown_events.is_empty() {
+            writeln!(
+                f,
+                "note: events unknown to the task count as off-task: {}",
+                self.unknown_events.join(", ")
+            )?;
+        }
+        if self.status != "found" {
+            return writeln!(
+                f,
+                "unreachable: no run of the system follows sigma_max exactly ({} product \
+                 states searched, all reachable ones); --objective soft finds the best-scoring run",
+                self.expanded
+            );
+        }
+        writeln!(
+            f,
+            "{:>4}  {:<14} {:<24} {:<14} {:<9} {:>8} {:>8}",
+            "step", "action", "state → state", "event", "kind", "progress", "reward"
+        )?;
+        for (i, s) in self.steps.iter().enumerate() {
+            writeln!(
+                f,
+                "{:>4}  {:<14} {:<24} {:<14} {:<9} {:>8} {:>8}",
+                i + 1,
+                s.action,
+                format!("{} → {}", s.from, s.to),
+                s.event.as_deref().unwrap_or("ε"),
+                s.kind,
+                format!("{}/{}", s.progress, self.n),
+                s.reward
+            )?;
+        }
+        writeln!(
+            f,
+            "plan: {} steps, total reward {}, progress {}/{}{}, {} off-task, f = {} (max p^n = {}), \
+             {} product states expanded",
+            self.steps.len(),
+            self.total_reward,
+            self.progress,
+            self.n,
+            if self.exact {
+                " (exactly sigma_max)"
+            } else {
+                ""
+            },
+            self.deviations,
+            self.score,
+            self.max_score,
+            self.expanded
+        )
+    }
+}
