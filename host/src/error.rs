@@ -179,7 +179,8 @@ pub enum HostError {
     Plan(#[source] crate::plan::PlanError),
     /// The search finished: no run follows the task (the report says more).
     #[error(
-        "no plan: no run of the system satisfies the {objective} objective ({expanded} product          states searched)"
+        "no plan: no run of the system satisfies the {objective} objective ({expanded} product \
+         states searched)"
     )]
     NoPlan {
         /// The objective's name.

@@ -110,12 +110,11 @@ impl GraphSystem {
     /// [`crate::error::HostError::Read`] if the file cannot be read,
     /// [`crate::error::HostError::System`] naming the field otherwise.
     pub fn read_path(path: &Path) -> Result<Self, crate::error::HostError> {
-        let text = std::fs::read_to_string(path).map_err(|source| {
-            crate::error::HostError::Read {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| crate::error::HostError::Read {
                 path: path.to_owned(),
                 source,
-            }
-        })?;
+            })?;
         Ok(Self::parse(&text, &path.display().to_string())?)
     }
 

@@ -519,8 +519,10 @@ fn build_plan<S: Clone, A: Copy, const L: usize>(
     steps.reverse();
     states.reverse();
     let progress = states.last().map_or(0, |s| s.1);
-    let total_reward: f64 = steps.iter().map(|s| s.reward).sum();
-    let cost = steps.iter().map(|s| config.step_cost - s.reward).sum();
+    let total_reward = steps.iter().fold(0.0, |acc, s| acc + s.reward);
+    let cost = steps
+        .iter()
+        .fold(0.0, |acc, s| acc + (config.step_cost - s.reward));
     // The monitor is the one place scores are computed from (k, m).
     let mut monitor = wfa.monitor();
     let state = MonitorState {

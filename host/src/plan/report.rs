@@ -255,18 +255,49 @@ impl fmt::Display for PlanReport {
                 self.expanded
             );
         }
-        writeln!(
-            f,
-            "{:>4}  {:<14} {:<24} {:<14} {:<9} {:>8} {:>8}",
-            "step", "action", "state → state", "event", "kind", "progress", "reward"
-        )?;
-        for (i, s) in self.steps.iter().enumerate() {
+        if self.steps.is_empty() {
             writeln!(
                 f,
-                "{:>4}  {:<14} {:<24} {:<14} {:<9} {:>8} {:>8}",
+                "the best run is the empty one: every reachable event lowers the score"
+            )?;
+        }
+        let moves: Vec<String> = self
+            .steps
+            .iter()
+            .map(|s| format!("{} → {}", s.from, s.to))
+            .collect();
+        let width = |it: &mut dyn Iterator<Item = usize>, title: &str| {
+            it.max().unwrap_or(0).max(title.chars().count())
+        };
+        let wa = width(
+            &mut self.steps.iter().map(|s| s.action.chars().count()),
+            "action",
+        );
+        let wm = width(
+            &mut moves.iter().map(|m| m.chars().count()),
+            "state → state",
+        );
+        let we = width(
+            &mut self
+                .steps
+                .iter()
+                .map(|s| s.event.as_deref().map_or(1, |e| e.chars().count())),
+            "event",
+        );
+        if !self.steps.is_empty() {
+            writeln!(
+                f,
+                "{:>4}  {:<wa$}  {:<wm$}  {:<we$}  {:<9} {:>8} {:>8}",
+                "step", "action", "state → state", "event", "kind", "progress", "reward"
+            )?;
+        }
+        for (i, (s, m)) in self.steps.iter().zip(&moves).enumerate() {
+            writeln!(
+                f,
+                "{:>4}  {:<wa$}  {:<wm$}  {:<we$}  {:<9} {:>8} {:>8}",
                 i + 1,
                 s.action,
-                format!("{} → {}", s.from, s.to),
+                m,
                 s.event.as_deref().unwrap_or("ε"),
                 s.kind,
                 format!("{}/{}", s.progress, self.n),

@@ -5,7 +5,9 @@ use proptest::prelude::*;
 use tp2p_monitor::{AcceptingWfa, Event, Params, StepKind};
 
 use super::graph::GraphSystem;
-use super::{EventMap, Objective, Plan, PlanConfig, PlanError, PlanOutcome, TransitionSystem, plan};
+use super::{
+    EventMap, Objective, Plan, PlanConfig, PlanError, PlanOutcome, TransitionSystem, plan,
+};
 
 type Wfa = AcceptingWfa<8>;
 
@@ -130,10 +132,12 @@ fn soft_takes_a_needed_detour_only_when_it_pays() {
     // The second half is behind an off-task event `c` (unknown to the task): exact is
     // impossible. Soft maximises ln f: finishing with one deviation is worth ln p + ln c more
     // than stopping after `a`, which is negative for the paper's p·c = 0.9375 < 1.
-    let s = sys(r#"{"states": ["s", "t", "u", "g"], "initial": "s", "edges": [
+    let s = sys(
+        r#"{"states": ["s", "t", "u", "g"], "initial": "s", "edges": [
         {"from": "s", "action": "a", "to": "t", "event": "a", "reward": -1},
         {"from": "t", "action": "c", "to": "u", "event": "c", "reward": -1},
-        {"from": "u", "action": "b", "to": "g", "event": "b", "reward": -1}]}"#);
+        {"from": "u", "action": "b", "to": "g", "event": "b", "reward": -1}]}"#,
+    );
     assert!(matches!(
         run(&s, &["a", "b"], &["a", "b"], Objective::Exact, 0.0).unwrap(),
         PlanOutcome::Unreachable { .. }
@@ -177,11 +181,13 @@ fn cycles_with_positive_reward_need_a_step_cost() {
 #[test]
 fn repeated_events_are_off_task_in_exact() {
     // `a a b` is not sigma_max = `a b`: the second `a` is a deviation, so exact must avoid it.
-    let s = sys(r#"{"states": ["s", "t", "g", "h"], "initial": "s", "edges": [
+    let s = sys(
+        r#"{"states": ["s", "t", "g", "h"], "initial": "s", "edges": [
         {"from": "s", "action": "a1", "to": "t", "event": "a", "reward": 0},
         {"from": "t", "action": "a2", "to": "h", "event": "a", "reward": 0},
         {"from": "h", "action": "b", "to": "g", "event": "b", "reward": 0},
-        {"from": "t", "action": "long", "to": "h", "reward": -3}]}"#);
+        {"from": "t", "action": "long", "to": "h", "reward": -3}]}"#,
+    );
     let p = found(run(&s, &["a", "b"], &["a", "b"], Objective::Exact, 0.0).unwrap());
     assert_eq!(actions(&s, &p), ["a1", "long", "b"]);
 }
@@ -286,7 +292,12 @@ fn brute_force(
             if let Some(e) = s.label(&state, a, &next) {
                 w.push(s.event_name(e).to_owned());
             }
-            stack.push((next, w, cost + step_cost - s.reward(&state, a, &next), steps + 1));
+            stack.push((
+                next,
+                w,
+                cost + step_cost - s.reward(&state, a, &next),
+                steps + 1,
+            ));
         }
     }
     best
@@ -294,7 +305,12 @@ fn brute_force(
 
 fn random_system() -> impl Strategy<Value = (String, Vec<String>, f64)> {
     let events = prop::option::of(prop::sample::select(vec!["a", "b", "c"]));
-    let edge = (0..4usize, 0..4usize, events, prop::sample::select(vec![-2.0, -1.0, -0.5, 0.0, 1.0]));
+    let edge = (
+        0..4usize,
+        0..4usize,
+        events,
+        prop::sample::select(vec![-2.0, -1.0, -0.5, 0.0, 1.0]),
+    );
     (
         1..=4usize,
         prop::collection::vec(edge, 0..8),
@@ -383,8 +399,14 @@ proptest! {
 #[test]
 fn system_file_errors_name_the_field() {
     let cases = [
-        (r#"{"states": [], "initial": "a", "edges": []}"#, "test.json: states: expected at least one state"),
-        (r#"{"states": ["a"], "initial": "b", "edges": []}"#, "test.json: initial: unknown state \"b\"; expected one of \"a\""),
+        (
+            r#"{"states": [], "initial": "a", "edges": []}"#,
+            "test.json: states: expected at least one state",
+        ),
+        (
+            r#"{"states": ["a"], "initial": "b", "edges": []}"#,
+            "test.json: initial: unknown state \"b\"; expected one of \"a\"",
+        ),
         (
             r#"{"states": ["a"], "initial": "a", "edges": [{"from": "a", "action": "go", "to": "z"}]}"#,
             "test.json: edges[0].to: unknown state \"z\"; expected one of \"a\"",
