@@ -277,13 +277,50 @@ pub struct PlanArgs {
     pub json: bool,
 }
 
+/// The simulated human of `tp2p demo` (B-Pref's teachers; see docs/rollouts.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum HumanPreset {
+    /// Always prefers the behaviour that did more of the true task; ties when equal.
+    Oracle,
+    /// Bradley–Terry answers with temperature 1.
+    Noisy,
+    /// The oracle with 10 % of answers flipped.
+    Mistake,
+    /// The oracle, skipping pairs where neither did anything of the task.
+    Skip,
+    /// The oracle, answering "equal" when the two differ by at most one sub-task.
+    Equal,
+}
+
 /// `tp2p demo`.
 #[derive(Debug, Clone, Args)]
 pub struct DemoArgs {
     /// Run the paper's Example 2 (sigma_max = pickup_box open_door) instead of the warehouse.
     #[arg(long)]
     pub paper: bool,
-    /// Print JSON instead of a table.
+    /// Folder for rollouts.jsonl, prefs.jsonl, task.wfa, task.dot and task.svg.
+    #[arg(long, value_name = "DIR", default_value = "tp2p-demo")]
+    pub out: PathBuf,
+    /// Seed of the layout, the rollouts and the simulated answers.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Repeat over N seeds (from --seed) and report how often sigma_max is the true task;
+    /// writes no files.
+    #[arg(long, value_name = "N")]
+    pub seeds: Option<u64>,
+    /// Questions asked of the simulated human (the paper's budget is 15).
+    #[arg(long, value_name = "N", default_value_t = crate::pipeline::PAPER_JUDGMENTS)]
+    pub judgments: usize,
+    /// Candidate rollouts.
+    #[arg(long, value_name = "N", default_value_t = crate::pipeline::rollouts::RolloutConfig::default().count)]
+    pub rollouts: usize,
+    /// The simulated human.
+    #[arg(long, value_enum, default_value_t = HumanPreset::Oracle)]
+    pub human: HumanPreset,
+    /// Use the built-in layout instead of the one drawn from the seed.
+    #[arg(long)]
+    pub fixed: bool,
+    /// Print JSON instead of a report (no progress bars).
     #[arg(long)]
     pub json: bool,
 }
@@ -478,12 +515,31 @@ pub fn dot_cmd(args: &DotArgs, out: &mut dyn Write) -> Result<(), HostError> {
 /// `tp2p demo`.
 ///
 /// # Errors
-/// Only output errors.
+/// Write errors in `--out`, output errors.
 pub fn demo_cmd(args: &DemoArgs, out: &mut dyn Write) -> Result<(), HostError> {
+    use crate::pipeline::human::Preset;
     if args.paper {
         let report = export::demo()?;
         return emit(out, args.json, &report);
     }
-    let report = crate::demo::warehouse()?;
-    emit(out, args.json, &report)
+    let options = crate::demo::DemoOptions {
+        out: args.out.clone(),
+        seed: args.seed,
+        seeds: args.seeds,
+        judgments: args.judgments,
+        rollouts: args.rollouts,
+        human: match args.human {
+            HumanPreset::Oracle => Preset::Oracle,
+            HumanPreset::Noisy => Preset::Noisy,
+            HumanPreset::Mistake => Preset::Mistake,
+            HumanPreset::Skip => Preset::Skip,
+            HumanPreset::Equal => Preset::Equal,
+        },
+        fixed: args.fixed,
+        progress: !args.json,
+    };
+    match args.seeds {
+        Some(n) => emit(out, args.json, &crate::demo::seeds(&options, n)?),
+        None => emit(out, args.json, &crate::demo::single(&options)?),
+    }
 }

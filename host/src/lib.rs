@@ -13,3 +13,5 @@ pub mod export;
 pub mod infer;
 pub mod plan;
 pub mod prefs;
+pub mod warehouse;
+pub mod pipeline;

@@ -33,6 +33,7 @@
 
 pub mod graph;
 pub mod report;
+pub mod warehouse;
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
