@@ -235,7 +235,7 @@ pub fn single(o: &DemoOptions) -> Result<DemoRun, HostError> {
     let pb = bar(o.progress, o.rollouts as u64 + 3, "demo");
     pb.set_message("candidate rollouts (planner + random-walk noise)");
     let result = pipeline::run(&cfg, |stage| match stage {
-        Stage::Rollout(..) => pb.inc(1),
+        Stage::Rollout(..) | Stage::Planned => pb.inc(1),
         Stage::Judged => {
             pb.inc(1);
             pb.set_message("Bradley–Terry, sigma_max, WFA");
@@ -244,7 +244,6 @@ pub fn single(o: &DemoOptions) -> Result<DemoRun, HostError> {
             pb.inc(1);
             pb.set_message("planning on the product");
         }
-        Stage::Planned => pb.inc(1),
     })?;
     pb.finish_and_clear();
     let (files, note) = write_files(&o.out, &result)?;
@@ -378,7 +377,6 @@ impl fmt::Display for DemoSeeds {
 
 impl fmt::Display for DemoRun {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let h = &self.human;
         writeln!(
             f,
             "== tp2p demo: Algorithm 1 on the warehouse (seed {}, {} layout, simulated human: {})",
@@ -387,7 +385,7 @@ impl fmt::Display for DemoRun {
                 Layout::Fixed => "fixed",
                 Layout::Seeded => "seeded",
             },
-            h.preset.name()
+            self.human.preset.name()
         )?;
         writeln!(
             f,
@@ -436,7 +434,10 @@ impl fmt::Display for DemoRun {
                     (None, None) => {}
                 }
             }
-            _ => writeln!(f, "4. no task learned (the simulated human gave no answers)")?,
+            _ => writeln!(
+                f,
+                "4. no task learned (the simulated human gave no answers)"
+            )?,
         }
         if let Some(e) = &self.execution {
             writeln!(

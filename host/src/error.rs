@@ -231,7 +231,6 @@ impl HostError {
                 crate::plan::PlanError::Budget { .. } => Exit::Failure,
                 _ => Exit::BadInput,
             },
-            Self::NoPlan { .. } => Exit::Failure,
             Self::Dataset(e) => match e {
                 crate::prefs::DatasetError::Io { source, .. } => io_exit(source),
                 _ => Exit::BadInput,
@@ -243,6 +242,7 @@ impl HostError {
                 _ => Exit::Failure,
             },
             Self::Write { .. }
+            | Self::NoPlan { .. }
             | Self::Output(_)
             | Self::Encode(_)
             | Self::Verify(_)

@@ -125,7 +125,8 @@ impl SimulatedHuman {
             ra > rb
         };
         let flip = self.mistake > 0.0 && rng.random_bool(self.mistake.clamp(0.0, 1.0));
-        if first != flip {
+        // Exclusive or: a mistake flips the answer.
+        if first ^ flip {
             Answer::First
         } else {
             Answer::Second
@@ -147,6 +148,7 @@ pub enum Answer {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // rates of 0 and 1 are exact
 mod tests {
     use super::*;
     use crate::pipeline::rollouts::{Hidden, ROLLOUT_FORMAT};
@@ -178,7 +180,10 @@ mod tests {
         let mut rng = StdRng::seed_from_u64(5);
         let (a, b) = (with_stage(a), with_stage(b));
         let n = 20_000;
-        (0..n).filter(|_| h.answer(&a, &b, &mut rng) == want).count() as f64 / f64::from(n)
+        (0..n)
+            .filter(|_| h.answer(&a, &b, &mut rng) == want)
+            .count() as f64
+            / f64::from(n)
     }
 
     #[test]

@@ -155,12 +155,7 @@ pub fn true_word() -> Vec<String> {
 /// Asks the simulated human `budget` questions about pairs of rollouts with different words
 /// (uniformly among pairs of distinct words, each pair at most once while unasked pairs
 /// remain) and returns the answers as a prefs JSON Lines dataset.
-fn ask(
-    rollouts: &[Rollout],
-    budget: usize,
-    human: &SimulatedHuman,
-    rng: &mut StdRng,
-) -> Judgments {
+fn ask(rollouts: &[Rollout], budget: usize, human: &SimulatedHuman, rng: &mut StdRng) -> Judgments {
     // Distinct words, each with the rollouts showing it.
     let mut by_word: Vec<(&[String], Vec<&Rollout>)> = Vec::new();
     let mut index: HashMap<&[String], usize> = HashMap::new();
@@ -192,8 +187,8 @@ fn ask(
         if unasked.is_empty() {
             unasked.clone_from(&pairs);
         }
-        let k = rand::Rng::random_range(rng, 0..unasked.len());
-        let (i, j) = unasked.swap_remove(k);
+        let pick = rand::Rng::random_range(rng, 0..unasked.len());
+        let (i, j) = unasked.swap_remove(pick);
         let (Some((wa, ra)), Some((wb, rb))) = (by_word.get(i), by_word.get(j)) else {
             continue;
         };

@@ -176,7 +176,10 @@ fn rollout(
     while actions.len() < config.max_steps && !terminated && !truncated {
         let a = if rng.random_bool(noise.clamp(0.0, 1.0)) {
             queue.clear(); // replan after the slip
-            Action::PAPER.choose(rng).copied().unwrap_or(Action::Forward)
+            Action::PAPER
+                .choose(rng)
+                .copied()
+                .unwrap_or(Action::Forward)
         } else {
             if queue.is_empty() {
                 if k >= intended.len() || stuck {
@@ -319,10 +322,10 @@ mod tests {
             let mut word = Vec::new();
             for (t, &a) in r.actions.iter().enumerate() {
                 let n = env.step(&s, a).state;
-                if let Some(e) = env.label(&s, a, &n) {
-                    if WarehouseSystem::OBSERVED.contains(&e.name()) {
-                        word.push(e.name().to_owned());
-                    }
+                if let Some(e) = env.label(&s, a, &n)
+                    && WarehouseSystem::OBSERVED.contains(&e.name())
+                {
+                    word.push(e.name().to_owned());
                 }
                 s = n;
                 assert_eq!(r.frames[t + 1].state, s);
@@ -344,8 +347,16 @@ mod tests {
     #[test]
     fn generation_is_seeded() {
         let env = Warehouse::fixed();
-        let a = generate(&env, &RolloutConfig::default(), &mut StdRng::seed_from_u64(1));
-        let b = generate(&env, &RolloutConfig::default(), &mut StdRng::seed_from_u64(1));
+        let a = generate(
+            &env,
+            &RolloutConfig::default(),
+            &mut StdRng::seed_from_u64(1),
+        );
+        let b = generate(
+            &env,
+            &RolloutConfig::default(),
+            &mut StdRng::seed_from_u64(1),
+        );
         assert_eq!(a, b);
     }
 }

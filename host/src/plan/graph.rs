@@ -16,7 +16,7 @@
 //! `L`; absent or `null` is ε) and an optional `reward` (`R`, default 0). At most one edge per
 //! `(from, action)`. Unknown fields are errors. The full description is `docs/plan.md`.
 
-use std::fmt;
+use std::fmt::{self, Write as _};
 use std::path::Path;
 
 use serde::Deserialize;
@@ -119,6 +119,7 @@ impl GraphSystem {
     }
 
     /// Parses and validates a system from JSON text; `file` names it in errors.
+    #[allow(clippy::too_many_lines)] // one check after another, each with its own message
     ///
     /// # Errors
     /// [`SystemError`] naming the field and what was expected.
@@ -272,7 +273,7 @@ fn shorten(names: &[String]) -> String {
         .collect::<Vec<_>>()
         .join(", ");
     if names.len() > SHOW {
-        s.push_str(&format!(", … ({} states)", names.len()));
+        let _ = write!(s, ", … ({} states)", names.len());
     }
     s
 }

@@ -219,6 +219,7 @@ pub fn plan_cmd(
 }
 
 impl fmt::Display for PlanReport {
+    #[allow(clippy::too_many_lines)] // header, table, summary
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "system: {}", self.system)?;
         writeln!(

@@ -1,6 +1,9 @@
 //! Planner tests: hand-made systems with known optimal plans, and random small systems against
 //! an independent brute-force enumeration of action sequences.
 
+// Small binary fractions and integers are compared exactly.
+#![allow(clippy::float_cmp)]
+
 use proptest::prelude::*;
 use tp2p_monitor::{AcceptingWfa, Event, Params, StepKind};
 
@@ -353,7 +356,7 @@ proptest! {
     fn planner_matches_brute_force((json, sigma, max_r) in random_system(), soft in any::<bool>()) {
         let s = sys(&json);
         // The task knows a and b; c (when the system has it) is foreign, hence off-task.
-        let vocab = vec!["a".to_owned(), "b".to_owned(), "c".to_owned()];
+        let vocab = ["a".to_owned(), "b".to_owned(), "c".to_owned()];
         let task_vocab: Vec<String> = vocab.iter().filter(|v| sigma.contains(v) || *v != "c").cloned().collect();
         let sigma_refs: Vec<&str> = sigma.iter().map(String::as_str).collect();
         let vocab_refs: Vec<&str> = task_vocab.iter().map(String::as_str).collect();

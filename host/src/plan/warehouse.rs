@@ -191,7 +191,9 @@ mod tests {
             }
             for a in Action::PAPER {
                 let t = env.step(&s, a);
-                let e = env.label(&s, a, &t.state).map(|e| e.name());
+                let e = env
+                    .label(&s, a, &t.state)
+                    .map(crate::warehouse::Event::name);
                 let k2 = match e {
                     Some(name) if observed.contains(&name) => {
                         if word[k] == name {
@@ -230,6 +232,7 @@ mod tests {
         let PlanOutcome::Found(p) = plan(&system, &wfa, &map, &config).unwrap() else {
             panic!()
         };
-        assert!(p.steps.is_empty() && p.score == 1.0, "{:?}", p.steps.len());
+        assert!(p.steps.is_empty(), "{}", p.steps.len());
+        assert!((p.score - 1.0).abs() < 1e-12);
     }
 }
