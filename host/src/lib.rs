@@ -11,7 +11,7 @@ pub mod demo;
 pub mod error;
 pub mod export;
 pub mod infer;
+pub mod pipeline;
 pub mod plan;
 pub mod prefs;
 pub mod warehouse;
-pub mod pipeline;
