@@ -12,3 +12,4 @@ pub mod error;
 pub mod export;
 pub mod infer;
 pub mod prefs;
+pub mod warehouse;
