@@ -60,6 +60,11 @@ fn settings(dir: &TempDir) -> insta::Settings {
     let mut s = insta::Settings::clone_current();
     let path = dir.path().display().to_string();
     s.add_filter(&regex_escape(&path), "[TMP]");
+    // `tp2p demo` draws an SVG only where graphviz is installed.
+    s.add_filter(
+        r"(?m)^   picture: .*$",
+        "   picture: [task.svg, or how to render task.dot]",
+    );
     s.set_prepend_module_to_snapshot(false);
     s
 }
