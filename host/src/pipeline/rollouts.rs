@@ -4,8 +4,8 @@
 //! Each rollout aims at an *intended ordering*: the true task's order with probability
 //! [`RolloutConfig::p_true_order`], else a random selection of the task's events in random
 //! order. The planner ([`crate::plan`], exact objective) drives the robot along the longest
-//! prefix of that ordering it can follow; with probability [`RolloutConfig::noise`] per step
-//! (drawn per rollout from [`RolloutConfig::noise_levels`]) the robot takes a random action
+//! prefix of that ordering it can follow; with a per-step probability of a random action
+//! (drawn per rollout from [`RolloutConfig::noise_levels`]) the robot takes one
 //! instead and replans from where it is. So rollouts differ in ordering, in completeness and in
 //! accidental extra events. The file format, JSON Lines with one rollout per line, is
 //! specified in `docs/rollouts.md`; it is what a labelling UI reads.
