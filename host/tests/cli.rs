@@ -466,7 +466,9 @@ fn help_and_version() {
     let dir = TempDir::new().unwrap();
     let (code, t) = run(dir.path(), &["--help"]);
     assert_eq!(code, 0);
-    for cmd in ["infer", "compile", "inspect", "score", "dot", "demo"] {
+    for cmd in [
+        "infer", "compile", "inspect", "score", "dot", "plan", "demo",
+    ] {
         assert!(t.contains(cmd), "{t}");
     }
     let (code, t) = run(dir.path(), &["compile", "--help"]);

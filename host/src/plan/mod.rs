@@ -30,6 +30,10 @@
 //! without reaching the goal proves there is no plan ([`PlanOutcome::Unreachable`]);
 //! [`PlanConfig::max_expanded`] turns a search too large to finish into
 //! [`PlanError::Budget`] instead of a hang.
+//!
+//! The search is a `BinaryHeap` Dijkstra over the states it discovers rather than petgraph's,
+//! which needs the graph built first: the product is implicit and usually far larger than the
+//! part the search visits.
 
 pub mod graph;
 pub mod report;
