@@ -1,7 +1,7 @@
 //! The labeling function L and the hidden ground truth of the ordered task.
 //!
 //! L maps a step `(s, a, s')` to at most one event, the paper's labeling of a behaviour into its
-//! word (Sec. 3: "each behaviour → its word of events, ε removed"; `None` is ε). Events are
+//! word (TP2P step 2: each behaviour → its word of events, ε removed; `None` is ε). Events are
 //! edge-triggered on state predicates, so standing still with the key is not "pick up the key"
 //! again. One Minigrid step changes at most one of (what is carried, where the key or box lies,
 //! the door, which side of the wall the agent is on), so two events never happen in one step;

@@ -2,7 +2,7 @@
 //! its hidden ground truth.
 //!
 //! The paper's case study (Smith & Wang, *Human Feedback Guided RL for Unknown Temporal Tasks via
-//! WFA*, Sec. 5) is a Minigrid warehouse: pick up the key, unlock and open the door, pass through,
+//! WFA*, MoFA @ ICML 2025, case study) is a Minigrid warehouse: pick up the key, unlock and open the door, pass through,
 //! close the door from the other side, drop the key, pick up the box. This module is that task in
 //! Rust with Minigrid 3.2's rules copied exactly, so a trace replayed here and in the real library
 //! gives the same observation bytes, rewards and episode ends (checked by
@@ -15,7 +15,7 @@
 //!   `env.reset(seed=seed)`, by reproducing `NumPy`'s generator bit for bit ([`numpy_rng`]).
 //! - [`Warehouse::observe`] is Minigrid's partial view: 7×7×3 `(object, colour, state)` indices,
 //!   egocentric, with the occlusion mask of `Grid.process_vis`, plus the direction.
-//! - [`label`](Warehouse::label) is the labeling function L of the paper (Def. 3.1's events),
+//! - [`label`](Warehouse::label) is the paper's labeling function L (behaviour → word of events),
 //!   edge-triggered; [`Warehouse::stage`] is the hidden ground truth of the ordered task.
 //! - [`SlipWarehouse`] is the stochastic variant for the RL branch.
 //!
