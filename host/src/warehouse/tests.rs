@@ -328,7 +328,11 @@ fn seeded_layouts_obey_the_rules_and_differ() {
 
 #[test]
 fn at_most_one_event_and_stage_moves_by_at_most_one_up() {
-    let wh = Warehouse::from_seed(3);
+    let config = Config {
+        wrong_pickup: WrongPickup::Continue,
+        ..Config::default()
+    };
+    let wh = Warehouse::from_config_seed(config, 3).unwrap();
     let mut rng = StdRng::seed_from_u64(7);
     for _ in 0..50 {
         let mut s = wh.reset();
@@ -338,6 +342,17 @@ fn at_most_one_event_and_stage_moves_by_at_most_one_up() {
             let t = wh.step(&s, a);
             let _ = wh.label(&s, a, &t.state); // debug-asserts a single event
             assert!(t.state.stage <= s.stage + 1);
+            let n = t.state;
+            let on = |p: Pos| wh.cell(&n, i32::from(p.x), i32::from(p.y));
+            assert!(on(n.agent).passable(), "agent inside {:?}", on(n.agent));
+            if let (Place::Floor(k), Place::Floor(b)) = (n.key, n.box_place) {
+                assert_ne!(k, b, "key and box on one cell");
+            }
+            let carried = [(Item::Key, [5, 4, 0]), (Item::Box, [7, 3, 0])]
+                .into_iter()
+                .find(|&(i, _)| n.carrying() == Some(i))
+                .map_or([1, 0, 0], |(_, c)| c);
+            assert_eq!(wh.observe(&n).cell(3, 6), Some(carried));
             s = t.state;
             if t.terminated || t.truncated {
                 break;
@@ -357,6 +372,12 @@ fn invalid_layouts_are_refused_with_the_field() {
     assert!(Warehouse::new(Config::default(), l).is_err());
     let e = Warehouse::new(Config::with_size(5, 6), l).unwrap_err();
     assert!(matches!(e, WarehouseError::Size { .. }));
+    // Deserializing goes through the same checks.
+    let mut json = serde_json::to_value(Warehouse::fixed()).unwrap();
+    assert!(serde_json::from_value::<Warehouse>(json.clone()).is_ok());
+    json["layout"]["agent"] = serde_json::json!({"x": 0, "y": 1});
+    let e = serde_json::from_value::<Warehouse>(json).unwrap_err();
+    assert!(e.to_string().contains("`agent`"), "{e}");
 }
 
 #[test]
