@@ -2,10 +2,10 @@
 //! its hidden ground truth.
 //!
 //! The paper's case study (Smith & Wang, *Human Feedback Guided RL for Unknown Temporal Tasks via
-//! WFA*, `MoFA` workshop at ICML 2025) is a Minigrid warehouse: pick up the key, unlock and open the door,
-//! pass through, close the door from the other side, drop the key, pick up the box. This module is
-//! that task in Rust with Minigrid 3.2's rules copied exactly, so a trace replayed here and in the
-//! real library gives the same observation bytes, rewards and episode ends (checked by
+//! WFA*, `MoFA` workshop at ICML 2025) is a Minigrid warehouse: pick up the key, unlock and open
+//! the door, pass through, close the door from the other side, drop the key, pick up the box. This
+//! module is that task in Rust with Minigrid 3.2's rules copied exactly, so a trace replayed here
+//! and in the real library gives the same observation bytes, rewards and episode ends (checked by
 //! `host/tests/warehouse_minigrid.rs` against `host/tests/minigrid/warehouse_minigrid.py`).
 //!
 //! - [`Warehouse`] is the static part (grid size, wall with one locked door, initial layout,
