@@ -271,7 +271,8 @@ def walk(seed, max_len, rng):
     while not r.done and len(r.rec["actions"]) < max_len:
         kind = rng.integers(0, 6)
         if kind == 0:
-            r.face(r.key()) if u.carrying is not u.key else None
+            if u.carrying is not u.key:
+                r.face(r.key())
         elif kind == 1:
             r.face(r.door())
         elif kind == 2:
