@@ -15,7 +15,7 @@ a random interaction), which reach every stage and every rule at random times.
 
     python traces.py --out traces.jsonl                 # the committed fixture (small)
     python traces.py --out big.jsonl --solve-seeds 100 --rule-seeds 30 \\
-        --randoms 200 --walks 300 --walk-len 660 --seed-base 10000   # CI's live run
+        --randoms 200 --walks 300 --size-seeds 20 --walk-len 660 --seed-base 10000   # CI's live run
 """
 from __future__ import annotations
 
@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from warehouse_minigrid import DIRS, WarehouseEnv, _bfs, _turn_to  # noqa: E402
 
 L, R, F, PICK, DROP, TOG, DONE = range(7)
+SIZES = [(7, 4), (9, 5), (13, 7), (16, 9)]
 
 
 class Recorder:
@@ -133,8 +134,9 @@ class Recorder:
         self.goto((self.env.split + 1, self.env.door_y))
 
 
-def solve(seed):
-    r = Recorder(f"solve:{seed}", seed)
+def solve(seed, **cfg):
+    size = f"{cfg['width']}x{cfg['height']}:" if cfg else ""
+    r = Recorder(f"solve:{size}{seed}", seed, **cfg)
     r.into_room2()
     r.turn_to(2)
     r.act(TOG)
@@ -264,9 +266,10 @@ def uniform(seed, max_len, rng):
     return r.rec
 
 
-def walk(seed, max_len, rng):
+def walk(seed, max_len, rng, **cfg):
     """Random goal-directed walk: repeatedly go to a random target and interact at random."""
-    r = Recorder(f"walk:{seed}", seed, n_actions=7 if seed % 5 == 0 else 6)
+    size = f"{cfg['width']}x{cfg['height']}:" if cfg else ""
+    r = Recorder(f"walk:{size}{seed}", seed, n_actions=7 if seed % 5 == 0 else 6, **cfg)
     u = r.env
     while not r.done and len(r.rec["actions"]) < max_len:
         kind = rng.integers(0, 6)
@@ -295,6 +298,7 @@ def main():
     ap.add_argument("--rule-seeds", type=int, default=3)
     ap.add_argument("--walks", type=int, default=10)
     ap.add_argument("--randoms", type=int, default=4)
+    ap.add_argument("--size-seeds", type=int, default=1)
     ap.add_argument("--walk-len", type=int, default=80)
     ap.add_argument("--seed-base", type=int, default=0)
     args = ap.parse_args()
@@ -310,6 +314,11 @@ def main():
         recs.append(uniform(args.seed_base + 2000 + s, args.walk_len, rng))
     for s in range(args.walks):
         recs.append(walk(args.seed_base + 1000 + s, args.walk_len, rng))
+    # Other grid sizes (the reference's rules hold for any width >= 7, height >= 4).
+    for w, h in SIZES:
+        for s in range(args.size_seeds):
+            recs.append(solve(args.seed_base + 3000 + s, width=w, height=h))
+            recs.append(walk(args.seed_base + 3000 + s, args.walk_len, rng, width=w, height=h))
     with args.out.open("w") as f:
         for rec in recs:
             f.write(json.dumps(rec, separators=(",", ":")) + "\n")
