@@ -296,10 +296,10 @@ def main():
     ap.add_argument("--out", required=True, type=Path)
     ap.add_argument("--solve-seeds", type=int, default=6)
     ap.add_argument("--rule-seeds", type=int, default=3)
-    ap.add_argument("--walks", type=int, default=10)
-    ap.add_argument("--randoms", type=int, default=4)
+    ap.add_argument("--walks", type=int, default=6)
+    ap.add_argument("--randoms", type=int, default=3)
     ap.add_argument("--size-seeds", type=int, default=1)
-    ap.add_argument("--walk-len", type=int, default=80)
+    ap.add_argument("--walk-len", type=int, default=60)
     ap.add_argument("--seed-base", type=int, default=0)
     args = ap.parse_args()
     recs = []
