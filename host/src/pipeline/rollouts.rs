@@ -19,7 +19,7 @@ use tp2p_monitor::{AcceptingWfa, Event, Params};
 
 use crate::plan::warehouse::WarehouseSystem;
 use crate::plan::{EventMap, PlanConfig, PlanOutcome, TransitionSystem, plan};
-use crate::warehouse::{Action, State, TRUE_TASK, Warehouse};
+use crate::warehouse::{Action, Dir, DoorState, Place, Pos, State, TRUE_TASK, Warehouse};
 
 /// The version of the rollout format written to each line (`"format"`).
 pub const ROLLOUT_FORMAT: &str = "tp2p-rollout/1";
@@ -63,8 +63,40 @@ pub struct TimedEvent {
 pub struct Frame {
     /// Actions taken so far.
     pub t: usize,
-    /// The environment state.
-    pub state: State,
+    /// What can be seen.
+    pub state: View,
+}
+
+/// What a person watching sees of an environment state: everything but the hidden
+/// ground-truth stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct View {
+    /// Agent cell.
+    pub agent: Pos,
+    /// Agent heading.
+    pub dir: Dir,
+    /// The door.
+    pub door: DoorState,
+    /// The key.
+    pub key: Place,
+    /// The box.
+    #[serde(rename = "box")]
+    pub box_place: Place,
+    /// Steps taken.
+    pub step_count: u32,
+}
+
+impl From<&State> for View {
+    fn from(s: &State) -> Self {
+        Self {
+            agent: s.agent,
+            dir: s.dir,
+            door: s.door,
+            key: s.key,
+            box_place: s.box_place,
+            step_count: s.step_count,
+        }
+    }
 }
 
 /// The simulated ground truth of a rollout. A labelling UI must not show it: it is what the
@@ -165,7 +197,10 @@ fn rollout(
     let system = WarehouseSystem::new(env);
     let names = system.events();
     let mut s = env.reset();
-    let mut frames = vec![Frame { t: 0, state: s }];
+    let mut frames = vec![Frame {
+        t: 0,
+        state: View::from(&s),
+    }];
     let mut actions = Vec::new();
     let mut events = Vec::new();
     let (mut terminated, mut truncated) = (false, false);
@@ -222,7 +257,7 @@ fn rollout(
         truncated = t.truncated;
         frames.push(Frame {
             t: actions.len(),
-            state: s,
+            state: View::from(&s),
         });
     }
     Rollout {
@@ -328,7 +363,7 @@ mod tests {
                     word.push(e.name().to_owned());
                 }
                 s = n;
-                assert_eq!(r.frames[t + 1].state, s);
+                assert_eq!(r.frames[t + 1].state, View::from(&s));
             }
             assert_eq!(word, r.word);
             assert_eq!(r.hidden.stage, env.stage(&s));
@@ -340,6 +375,12 @@ mod tests {
         write_jsonl(&rollouts, &mut buf).unwrap();
         let back = read_jsonl(buf.as_slice()).unwrap();
         assert_eq!(back, rollouts);
+        // The file a labelling UI reads hides the ground truth from the frames.
+        assert!(
+            !String::from_utf8(buf.clone())
+                .unwrap()
+                .contains("\"stage\":0,")
+        );
         let err = read_jsonl("{\"format\": 1}\n".as_bytes()).unwrap_err();
         assert!(err.to_string().starts_with("line 1: "), "{err}");
     }
