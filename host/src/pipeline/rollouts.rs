@@ -376,11 +376,12 @@ mod tests {
         let back = read_jsonl(buf.as_slice()).unwrap();
         assert_eq!(back, rollouts);
         // The file a labelling UI reads hides the ground truth from the frames.
-        assert!(
-            !String::from_utf8(buf.clone())
-                .unwrap()
-                .contains("\"stage\":0,")
-        );
+        for line in String::from_utf8(buf.clone()).unwrap().lines() {
+            let v: serde_json::Value = serde_json::from_str(line).unwrap();
+            for f in v["frames"].as_array().unwrap() {
+                assert!(f["state"].get("stage").is_none(), "{f}");
+            }
+        }
         let err = read_jsonl("{\"format\": 1}\n".as_bytes()).unwrap_err();
         assert!(err.to_string().starts_with("line 1: "), "{err}");
     }
