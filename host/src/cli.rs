@@ -258,8 +258,15 @@ pub enum PlanObjective {
 #[derive(Debug, Clone, Args)]
 pub struct PlanArgs {
     /// Transition system as a JSON graph (states, initial, edges; see docs/plan.md).
-    #[arg(value_name = "SYSTEM.json")]
-    pub system: PathBuf,
+    #[arg(
+        value_name = "SYSTEM.json",
+        required_unless_present = "warehouse",
+        conflicts_with = "warehouse"
+    )]
+    pub system: Option<PathBuf>,
+    /// Plan on the built-in warehouse instead: `fixed` or a layout seed.
+    #[arg(long, value_name = "fixed|SEED")]
+    pub warehouse: Option<crate::plan::report::WarehouseLayout>,
     /// Task file (from tp2p compile).
     #[arg(long, value_name = "TASK.wfa")]
     pub wfa: PathBuf,
@@ -338,7 +345,8 @@ impl Cli {
             Command::Score(a) => score_cmd(a, out),
             Command::Dot(a) => dot_cmd(a, out),
             Command::Plan(a) => crate::plan::report::plan_cmd(
-                &a.system,
+                a.system.as_deref(),
+                a.warehouse,
                 &a.wfa,
                 &crate::plan::report::PlanOptions {
                     objective: match a.objective {

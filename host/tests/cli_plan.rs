@@ -1,5 +1,7 @@
 //! `tp2p plan SYSTEM.json --wfa TASK.wfa`: the example system, unreachable tasks, the soft
-//! objective, JSON output and file errors, as insta snapshots.
+//! objective, JSON output and file errors, as insta snapshots; and `--warehouse`.
+
+#![allow(clippy::float_cmp, clippy::cast_precision_loss)] // integer-valued rewards compare exactly
 
 use std::fs;
 use std::path::Path;
@@ -181,4 +183,69 @@ fn bad_system_files_exit_2_naming_the_field() {
     assert_eq!(code, 2, "{t}");
     all.push_str(&t);
     snapshot("plan_bad_input", &all);
+}
+
+#[test]
+fn plans_on_the_built_in_warehouse() {
+    let dir = setup();
+    let (code, t) = run(
+        dir.path(),
+        &[
+            "plan",
+            "--warehouse",
+            "fixed",
+            "--wfa",
+            "task.wfa",
+            "--json",
+        ],
+    );
+    assert_eq!(code, 0, "{t}");
+    let json = t
+        .split("--- stdout\n")
+        .nth(1)
+        .unwrap()
+        .split("--- stderr")
+        .next()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_str(json).unwrap();
+    assert_eq!(v["exact"], true);
+    let events: Vec<&str> = v["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|s| s["event"].as_str())
+        .collect();
+    assert_eq!(
+        events,
+        [
+            "pickup_key",
+            "open_door",
+            "close_door",
+            "drop_key",
+            "pickup_box"
+        ]
+    );
+    // Shortest: every step costs 1.
+    assert_eq!(
+        v["total_reward"].as_f64().unwrap(),
+        -(v["steps"].as_array().unwrap().len() as f64)
+    );
+    let (code, t) = run(
+        dir.path(),
+        &["plan", "--warehouse", "7", "--wfa", "backwards.wfa"],
+    );
+    assert_eq!(code, 1, "{t}");
+    assert!(t.contains("unreachable"), "{t}");
+    let (code, t) = run(
+        dir.path(),
+        &[
+            "plan",
+            "system.json",
+            "--warehouse",
+            "7",
+            "--wfa",
+            "task.wfa",
+        ],
+    );
+    assert_eq!(code, 2, "{t}");
 }

@@ -8,9 +8,12 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::graph::GraphSystem;
+use super::warehouse::{PlanState, WarehouseSystem, describe};
 use super::{EventMap, Objective, PlanConfig, PlanOutcome, TransitionSystem, plan};
 use crate::error::HostError;
+use crate::export::Compiled;
 use crate::export::{self, Kind};
+use crate::warehouse::{Action, Warehouse};
 
 /// One step of a reported plan, by name.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -96,6 +99,56 @@ pub struct PlanOptions {
     pub max_expanded: usize,
 }
 
+/// How a report names a system's states, actions and events.
+trait Names: TransitionSystem {
+    fn state_text(&self, s: &Self::State) -> String;
+    fn action_text(&self, a: Self::Action) -> String;
+    fn event_text(&self, e: usize) -> String {
+        self.events()
+            .get(e)
+            .map_or_else(|| "?".to_owned(), |n| (*n).to_owned())
+    }
+}
+
+impl Names for GraphSystem {
+    fn state_text(&self, s: &usize) -> String {
+        self.state_name(*s).to_owned()
+    }
+    fn action_text(&self, a: usize) -> String {
+        self.action_name(a).to_owned()
+    }
+}
+
+impl Names for WarehouseSystem<'_> {
+    fn state_text(&self, s: &PlanState) -> String {
+        describe(s)
+    }
+    fn action_text(&self, a: Action) -> String {
+        a.name().to_owned()
+    }
+}
+
+/// Which warehouse `tp2p plan --warehouse` uses: `fixed` or a layout seed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WarehouseLayout {
+    /// [`Warehouse::fixed`].
+    Fixed,
+    /// [`Warehouse::from_seed`].
+    Seed(u64),
+}
+
+impl std::str::FromStr for WarehouseLayout {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "fixed" {
+            return Ok(Self::Fixed);
+        }
+        s.parse()
+            .map(Self::Seed)
+            .map_err(|_| format!("expected `fixed` or a layout seed (an integer), got {s:?}"))
+    }
+}
+
 /// Plans for the system file `system_path` and the task file `task_path`.
 ///
 /// # Errors
@@ -108,21 +161,62 @@ pub fn plan_files(
 ) -> Result<PlanReport, HostError> {
     let system = GraphSystem::read_path(system_path)?;
     let loaded = export::read_task(task_path)?;
-    let task = &loaded.task;
-    let names = system.events();
-    let events = EventMap::new(&names, |n| task.event(n));
     let step_cost = options
         .step_cost
         .unwrap_or_else(|| system.max_reward().unwrap_or(0.0).max(0.0));
+    report_for(
+        &system,
+        &system_path.display().to_string(),
+        &loaded.task,
+        task_path,
+        options,
+        step_cost,
+    )
+}
+
+/// Plans for the warehouse (`docs/plan.md`, "The warehouse as a transition system") and the
+/// task file `task_path`.
+///
+/// # Errors
+/// As [`plan_files`].
+pub fn plan_warehouse(
+    layout: WarehouseLayout,
+    task_path: &Path,
+    options: &PlanOptions,
+) -> Result<PlanReport, HostError> {
+    let (env, name) = match layout {
+        WarehouseLayout::Fixed => (Warehouse::fixed(), "warehouse (fixed layout)".to_owned()),
+        WarehouseLayout::Seed(seed) => (
+            Warehouse::from_seed(seed),
+            format!("warehouse (layout seed {seed})"),
+        ),
+    };
+    let system = WarehouseSystem::new(&env);
+    let loaded = export::read_task(task_path)?;
+    // Rewards are −1 per step, so λ = 0 makes maximising reward the shortest run.
+    let step_cost = options.step_cost.unwrap_or(0.0);
+    report_for(&system, &name, &loaded.task, task_path, options, step_cost)
+}
+
+fn report_for<T: Names>(
+    system: &T,
+    system_name: &str,
+    task: &Compiled,
+    task_path: &Path,
+    options: &PlanOptions,
+    step_cost: f64,
+) -> Result<PlanReport, HostError> {
+    let names = system.events();
+    let events = EventMap::new(&names, |n| task.event(n));
     let config = PlanConfig {
         objective: options.objective,
         step_cost,
         max_expanded: options.max_expanded,
     };
-    let outcome = plan(&system, task.wfa(), &events, &config).map_err(HostError::Plan)?;
+    let outcome = plan(system, task.wfa(), &events, &config).map_err(HostError::Plan)?;
     let mut report = PlanReport {
         status: "unreachable",
-        system: system_path.display().to_string(),
+        system: system_name.to_owned(),
         task: task_path.display().to_string(),
         sigma_max: task
             .sigma_max_names()
@@ -144,24 +238,24 @@ pub fn plan_files(
         done: false,
         exact: false,
         expanded: 0,
-        unknown_events: events
-            .unknown()
-            .map(|i| system.event_name(i).to_owned())
-            .collect(),
+        unknown_events: events.unknown().map(|i| system.event_text(i)).collect(),
     };
     match outcome {
         PlanOutcome::Unreachable { expanded } => report.expanded = expanded,
         PlanOutcome::Found(p) => {
             report.status = "found";
+            let text = |x: Option<&(T::State, u16)>| {
+                x.map_or_else(|| "?".to_owned(), |x| system.state_text(&x.0))
+            };
             report.steps = p
                 .steps
                 .iter()
                 .zip(p.states.windows(2))
                 .map(|(s, w)| ReportStep {
-                    action: system.action_name(s.action).to_owned(),
-                    from: w.first().map_or("?", |x| system.state_name(x.0)).to_owned(),
-                    to: w.get(1).map_or("?", |x| system.state_name(x.0)).to_owned(),
-                    event: s.event.map(|e| system.event_name(e).to_owned()),
+                    action: system.action_text(s.action),
+                    from: text(w.first()),
+                    to: text(w.get(1)),
+                    event: s.event.map(|e| system.event_text(e)),
                     kind: s.kind.into(),
                     progress: s.progress,
                     reward: s.reward,
@@ -171,7 +265,7 @@ pub fn plan_files(
                 .states
                 .iter()
                 .map(|(s, k)| ProductState {
-                    state: system.state_name(*s).to_owned(),
+                    state: system.state_text(s),
                     progress: *k,
                 })
                 .collect();
@@ -195,13 +289,19 @@ pub fn plan_files(
 /// # Errors
 /// As [`plan_files`], and [`HostError::NoPlan`].
 pub fn plan_cmd(
-    system: &Path,
+    system: Option<&Path>,
+    warehouse: Option<WarehouseLayout>,
     task: &Path,
     options: &PlanOptions,
     json: bool,
     out: &mut dyn Write,
 ) -> Result<(), HostError> {
-    let report = plan_files(system, task, options)?;
+    let report = match (system, warehouse) {
+        (_, Some(layout)) => plan_warehouse(layout, task, options)?,
+        (Some(path), None) => plan_files(path, task, options)?,
+        // clap requires one of the two.
+        (None, None) => plan_warehouse(WarehouseLayout::Fixed, task, options)?,
+    };
     if json {
         let s = serde_json::to_string_pretty(&report).map_err(HostError::Json)?;
         writeln!(out, "{s}").map_err(HostError::Output)?;

@@ -124,6 +124,37 @@ impl TransitionSystem for WarehouseSystem<'_> {
     }
 }
 
+/// A short text for a planning state: agent cell and heading, the door, what is carried, e.g.
+/// `(3,2)→ locked key@(2,3) box@(8,3)`.
+pub fn describe(s: &PlanState) -> String {
+    use crate::warehouse::{Dir, DoorState, Place};
+    let st = &s.state;
+    let arrow = match st.dir {
+        Dir::Right => '→',
+        Dir::Down => '↓',
+        Dir::Left => '←',
+        Dir::Up => '↑',
+    };
+    let door = match st.door {
+        DoorState::Locked => "locked",
+        DoorState::Closed => "closed",
+        DoorState::Open => "open",
+    };
+    let place = |what: &str, p: Place| match p {
+        Place::Floor(q) => format!("{what}@({},{})", q.x, q.y),
+        Place::Carried => format!("{what}:held"),
+        Place::Gone => format!("{what}:gone"),
+    };
+    format!(
+        "({},{}){arrow} {door} {} {}{}",
+        st.agent.x,
+        st.agent.y,
+        place("key", st.key),
+        place("box", st.box_place),
+        if s.ended { " (ended)" } else { "" }
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
