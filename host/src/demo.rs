@@ -404,6 +404,10 @@ impl fmt::Display for DemoRun {
             "2. simulated judgments: {} asked, {} preferences, {} ties, {} skipped → {}",
             j.asked, j.preferred, j.ties, j.skipped, self.files.prefs
         )?;
+        if self.top.is_empty() {
+            writeln!(f, "3. Bradley–Terry: no answers, nothing to rank")?;
+            return writeln!(f, "4. no task learned");
+        }
         writeln!(f, "3. Bradley–Terry ranking (top {}):", self.top.len())?;
         for (i, (w, s)) in self.top.iter().enumerate() {
             writeln!(f, "   {}. {:>7.3}  {}", i + 1, s, infer::word_text(w))?;
