@@ -163,7 +163,8 @@ pub enum HostError {
     Fit(#[source] crate::bt::FitError),
     /// `alpha = 0` on data whose maximum-likelihood estimate does not exist.
     #[error(
-        "{dataset}: the maximum-likelihood estimate does not exist (alpha = 0): {reason}; use          alpha > 0 (the default, map with alpha = 0.5, is a N(0, 1) prior on the scores)"
+        "{dataset}: the maximum-likelihood estimate does not exist (alpha = 0): {reason}; use \
+         alpha > 0 (the default, map with alpha = 0.5, is a N(0, 1) prior on the scores)"
     )]
     NoMle {
         /// The dataset.

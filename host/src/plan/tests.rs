@@ -396,6 +396,17 @@ proptest! {
             }
             (o, r) => prop_assert!(false, "planner {:?} vs brute force {:?}", o, r),
         }
+        // When sigma_max can be followed exactly, the soft objective finds a run just as good.
+        if !soft
+            && let PlanOutcome::Found(exact) = run(&s, &sigma_refs, &vocab_refs, Objective::Exact, max_r).unwrap()
+        {
+            let PlanOutcome::Found(p) = run(&s, &sigma_refs, &vocab_refs, Objective::Soft, max_r).unwrap() else {
+                return Err(TestCaseError::fail("soft found nothing"));
+            };
+            prop_assert!(p.exact());
+            prop_assert!((p.cost - exact.cost).abs() < 1e-9);
+            prop_assert_eq!(p.steps.len(), exact.steps.len());
+        }
     }
 }
 
