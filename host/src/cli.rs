@@ -45,6 +45,8 @@ pub enum Command {
     Score(ScoreArgs),
     /// Print a task's automaton as Graphviz DOT.
     Dot(DotArgs),
+    /// Plan on the product of a transition system (JSON graph) with a task (Lemma 4.6).
+    Plan(PlanArgs),
     /// Run the pipeline on the built-in warehouse dataset (or --paper: Example 2), in memory.
     Demo(DemoArgs),
 }
@@ -243,13 +245,89 @@ pub struct DotArgs {
     pub output: Option<PathBuf>,
 }
 
+/// What `tp2p plan` optimises (see docs/plan.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PlanObjective {
+    /// Follow sigma_max exactly (f = p^n), maximising Σ R − λ·steps (Lemma 4.6).
+    Exact,
+    /// Maximise the log-score k ln p + m ln c first, then Σ R − λ·steps (Alg. 1 line 7).
+    Soft,
+}
+
+/// `tp2p plan SYSTEM.json --wfa TASK.wfa`.
+#[derive(Debug, Clone, Args)]
+pub struct PlanArgs {
+    /// Transition system as a JSON graph (states, initial, edges; see docs/plan.md).
+    #[arg(
+        value_name = "SYSTEM.json",
+        required_unless_present = "warehouse",
+        conflicts_with = "warehouse"
+    )]
+    pub system: Option<PathBuf>,
+    /// Plan on the built-in warehouse instead: `fixed` or a layout seed.
+    #[arg(long, value_name = "fixed|SEED")]
+    pub warehouse: Option<crate::plan::report::WarehouseLayout>,
+    /// Task file (from tp2p compile).
+    #[arg(long, value_name = "TASK.wfa")]
+    pub wfa: PathBuf,
+    /// Objective.
+    #[arg(long, value_enum, default_value_t = PlanObjective::Exact)]
+    pub objective: PlanObjective,
+    /// Cost λ of one step; every reward must be ≤ λ [default: max(0, largest reward)].
+    #[arg(long, value_name = "L", allow_negative_numbers = true)]
+    pub step_cost: Option<f64>,
+    /// Give up (exit 1) after expanding this many product states.
+    #[arg(long, value_name = "N", default_value_t = crate::plan::PlanConfig::DEFAULT_MAX_EXPANDED)]
+    pub max_expanded: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The simulated human of `tp2p demo` (B-Pref's teachers; see docs/rollouts.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum HumanPreset {
+    /// Always prefers the behaviour that did more of the true task; ties when equal.
+    Oracle,
+    /// Bradley–Terry answers with temperature 1.
+    Noisy,
+    /// The oracle with 10 % of answers flipped.
+    Mistake,
+    /// The oracle, skipping pairs where neither did anything of the task.
+    Skip,
+    /// The oracle, answering "equal" when the two differ by at most one sub-task.
+    Equal,
+}
+
 /// `tp2p demo`.
 #[derive(Debug, Clone, Args)]
 pub struct DemoArgs {
     /// Run the paper's Example 2 (sigma_max = pickup_box open_door) instead of the warehouse.
     #[arg(long)]
     pub paper: bool,
-    /// Print JSON instead of a table.
+    /// Folder for rollouts.jsonl, prefs.jsonl, task.wfa, task.dot and task.svg.
+    #[arg(long, value_name = "DIR", default_value = "tp2p-demo")]
+    pub out: PathBuf,
+    /// Seed of the layout, the rollouts and the simulated answers.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Repeat over N seeds (from --seed) and report how often sigma_max is the true task;
+    /// writes no files.
+    #[arg(long, value_name = "N")]
+    pub seeds: Option<u64>,
+    /// Questions asked of the simulated human (the paper's budget is 15).
+    #[arg(long, value_name = "N", default_value_t = crate::pipeline::PAPER_JUDGMENTS)]
+    pub judgments: usize,
+    /// Candidate rollouts.
+    #[arg(long, value_name = "N", default_value_t = crate::pipeline::rollouts::RolloutConfig::default().count)]
+    pub rollouts: usize,
+    /// The simulated human.
+    #[arg(long, value_enum, default_value_t = HumanPreset::Oracle)]
+    pub human: HumanPreset,
+    /// Use the built-in layout instead of the one drawn from the seed.
+    #[arg(long)]
+    pub fixed: bool,
+    /// Print JSON instead of a report (no progress bars).
     #[arg(long)]
     pub json: bool,
 }
@@ -266,6 +344,21 @@ impl Cli {
             Command::Inspect(a) => inspect_cmd(a, out),
             Command::Score(a) => score_cmd(a, out),
             Command::Dot(a) => dot_cmd(a, out),
+            Command::Plan(a) => crate::plan::report::plan_cmd(
+                a.system.as_deref(),
+                a.warehouse,
+                &a.wfa,
+                &crate::plan::report::PlanOptions {
+                    objective: match a.objective {
+                        PlanObjective::Exact => crate::plan::Objective::Exact,
+                        PlanObjective::Soft => crate::plan::Objective::Soft,
+                    },
+                    step_cost: a.step_cost,
+                    max_expanded: a.max_expanded,
+                },
+                a.json,
+                out,
+            ),
             Command::Demo(a) => demo_cmd(a, out),
         }
     }
@@ -430,12 +523,31 @@ pub fn dot_cmd(args: &DotArgs, out: &mut dyn Write) -> Result<(), HostError> {
 /// `tp2p demo`.
 ///
 /// # Errors
-/// Only output errors.
+/// Write errors in `--out`, output errors.
 pub fn demo_cmd(args: &DemoArgs, out: &mut dyn Write) -> Result<(), HostError> {
+    use crate::pipeline::human::Preset;
     if args.paper {
         let report = export::demo()?;
         return emit(out, args.json, &report);
     }
-    let report = crate::demo::warehouse()?;
-    emit(out, args.json, &report)
+    let options = crate::demo::DemoOptions {
+        out: args.out.clone(),
+        seed: args.seed,
+        seeds: args.seeds,
+        judgments: args.judgments,
+        rollouts: args.rollouts,
+        human: match args.human {
+            HumanPreset::Oracle => Preset::Oracle,
+            HumanPreset::Noisy => Preset::Noisy,
+            HumanPreset::Mistake => Preset::Mistake,
+            HumanPreset::Skip => Preset::Skip,
+            HumanPreset::Equal => Preset::Equal,
+        },
+        fixed: args.fixed,
+        progress: !args.json,
+    };
+    match args.seeds {
+        Some(n) => emit(out, args.json, &crate::demo::seeds(&options, n)?),
+        None => emit(out, args.json, &crate::demo::single(&options)?),
+    }
 }

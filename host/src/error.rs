@@ -163,13 +163,31 @@ pub enum HostError {
     Fit(#[source] crate::bt::FitError),
     /// `alpha = 0` on data whose maximum-likelihood estimate does not exist.
     #[error(
-        "{dataset}: the maximum-likelihood estimate does not exist (alpha = 0): {reason}; use          alpha > 0 (the default, map with alpha = 0.5, is a N(0, 1) prior on the scores)"
+        "{dataset}: the maximum-likelihood estimate does not exist (alpha = 0): {reason}; use \
+         alpha > 0 (the default, map with alpha = 0.5, is a N(0, 1) prior on the scores)"
     )]
     NoMle {
         /// The dataset.
         dataset: String,
         /// Which items never lose / never win, components.
         reason: String,
+    },
+    /// A transition-system file is invalid (the message names the file and field).
+    #[error(transparent)]
+    System(#[from] crate::plan::graph::SystemError),
+    /// The planner could not answer (budget) or cannot price the rewards (step cost).
+    #[error("cannot plan")]
+    Plan(#[source] crate::plan::PlanError),
+    /// The search finished: no run follows the task (the report says more).
+    #[error(
+        "no plan: no run of the system satisfies the {objective} objective ({expanded} product \
+         states searched)"
+    )]
+    NoPlan {
+        /// The objective's name.
+        objective: &'static str,
+        /// Product states searched.
+        expanded: usize,
     },
     /// The top-ranked behaviour is the empty word, which is not a task.
     #[error(
@@ -208,7 +226,12 @@ impl HostError {
             | Self::UnknownEvent { .. }
             | Self::OverwritesInput { .. }
             | Self::NoMle { .. }
-            | Self::EmptySigmaMax { .. } => Exit::BadInput,
+            | Self::EmptySigmaMax { .. }
+            | Self::System(_) => Exit::BadInput,
+            Self::Plan(e) => match e {
+                crate::plan::PlanError::Budget { .. } => Exit::Failure,
+                _ => Exit::BadInput,
+            },
             Self::Dataset(e) => match e {
                 crate::prefs::DatasetError::Io { source, .. } => io_exit(source),
                 _ => Exit::BadInput,
@@ -220,6 +243,7 @@ impl HostError {
                 _ => Exit::Failure,
             },
             Self::Write { .. }
+            | Self::NoPlan { .. }
             | Self::Output(_)
             | Self::Encode(_)
             | Self::Verify(_)
