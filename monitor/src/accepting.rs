@@ -148,16 +148,24 @@ impl<const L: usize> AcceptingWfa<L> {
         if k > self.len() {
             return Err(StepError::InvalidState);
         }
+        self.next_from_valid(k, e)
+    }
+
+    /// [`AcceptingWfa::next`] for a `k <= n` the caller guarantees ([`Monitor`] keeps it as an
+    /// invariant), so the hot path skips that check. ε is tested first (the commonest event
+    /// of a robot's stream); a match with `sigma_max[k]` needs no range check, since
+    /// `sigma_max` holds only ids of the alphabet; at `k = n` `get` is `None`, so every
+    /// non-ε event after completion is off-task.
+    #[inline(always)]
+    fn next_from_valid(&self, k: u16, e: Event) -> Result<(u16, StepKind), StepError> {
         if e.is_epsilon() {
-            return Ok((k, StepKind::Epsilon));
-        }
-        if e.id() >= self.n_events {
-            return Err(StepError::UnknownEvent);
-        }
-        if self.sigma_max.get(usize::from(k)) == Some(&e) {
+            Ok((k, StepKind::Epsilon))
+        } else if self.sigma_max.get(usize::from(k)) == Some(&e) {
             Ok((k + 1, StepKind::Advanced))
-        } else {
+        } else if e.id() < self.n_events {
             Ok((k, StepKind::Deviated))
+        } else {
+            Err(StepError::UnknownEvent)
         }
     }
 
@@ -258,7 +266,9 @@ impl<const L: usize> Monitor<L> {
     #[inline]
     pub fn step(&mut self, e: Event) -> Result<Step, StepError> {
         let from = self.state.progress;
-        let (to, kind) = self.wfa.next(from, e)?;
+        // `progress <= n` always holds: it starts at 0, rises only on a match with
+        // `sigma_max[k]` (so `k < n`), and `set_state` refuses anything larger.
+        let (to, kind) = self.wfa.next_from_valid(from, e)?;
         self.state.progress = to;
         if kind == StepKind::Deviated {
             self.state.deviations = self.state.deviations.saturating_add(1);
