@@ -156,7 +156,7 @@ impl<const L: usize> AcceptingWfa<L> {
     /// of a robot's stream); a match with `sigma_max[k]` needs no range check, since
     /// `sigma_max` holds only ids of the alphabet; at `k = n` `get` is `None`, so every
     /// non-ε event after completion is off-task.
-    #[inline(always)]
+    #[inline]
     fn next_from_valid(&self, k: u16, e: Event) -> Result<(u16, StepKind), StepError> {
         if e.is_epsilon() {
             Ok((k, StepKind::Epsilon))

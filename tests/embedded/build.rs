@@ -6,7 +6,8 @@ use std::{env, fs, path::PathBuf};
 fn main() {
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let target = env::var("TARGET").unwrap_or_default();
-    let microbit = target.starts_with("thumbv6m") && env::var_os("CARGO_FEATURE_MPS2_RAM").is_none();
+    let microbit =
+        target.starts_with("thumbv6m") && env::var_os("CARGO_FEATURE_MPS2_RAM").is_none();
     // micro:bit (nRF51822, Cortex-M0): 256 KiB flash, 16 KiB RAM. MPS2 AN385/AN386 have 4 MiB
     // of each; we link for an MCU-sized 512 KiB / 128 KiB.
     let (flash_k, ram_k) = if microbit { (256, 16) } else { (512, 128) };
@@ -27,6 +28,9 @@ fn main() {
     });
     println!("cargo:rerun-if-changed={}", PathBuf::from(&host).display());
     fs::copy(&host, out.join("host.wfa")).unwrap_or_else(|e| {
-        panic!("cannot read TP2P_HOST_WFA={}: {e}", PathBuf::from(&host).display())
+        panic!(
+            "cannot read TP2P_HOST_WFA={}: {e}",
+            PathBuf::from(&host).display()
+        )
     });
 }

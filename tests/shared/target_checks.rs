@@ -10,6 +10,7 @@
 
 #![allow(clippy::float_cmp)] // exact binary fractions are the point
 #![allow(dead_code)] // each includer uses its own subset of the constants
+#![allow(clippy::bool_comparison)] // see ensure!
 
 use tp2p_monitor::{
     AcceptingWfa, BuildError, DenseWfa, EdgeTrigger, Event, LoadError, Monitor, MonitorState,
@@ -45,8 +46,11 @@ pub(crate) struct Inputs<'a> {
 /// A check's result: `Err` names the expectation that failed.
 pub(crate) type Outcome = Result<(), &'static str>;
 
+/// A named check.
+pub(crate) type Check = (&'static str, fn(&Inputs<'_>) -> Outcome);
+
 /// Every check, by name.
-pub(crate) const CHECKS: &[(&str, fn(&Inputs<'_>) -> Outcome)] = &[
+pub(crate) const CHECKS: &[Check] = &[
     ("example2_scores", example2_scores),
     ("example2_monitor_and_dense_states", example2_states),
     ("golden_file_round_trip", golden_round_trip),
@@ -71,7 +75,9 @@ pub(crate) const CHECKS: &[(&str, fn(&Inputs<'_>) -> Outcome)] = &[
 
 macro_rules! ensure {
     ($cond:expr, $what:expr) => {
-        if !$cond {
+        // `== false`, not `!`, so that clippy does not ask for `partial_cmp` on every float
+        // comparison; a NaN fails the check either way.
+        if ($cond) == false {
             return Err($what);
         }
     };

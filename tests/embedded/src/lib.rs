@@ -8,8 +8,8 @@ use core::hint::black_box;
 use cortex_m::peripheral::{SYST, syst::SystClkSource};
 // Links the critical-section implementation that cortex-m-semihosting needs.
 use cortex_m as _;
-pub use cortex_m_semihosting::{hprint, hprintln};
 use cortex_m_semihosting::debug;
+pub use cortex_m_semihosting::{hprint, hprintln};
 
 /// Ends the QEMU run: exit status 0 if `ok`, 1 otherwise.
 pub fn exit(ok: bool) -> ! {
@@ -183,12 +183,12 @@ pub fn event_mix(sigma: &[tp2p_monitor::Event], n_events: u16) -> [tp2p_monitor:
     out
 }
 
-/// Prints one `FOOTPRINT` line for scripts/embedded-check to collect: `name` and the
-/// instructions per event of `total` over [`EVENTS`] events minus the empty loop's `base`,
-/// in hundredths.
+/// Prints `FOOTPRINT <program> <class>=<n>` for scripts/embedded-check to collect (`name` is
+/// "<program> <class>"): the instructions per event of `total` over [`EVENTS`] events minus the
+/// empty loop's `base`, in hundredths.
 pub fn report_per_event(name: &str, total: u32, base: u32) {
     let per = (total.saturating_sub(base) as u64 * 100 + EVENTS as u64 / 2) / EVENTS as u64;
-    hprintln!("FOOTPRINT {} insn_per_event_x100={}", name, per);
+    hprintln!("FOOTPRINT {}={}", name, per);
 }
 
 /// The empty timed loop: reads each event as the measured loops do.
@@ -208,7 +208,9 @@ pub const DENSE_EVENTS: usize = 4;
 /// scores neither overflow nor underflow over long runs (soft-float cost depends on operands).
 /// Filled in place: the automaton is 16 KiB at 32 states, too big to move around on an MCU.
 #[inline(never)]
-pub fn fill_dense<const N: usize>(d: &mut tp2p_monitor::DenseWfa<f32, N, DENSE_EVENTS>) -> Option<()> {
+pub fn fill_dense<const N: usize>(
+    d: &mut tp2p_monitor::DenseWfa<f32, N, DENSE_EVENTS>,
+) -> Option<()> {
     use tp2p_monitor::Event;
     d.set_initial(0, 1.0).ok()?;
     for e in 0..DENSE_EVENTS {
@@ -216,7 +218,8 @@ pub fn fill_dense<const N: usize>(d: &mut tp2p_monitor::DenseWfa<f32, N, DENSE_E
             let w = |j: usize| (1 + (i * 7 + j * 3 + e * 5) % 11) as f32;
             let sum: f32 = (0..N).map(w).sum();
             for j in 0..N {
-                d.set_transition(Event::new(e as u16), i, j, w(j) / sum).ok()?;
+                d.set_transition(Event::new(e as u16), i, j, w(j) / sum)
+                    .ok()?;
             }
         }
     }
@@ -313,7 +316,10 @@ impl Name {
 impl core::fmt::Write for Name {
     fn write_str(&mut self, s: &str) -> core::fmt::Result {
         let end = self.len + s.len();
-        self.buf.get_mut(self.len..end).ok_or(core::fmt::Error)?.copy_from_slice(s.as_bytes());
+        self.buf
+            .get_mut(self.len..end)
+            .ok_or(core::fmt::Error)?
+            .copy_from_slice(s.as_bytes());
         self.len = end;
         Ok(())
     }

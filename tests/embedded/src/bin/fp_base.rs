@@ -20,6 +20,11 @@ fn main() -> ! {
     let events = core::hint::black_box([Event::EPSILON; EVENTS]);
     let base = base_loop(&c, &events);
     let (_, stack) = stack_peak(workload);
-    hprintln!("FOOTPRINT base per_tick_x100={} loop={} stack={}", c.per_tick_x100(), base, stack);
+    hprintln!(
+        "FOOTPRINT base per_tick_x100={} loop={} stack={}",
+        c.per_tick_x100(),
+        base,
+        stack
+    );
     exit(c.per_tick_x100() > 0)
 }

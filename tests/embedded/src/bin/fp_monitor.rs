@@ -6,7 +6,9 @@
 
 use core::hint::black_box;
 
-use tp2p_embedded_tests::{Counter, EVENTS, base_loop, event_mix, exit, hprintln, report_per_event, stack_peak};
+use tp2p_embedded_tests::{
+    Counter, EVENTS, base_loop, event_mix, exit, hprintln, report_per_event, stack_peak,
+};
 use tp2p_monitor::{AcceptingWfa, Event, Monitor, Params, RewardShaper, Step, StepError, TaskFile};
 
 static TASK: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/host.wfa"));
@@ -77,19 +79,39 @@ fn main() -> ! {
     // One buffer, refilled per class, so that the program fits the micro:bit's 16 KiB.
     let mut events = event_mix(sigma, n_events);
     let base = base_loop(&c, black_box(&events));
-    report_per_event("monitor mix_inlined", time(&c, &m, black_box(&events), false), base);
-    report_per_event("monitor mix_called", time(&c, &m, black_box(&events), true), base);
+    report_per_event(
+        "monitor mix_inlined",
+        time(&c, &m, black_box(&events), false),
+        base,
+    );
+    report_per_event(
+        "monitor mix_called",
+        time(&c, &m, black_box(&events), true),
+        base,
+    );
     events = [Event::EPSILON; EVENTS];
     let base = base_loop(&c, black_box(&events));
-    report_per_event("monitor epsilon_called", time(&c, &m, black_box(&events), true), base);
+    report_per_event(
+        "monitor epsilon_called",
+        time(&c, &m, black_box(&events), true),
+        base,
+    );
     // Off-task: an event that is never the next one (not in sigma_max at all).
-    let Some(off) = task.event("drop_box") else { exit(false) };
+    let Some(off) = task.event("drop_box") else {
+        exit(false)
+    };
     events = [off; EVENTS];
     let base = base_loop(&c, black_box(&events));
-    report_per_event("monitor offtask_called", time(&c, &m, black_box(&events), true), base);
+    report_per_event(
+        "monitor offtask_called",
+        time(&c, &m, black_box(&events), true),
+        base,
+    );
     // Advances: a sigma_max of EVENTS events, fed in order.
     events = core::array::from_fn(|i| Event::new((i % 4) as u16));
-    let Ok(wfa) = AcceptingWfa::<EVENTS>::new(&events, 4, Params::paper()) else { exit(false) };
+    let Ok(wfa) = AcceptingWfa::<EVENTS>::new(&events, 4, Params::paper()) else {
+        exit(false)
+    };
     let mut lm = Monitor::new(wfa);
     let base = base_loop(&c, black_box(&events));
     let t = c.count(|| {
