@@ -47,6 +47,12 @@ pub enum Command {
     Dot(DotArgs),
     /// Run the pipeline on the built-in warehouse dataset (or --paper: Example 2), in memory.
     Demo(DemoArgs),
+    /// Run a task's monitor as a daemon: events in, progress out, over iceoryx2.
+    Monitor(crate::ipc_cmd::MonitorArgs),
+    /// Send events (by name) to a running monitor.
+    Emit(crate::ipc_cmd::EmitArgs),
+    /// Show a running monitor's progress live.
+    Watch(crate::ipc_cmd::WatchArgs),
 }
 
 /// Preference dataset file format.
@@ -267,6 +273,9 @@ impl Cli {
             Command::Score(a) => score_cmd(a, out),
             Command::Dot(a) => dot_cmd(a, out),
             Command::Demo(a) => demo_cmd(a, out),
+            Command::Monitor(a) => crate::ipc_cmd::monitor_cmd(a, err),
+            Command::Emit(a) => crate::ipc_cmd::emit_cmd(a, out, err),
+            Command::Watch(a) => crate::ipc_cmd::watch_cmd(a, out, err),
         }
     }
 }

@@ -171,6 +171,9 @@ pub enum HostError {
         /// Which items never lose / never win, components.
         reason: String,
     },
+    /// `tp2p monitor`, `emit` or `watch` failed.
+    #[error(transparent)]
+    Ipc(#[from] crate::ipc_cmd::IpcCmdError),
     /// The top-ranked behaviour is the empty word, which is not a task.
     #[error(
         "{dataset}: the top-ranked behaviour is the empty word (nothing happened); there is no sigma_max to compile"
@@ -219,6 +222,7 @@ impl HostError {
                 }
                 _ => Exit::Failure,
             },
+            Self::Ipc(e) => e.exit(),
             Self::Write { .. }
             | Self::Output(_)
             | Self::Encode(_)

@@ -11,4 +11,5 @@ pub mod demo;
 pub mod error;
 pub mod export;
 pub mod infer;
+pub mod ipc_cmd;
 pub mod prefs;
