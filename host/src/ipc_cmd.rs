@@ -229,6 +229,7 @@ impl Marker {
 }
 
 fn task_name(name: &str) -> Result<Task, HostError> {
+    tp2p_ipc::init_logging();
     Task::new(name).map_err(ipc)
 }
 

@@ -43,7 +43,7 @@ pub mod payload;
 use std::fmt;
 use std::time::{Duration, Instant, SystemTime};
 
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::PortFactory as _;
@@ -171,6 +171,12 @@ pub enum Wait {
     Blocking,
     /// Spin on the subscriber's queue: the lowest latency, one core at 100 % while waiting.
     BusyPoll,
+}
+
+/// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, else to warnings only (its default, info,
+/// prints which config file it loaded on every start). Call it first thing in a binary.
+pub fn init_logging() {
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Warn);
 }
 
 /// Nanoseconds since the Unix epoch, the default `stamp_ns` of [`Publisher::emit`].
@@ -558,13 +564,17 @@ impl<T: Payload> Subscriber<T> {
             match self.wait {
                 Wait::BusyPoll => core::hint::spin_loop(),
                 Wait::Blocking => {
-                    let woke = self
-                        .listener
-                        .timed_wait(|_| {}, deadline - now)
-                        .map_err(|source| IpcError::Wait {
-                            service: self.service.clone(),
-                            source,
-                        })?;
+                    let woke = match self.listener.timed_wait(|_| {}, deadline - now) {
+                        Ok(n) => n,
+                        // SIGINT/SIGTERM: return so the caller can look at the node.
+                        Err(ListenerWaitError::InterruptSignal) => 0,
+                        Err(source) => {
+                            return Err(IpcError::Wait {
+                                service: self.service.clone(),
+                                source,
+                            });
+                        }
+                    };
                     if woke == 0 {
                         // Timed out, or a signal: one last look, then let the caller decide.
                         return self.try_recv();
