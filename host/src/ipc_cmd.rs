@@ -18,6 +18,7 @@ use std::collections::HashMap;
 use std::fs::{File, TryLockError};
 use std::io::{IsTerminal, Read, Seek, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
@@ -228,8 +229,26 @@ impl Marker {
     }
 }
 
+/// Set by SIGINT/SIGTERM/SIGHUP; every loop here checks it at least once per [`TICK`].
+static STOP: AtomicBool = AtomicBool::new(false);
+
+fn stop_requested() -> bool {
+    STOP.load(Ordering::Relaxed)
+}
+
+/// Installs the handler once per process (tests call the commands more than once).
+fn handle_signals() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // Without a handler the default action still ends the process; only the summary and
+        // the clean-exit marker would be lost.
+        let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    });
+}
+
 fn task_name(name: &str) -> Result<Task, HostError> {
     tp2p_ipc::init_logging();
+    handle_signals();
     Task::new(name).map_err(ipc)
 }
 
@@ -376,7 +395,7 @@ pub fn monitor_cmd(args: &MonitorArgs, err: &mut dyn Write) -> Result<(), HostEr
             }
         ),
     )?;
-    let result = run_daemon(&node, &events, &mut progress, &mut daemon, &loaded.task, err);
+    let result = run_daemon(&events, &mut progress, &mut daemon, &loaded.task, err);
     let s = daemon.stats;
     // Report even after a failure, then release the marker only on a clean stop.
     out(
@@ -396,7 +415,6 @@ pub fn monitor_cmd(args: &MonitorArgs, err: &mut dyn Write) -> Result<(), HostEr
 }
 
 fn run_daemon(
-    node: &Node,
     events: &tp2p_ipc::Subscriber<Event>,
     progress: &mut Publisher<Progress>,
     daemon: &mut Daemon,
@@ -406,7 +424,7 @@ fn run_daemon(
     let mut last_tick = Instant::now();
     loop {
         if last_tick.elapsed() >= TICK {
-            if node.termination_requested() {
+            if stop_requested() {
                 return Ok(());
             }
             // Hands the latest progress (history) to subscribers that joined while idle.
@@ -493,7 +511,10 @@ pub fn emit_cmd(args: &EmitArgs, out: &mut dyn Write, err: &mut dyn Write) -> Re
         .map_err(HostError::Output)?;
     }
     for (i, (name, &id)) in args.events.iter().zip(&ids).enumerate() {
-        if i > 0 && args.interval_ms > 0 && !node.sleep(Duration::from_millis(args.interval_ms)) {
+        if i > 0 && args.interval_ms > 0 {
+            std::thread::sleep(Duration::from_millis(args.interval_ms));
+        }
+        if stop_requested() {
             break;
         }
         let e = publisher.emit(id).map_err(ipc)?;
@@ -639,7 +660,7 @@ pub fn watch_cmd(args: &WatchArgs, out: &mut dyn Write, err: &mut dyn Write) -> 
     let mut last: Option<(u128, u64)> = None;
     let mut seen = 0u64;
     while args.count.is_none_or(|c| seen < c) {
-        if node.termination_requested() {
+        if stop_requested() {
             break;
         }
         let Some(r) = sub.recv_timeout(TICK * 4).map_err(ipc)? else {

@@ -23,6 +23,14 @@ pub enum IpcError {
         /// The name given.
         task: String,
     },
+    /// An iceoryx2 config file could not be used.
+    #[error("cannot use the iceoryx2 config {}: {reason}", path.display())]
+    Config {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What iceoryx2 said.
+        reason: String,
+    },
     /// The iceoryx2 node could not be created (bad config, no shared memory, ...).
     #[error("cannot create the iceoryx2 node")]
     Node(#[source] NodeCreationFailure),

@@ -47,8 +47,9 @@ use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::PortFactory as _;
+use iceoryx2::prelude::SemanticString as _;
 use iceoryx2::prelude::{
-    BackpressureStrategy, NodeBuilder, NodeName, ServiceName, ZeroCopySend, ipc,
+    BackpressureStrategy, NodeBuilder, NodeName, ServiceName, SignalHandlingMode, ZeroCopySend, ipc,
 };
 
 pub use error::IpcError;
@@ -179,6 +180,20 @@ pub fn init_logging() {
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Warn);
 }
 
+/// Reads an iceoryx2 config file (TOML; in 0.10 the root directory key is `root-path`).
+///
+/// # Errors
+/// [`IpcError::Config`] naming the file.
+pub fn config_from_file(path: &std::path::Path) -> Result<Config, IpcError> {
+    let err = |reason: String| IpcError::Config {
+        path: path.to_owned(),
+        reason,
+    };
+    let bytes = path.as_os_str().as_encoded_bytes();
+    let file = iceoryx2::prelude::FilePath::new(bytes).map_err(|e| err(format!("{e:?}")))?;
+    Config::from_file(&file).map_err(|e| err(format!("{e:?}")))
+}
+
 /// Nanoseconds since the Unix epoch, the default `stamp_ns` of [`Publisher::emit`].
 pub fn now_ns() -> u64 {
     SystemTime::now()
@@ -188,8 +203,8 @@ pub fn now_ns() -> u64 {
 
 /// An iceoryx2 node: one per process, the factory of publishers and subscribers.
 ///
-/// It handles SIGINT and SIGTERM (iceoryx2's default): [`Node::termination_requested`] turns
-/// true instead of the process dying, so loops can shut down cleanly.
+/// It installs no signal handlers (iceoryx2's own only reports SIGINT while it sleeps in
+/// `Node::wait`); a daemon handles SIGINT/SIGTERM itself, as `tp2p monitor` does with `ctrlc`.
 pub struct Node {
     node: iceoryx2::node::Node<ipc::Service>,
 }
@@ -223,7 +238,7 @@ impl Node {
     }
 
     fn build(name: &str, config: Option<&Config>) -> Result<Self, IpcError> {
-        let mut builder = NodeBuilder::new();
+        let mut builder = NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled);
         if let Ok(n) = NodeName::new(name) {
             builder = builder.name(&n);
         }
@@ -237,16 +252,6 @@ impl Node {
     /// The config this node uses.
     pub fn config(&self) -> &Config {
         self.node.config()
-    }
-
-    /// Whether SIGINT or SIGTERM was received.
-    pub fn termination_requested(&self) -> bool {
-        self.node.wait(Duration::ZERO).is_err()
-    }
-
-    /// Sleeps for `d`; `false` if SIGINT or SIGTERM arrived (iceoryx2's `Node::wait`).
-    pub fn sleep(&self, d: Duration) -> bool {
-        self.node.wait(d).is_ok()
     }
 
     /// A publisher of events to `tp2p/<task>/events`.
@@ -547,7 +552,7 @@ impl<T: Payload> Subscriber<T> {
 
     /// The next sample, waiting up to `timeout` for one ([`Wait::Blocking`]: asleep on the
     /// event service; [`Wait::BusyPoll`]: spinning). `None` on timeout. A signal may end the
-    /// wait early, so loops should check [`Node::termination_requested`].
+    /// wait early.
     ///
     /// # Errors
     /// [`IpcError::Receive`], [`IpcError::Wait`].
