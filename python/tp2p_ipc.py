@@ -155,6 +155,16 @@ class EventPublisher:
         self.next_seq += 1
         return e
 
+    def wait_for_progress(self, progress: "ProgressSubscriber", seq: int, timeout: float) -> bool:
+        """Waits until `progress` shows the monitor stepped on event `seq` (iceoryx2 frees a
+        publisher's samples when it is dropped, so call this before exiting)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            p = progress.recv(timeout=max(0.0, deadline - time.monotonic()))
+            if p is not None and p.event_seq == seq:
+                return True
+        return False
+
     def send(self, e: Event) -> None:
         """Sends `e` as is (the caller owns seq) and notifies."""
         self._pub.send_copy(e)

@@ -137,6 +137,11 @@ pub struct EmitArgs {
     /// Pause between events, in milliseconds.
     #[arg(long, value_name = "MS", default_value_t = 0)]
     pub interval_ms: u64,
+    /// How long to wait for the monitor's progress on the last event, in milliseconds; emit
+    /// exits early when it arrives (0: do not wait; events sent just before exit may then be
+    /// lost if the monitor has not read them yet).
+    #[arg(long, value_name = "MS", default_value_t = 2000)]
+    pub wait_ms: u64,
     /// Event names, in order. All are checked before the first is sent.
     #[arg(value_name = "EVENT", required = true)]
     pub events: Vec<String>,
@@ -502,7 +507,11 @@ pub fn emit_cmd(args: &EmitArgs, out: &mut dyn Write, err: &mut dyn Write) -> Re
     let ids = resolve(&loaded.task, &args.events)?;
     let node = Node::new(&format!("tp2p-emit-{task}")).map_err(ipc)?;
     let mut publisher = node.event_publisher(&task).map_err(ipc)?;
-    if publisher.subscribers() == 0 {
+    let progress = node.progress_subscriber(&task, Wait::Blocking).map_err(ipc)?;
+    // Skip the history (an earlier event's progress).
+    while progress.try_recv().map_err(ipc)?.is_some() {}
+    let monitor_up = publisher.subscribers() > 0;
+    if !monitor_up {
         writeln!(
             err,
             "tp2p emit: warning: no monitor is subscribed to {}; these events reach nobody",
@@ -519,6 +528,31 @@ pub fn emit_cmd(args: &EmitArgs, out: &mut dyn Write, err: &mut dyn Write) -> Re
         }
         let e = publisher.emit(id).map_err(ipc)?;
         writeln!(out, "sent seq {} {name} (id {id})", e.seq).map_err(HostError::Output)?;
+    }
+    // iceoryx2 frees a publisher's samples when it goes away, so wait until the monitor has
+    // stepped on the last event (its progress carries that event_seq) before exiting.
+    let last = publisher.peek_seq().checked_sub(1);
+    if let (true, Some(last)) = (monitor_up && args.wait_ms > 0, last) {
+        let end = Instant::now() + Duration::from_millis(args.wait_ms);
+        let mut confirmed = false;
+        while !confirmed && !stop_requested() {
+            let now = Instant::now();
+            if now >= end {
+                break;
+            }
+            let left = (end - now).min(TICK);
+            if let Some(r) = progress.recv_timeout(left).map_err(ipc)? {
+                confirmed = r.value.event_seq == last;
+            }
+        }
+        if !confirmed {
+            writeln!(
+                err,
+                "tp2p emit: warning: no progress for seq {last} within {} ms",
+                args.wait_ms
+            )
+            .map_err(HostError::Output)?;
+        }
     }
     out.flush().map_err(HostError::Output)
 }

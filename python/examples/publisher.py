@@ -26,6 +26,9 @@ def main() -> int:
     iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
     node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
     pub = tp2p_ipc.EventPublisher(node, args.task)
+    progress = tp2p_ipc.ProgressSubscriber(node, args.task)
+    while progress.try_recv() is not None:  # skip the history
+        pass
     if pub.subscribers() == 0:
         print(f"warning: no monitor subscribed to tp2p/{args.task}/events", file=sys.stderr)
     for i, ev in enumerate(args.ids):
@@ -33,6 +36,9 @@ def main() -> int:
             time.sleep(args.interval)
         e = pub.emit(ev)
         print(f"sent seq {e.seq} id {e.event}", flush=True)
+    # A publisher's samples go away with it: wait until the monitor has stepped on the last one.
+    if pub.subscribers() > 0 and not pub.wait_for_progress(progress, pub.next_seq - 1, 2.0):
+        print("warning: no progress for the last event within 2 s", file=sys.stderr)
     return 0
 
 

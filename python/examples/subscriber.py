@@ -25,6 +25,7 @@ def main() -> int:
     iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
     node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
     sub = tp2p_ipc.ProgressSubscriber(node, args.task)
+    print(f"subscribed to tp2p/{args.task}/progress", file=sys.stderr, flush=True)
     seen = 0
     while args.count is None or seen < args.count:
         p = sub.recv(timeout=args.timeout if args.timeout is not None else 3600.0)
