@@ -1,0 +1,226 @@
+//! Event → progress latency through the monitor daemon, one run, three transports:
+//! iceoryx2 with blocking waits (the default), iceoryx2 with busy polling on both sides, and a
+//! Unix-socket baseline (a server process that reads the same 24-byte `tp2p.Event`, steps the
+//! same monitor and writes the same 48-byte `tp2p.Progress`). Not a test: it prints a table.
+//!
+//! ```sh
+//! cargo build --release -p tp2p-host
+//! cargo run --release -p tp2p-examples --example ipc_latency -- target/release/tp2p [ROUNDS]
+//! ```
+
+use std::io::{Read, Write};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use tp2p_ipc::{Event, Node, Progress, Task, Wait};
+use tp2p_monitor::{AcceptingWfa, Params};
+
+const WARMUP: usize = 500;
+
+struct Kill(Child);
+impl Drop for Kill {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn event_bytes(e: &Event) -> [u8; 24] {
+    let mut b = [0; 24];
+    b[0..8].copy_from_slice(&e.seq.to_ne_bytes());
+    b[8..16].copy_from_slice(&e.stamp_ns.to_ne_bytes());
+    b[16..18].copy_from_slice(&e.event.to_ne_bytes());
+    b
+}
+
+fn progress_bytes(p: &Progress) -> [u8; 48] {
+    let mut b = [0; 48];
+    b[0..8].copy_from_slice(&p.seq.to_ne_bytes());
+    b[8..16].copy_from_slice(&p.event_seq.to_ne_bytes());
+    b[16..24].copy_from_slice(&p.stamp_ns.to_ne_bytes());
+    b[24..32].copy_from_slice(&p.log_score.to_ne_bytes());
+    b[32..40].copy_from_slice(&p.reward.to_ne_bytes());
+    b[40..42].copy_from_slice(&p.event.to_ne_bytes());
+    b[42..44].copy_from_slice(&p.progress.to_ne_bytes());
+    b[44..46].copy_from_slice(&p.length.to_ne_bytes());
+    b[46..48].copy_from_slice(&p.flags.to_ne_bytes());
+    b
+}
+
+fn u64_at(b: &[u8], i: usize) -> u64 {
+    let mut a = [0; 8];
+    a.copy_from_slice(&b[i..i + 8]);
+    u64::from_ne_bytes(a)
+}
+
+/// The Unix-socket server: the daemon's work (step, build progress) on the same payloads.
+fn uds_server(path: &Path) -> Result<(), Box<dyn core::error::Error>> {
+    let wfa = AcceptingWfa::<8>::new(
+        &[tp2p_monitor::Event::new(0), tp2p_monitor::Event::new(1)],
+        3,
+        Params::paper(),
+    )?;
+    let mut m = wfa.monitor();
+    let listener = UnixListener::bind(path)?;
+    let (mut s, _) = listener.accept()?;
+    let mut buf = [0u8; 24];
+    let mut seq = 0;
+    while s.read_exact(&mut buf).is_ok() {
+        let id = u16::from_ne_bytes([buf[16], buf[17]]);
+        m.step(tp2p_monitor::Event::new(id))?;
+        let p = Progress {
+            seq,
+            event_seq: u64_at(&buf, 0),
+            stamp_ns: u64_at(&buf, 8),
+            log_score: m.log_score(),
+            reward: 0.0,
+            event: id,
+            progress: m.progress(),
+            length: m.len(),
+            flags: 0,
+        };
+        seq += 1;
+        s.write_all(&progress_bytes(&p))?;
+    }
+    Ok(())
+}
+
+fn percentiles(mut v: Vec<Duration>) -> (f64, f64, f64) {
+    v.sort();
+    let us = |d: Duration| d.as_secs_f64() * 1e6;
+    let at = |q: f64| us(v[((v.len() - 1) as f64 * q).round() as usize]);
+    (at(0.5), at(0.99), us(v.iter().sum::<Duration>()) / v.len() as f64)
+}
+
+fn iceoryx(
+    tp2p: &Path,
+    dir: &Path,
+    node: &Node,
+    busy: bool,
+    rounds: usize,
+) -> Result<Vec<Duration>, Box<dyn core::error::Error>> {
+    let name = if busy { "bench_busy" } else { "bench_block" };
+    let task = Task::new(name)?;
+    let mut args = vec!["monitor", "--wfa", "bench.wfa", "--task", name];
+    if busy {
+        args.push("--busy-poll");
+    }
+    let _d = Kill(
+        Command::new(tp2p)
+            .args(&args)
+            .current_dir(dir)
+            .stderr(Stdio::null())
+            .spawn()?,
+    );
+    let wait = if busy { Wait::BusyPoll } else { Wait::Blocking };
+    let mut events = node.event_publisher(&task)?;
+    let progress = node.progress_subscriber(&task, wait)?;
+    let end = Instant::now() + Duration::from_secs(10);
+    while events.subscribers() == 0 {
+        if Instant::now() > end {
+            return Err("the daemon did not start".into());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let mut out = Vec::with_capacity(rounds);
+    for i in 0..WARMUP + rounds {
+        let t0 = Instant::now();
+        let e = events.emit(2)?;
+        loop {
+            let r = progress
+                .recv_timeout(Duration::from_secs(5))?
+                .ok_or("no progress from the daemon")?;
+            if r.value.event_seq == e.seq {
+                break;
+            }
+        }
+        if i >= WARMUP {
+            out.push(t0.elapsed());
+        }
+    }
+    Ok(out)
+}
+
+fn uds(dir: &Path, rounds: usize) -> Result<Vec<Duration>, Box<dyn core::error::Error>> {
+    let sock = dir.join("bench.sock");
+    let _srv = Kill(
+        Command::new(std::env::current_exe()?)
+            .arg("--uds-server")
+            .arg(&sock)
+            .spawn()?,
+    );
+    let end = Instant::now() + Duration::from_secs(10);
+    let mut s = loop {
+        if let Ok(s) = UnixStream::connect(&sock) {
+            break s;
+        }
+        if Instant::now() > end {
+            return Err("the socket server did not start".into());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let mut buf = [0u8; 48];
+    let mut out = Vec::with_capacity(rounds);
+    for i in 0..WARMUP + rounds {
+        let t0 = Instant::now();
+        let e = Event::new(i as u64, tp2p_ipc::now_ns(), 2);
+        s.write_all(&event_bytes(&e))?;
+        s.read_exact(&mut buf)?;
+        if u64_at(&buf, 8) != e.seq {
+            return Err("socket reply out of order".into());
+        }
+        if i >= WARMUP {
+            out.push(t0.elapsed());
+        }
+    }
+    Ok(out)
+}
+
+#[allow(clippy::print_stdout)]
+fn main() -> Result<(), Box<dyn core::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("--uds-server") {
+        return uds_server(Path::new(&args[1]));
+    }
+    tp2p_ipc::init_logging();
+    let tp2p = PathBuf::from(args.first().ok_or("usage: ipc_latency PATH/TO/tp2p [ROUNDS]")?)
+        .canonicalize()?;
+    let rounds: usize = args.get(1).map_or(Ok(20_000), |r| r.parse())?;
+    let dir = std::env::temp_dir().join(format!("tp2p-bench-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("config"))?;
+    let cfg = dir.join("config/iceoryx2.toml");
+    std::fs::write(
+        &cfg,
+        format!("[global]\nroot-path = \"{}/iox2/\"\nprefix = \"bench_\"\n", dir.display()),
+    )?;
+    let ok = Command::new(&tp2p)
+        .args(["compile", "--sequence", "pickup_box,open_door", "--events", "pickup_ball"])
+        .args(["-o", "bench.wfa"])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .status()?
+        .success();
+    if !ok {
+        return Err("tp2p compile failed".into());
+    }
+    let node = Node::with_config("tp2p-bench", &tp2p_ipc::config_from_file(&cfg)?)?;
+    let rows = [
+        ("iceoryx2, blocking wait (default)", iceoryx(&tp2p, &dir, &node, false, rounds)?),
+        ("iceoryx2, busy poll", iceoryx(&tp2p, &dir, &node, true, rounds)?),
+        ("Unix socket, blocking read", uds(&dir, rounds)?),
+    ];
+    println!("event -> progress round trip through the daemon, {rounds} rounds (after {WARMUP} warm-up)");
+    println!("{:<36} {:>10} {:>10} {:>10}", "transport", "p50 µs", "p99 µs", "mean µs");
+    let base = percentiles(rows[2].1.clone()).0;
+    for (name, v) in rows {
+        let (p50, p99, mean) = percentiles(v);
+        println!(
+            "{name:<36} {p50:>10.2} {p99:>10.2} {mean:>10.2}   p50 {:.2}x the socket",
+            p50 / base
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(())
+}
