@@ -90,8 +90,10 @@ fn uds_server(path: &Path) -> Result<(), Box<dyn core::error::Error>> {
 fn percentiles(mut v: Vec<Duration>) -> (f64, f64, f64) {
     v.sort();
     let us = |d: Duration| d.as_secs_f64() * 1e6;
-    let at = |q: f64| us(v[((v.len() - 1) as f64 * q).round() as usize]);
-    (at(0.5), at(0.99), us(v.iter().sum::<Duration>()) / v.len() as f64)
+    // Nearest-rank percentiles: index ⌈q·len/100⌉ − 1, in integers.
+    let at = |q: usize| us(v[(q * v.len()).div_ceil(100).saturating_sub(1)]);
+    let mean = us(v.iter().sum::<Duration>()) / v.len() as f64;
+    (at(50), at(99), mean)
 }
 
 fn iceoryx(
@@ -185,18 +187,30 @@ fn main() -> Result<(), Box<dyn core::error::Error>> {
         return uds_server(Path::new(&args[1]));
     }
     tp2p_ipc::init_logging();
-    let tp2p = PathBuf::from(args.first().ok_or("usage: ipc_latency PATH/TO/tp2p [ROUNDS]")?)
-        .canonicalize()?;
+    let tp2p = PathBuf::from(
+        args.first()
+            .ok_or("usage: ipc_latency PATH/TO/tp2p [ROUNDS]")?,
+    )
+    .canonicalize()?;
     let rounds: usize = args.get(1).map_or(Ok(20_000), |r| r.parse())?;
     let dir = std::env::temp_dir().join(format!("tp2p-bench-{}", std::process::id()));
     std::fs::create_dir_all(dir.join("config"))?;
     let cfg = dir.join("config/iceoryx2.toml");
     std::fs::write(
         &cfg,
-        format!("[global]\nroot-path = \"{}/iox2/\"\nprefix = \"bench_\"\n", dir.display()),
+        format!(
+            "[global]\nroot-path = \"{}/iox2/\"\nprefix = \"bench_\"\n",
+            dir.display()
+        ),
     )?;
     let ok = Command::new(&tp2p)
-        .args(["compile", "--sequence", "pickup_box,open_door", "--events", "pickup_ball"])
+        .args([
+            "compile",
+            "--sequence",
+            "pickup_box,open_door",
+            "--events",
+            "pickup_ball",
+        ])
         .args(["-o", "bench.wfa"])
         .current_dir(&dir)
         .stdout(Stdio::null())
@@ -207,12 +221,23 @@ fn main() -> Result<(), Box<dyn core::error::Error>> {
     }
     let node = Node::with_config("tp2p-bench", &tp2p_ipc::config_from_file(&cfg)?)?;
     let rows = [
-        ("iceoryx2, blocking wait (default)", iceoryx(&tp2p, &dir, &node, false, rounds)?),
-        ("iceoryx2, busy poll", iceoryx(&tp2p, &dir, &node, true, rounds)?),
+        (
+            "iceoryx2, blocking wait (default)",
+            iceoryx(&tp2p, &dir, &node, false, rounds)?,
+        ),
+        (
+            "iceoryx2, busy poll",
+            iceoryx(&tp2p, &dir, &node, true, rounds)?,
+        ),
         ("Unix socket, blocking read", uds(&dir, rounds)?),
     ];
-    println!("event -> progress round trip through the daemon, {rounds} rounds (after {WARMUP} warm-up)");
-    println!("{:<36} {:>10} {:>10} {:>10}", "transport", "p50 µs", "p99 µs", "mean µs");
+    println!(
+        "event -> progress round trip through the daemon, {rounds} rounds (after {WARMUP} warm-up)"
+    );
+    println!(
+        "{:<36} {:>10} {:>10} {:>10}",
+        "transport", "p50 µs", "p99 µs", "mean µs"
+    );
     let base = percentiles(rows[2].1.clone()).0;
     for (name, v) in rows {
         let (p50, p99, mean) = percentiles(v);

@@ -319,15 +319,13 @@ impl Daemon {
         }
         self.next_seq.insert(publisher, event.seq.saturating_add(1));
         let e = tp2p_monitor::Event::new(event.event);
-        let step = match (event.event < self.n_events)
+        // Ids past the vocabulary (and ε, which is never sent) are not steps of this task.
+        let Some(step) = (event.event < self.n_events)
             .then(|| self.monitor.step(e).ok())
             .flatten()
-        {
-            Some(s) => s,
-            None => {
-                self.stats.unknown += 1;
-                return (lost, Outcome::Unknown);
-            }
+        else {
+            self.stats.unknown += 1;
+            return (lost, Outcome::Unknown);
         };
         let n = self.monitor.len();
         let reward = self.shaper.reward(0.0, &step, n, false).shaping;
@@ -501,13 +499,19 @@ pub fn resolve(task: &Compiled, names: &[String]) -> Result<Vec<u16>, HostError>
 ///
 /// # Errors
 /// Bad task file, unknown event names (exit 2, nothing sent); iceoryx2 failures.
-pub fn emit_cmd(args: &EmitArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), HostError> {
+pub fn emit_cmd(
+    args: &EmitArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), HostError> {
     let loaded = export::read_task(&args.wfa)?;
     let task = task_name(&args.task)?;
     let ids = resolve(&loaded.task, &args.events)?;
     let node = Node::new(&format!("tp2p-emit-{task}")).map_err(ipc)?;
     let mut publisher = node.event_publisher(&task).map_err(ipc)?;
-    let progress = node.progress_subscriber(&task, Wait::Blocking).map_err(ipc)?;
+    let progress = node
+        .progress_subscriber(&task, Wait::Blocking)
+        .map_err(ipc)?;
     // Skip the history (an earlier event's progress).
     while progress.try_recv().map_err(ipc)?.is_some() {}
     let monitor_up = publisher.subscribers() > 0;
@@ -557,8 +561,9 @@ pub fn emit_cmd(args: &EmitArgs, out: &mut dyn Write, err: &mut dyn Write) -> Re
     out.flush().map_err(HostError::Output)
 }
 
-/// One progress sample as `watch --json` prints it.
+/// One progress sample as `watch --json` prints it (the flag bits spelled out as booleans).
 #[derive(Debug, Clone, Serialize)]
+#[allow(clippy::struct_excessive_bools)]
 pub struct ProgressLine {
     /// Progress seq.
     pub seq: u64,
@@ -682,15 +687,25 @@ fn human(l: &ProgressLine) -> String {
 ///
 /// # Errors
 /// Bad task file or name (exit 2); iceoryx2 failures; output errors.
-pub fn watch_cmd(args: &WatchArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), HostError> {
+pub fn watch_cmd(
+    args: &WatchArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), HostError> {
     let loaded = args.wfa.as_deref().map(export::read_task).transpose()?;
     let task_file = loaded.as_ref().map(|l| &l.task);
     let task = task_name(&args.task)?;
     let node = Node::new(&format!("tp2p-watch-{task}")).map_err(ipc)?;
-    let sub = node.progress_subscriber(&task, Wait::Blocking).map_err(ipc)?;
+    let sub = node
+        .progress_subscriber(&task, Wait::Blocking)
+        .map_err(ipc)?;
     let tty = !args.json && std::io::stdout().is_terminal();
-    writeln!(err, "tp2p watch: waiting for progress on {}", task.progress_service())
-        .map_err(HostError::Output)?;
+    writeln!(
+        err,
+        "tp2p watch: waiting for progress on {}",
+        task.progress_service()
+    )
+    .map_err(HostError::Output)?;
     let mut last: Option<(u128, u64)> = None;
     let mut seen = 0u64;
     while args.count.is_none_or(|c| seen < c) {

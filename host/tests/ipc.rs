@@ -5,7 +5,7 @@
 //! test asserts how long anything took.
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -133,7 +133,11 @@ impl Drop for Proc {
 fn wait_subscribers(p: &Publisher<Event>, n: usize) {
     let end = Instant::now() + LONG;
     while p.subscribers() < n {
-        assert!(Instant::now() < end, "no monitor subscribed to {}", p.service());
+        assert!(
+            Instant::now() < end,
+            "no monitor subscribed to {}",
+            p.service()
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
 }
@@ -173,7 +177,10 @@ fn paper_example2_through_the_daemon() {
     for (i, &(id, k, log_f, reward, fl)) in want.iter().enumerate() {
         let e = publ.emit_stamped(id, 1000 + i as u64).unwrap();
         let p = recv(&sub);
-        assert_eq!((p.seq, p.event_seq, p.stamp_ns), (i as u64, e.seq, 1000 + i as u64));
+        assert_eq!(
+            (p.seq, p.event_seq, p.stamp_ns),
+            (i as u64, e.seq, 1000 + i as u64)
+        );
         assert_eq!((p.event, p.progress, p.length, p.flags), (id, k, 2, fl));
         assert!((p.log_score - log_f).abs() < 1e-12, "{p:?}");
         assert!((p.reward - reward).abs() < 1e-12, "{p:?}");
@@ -198,15 +205,25 @@ fn emit_rejects_unknown_names_before_sending_anything() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("\"fly\"") && err.contains("pickup_box, open_door, pickup_ball"), "{err}");
-    assert!(recv_none(&sub).is_none(), "emit sent before checking every name");
+    assert!(
+        err.contains("\"fly\"") && err.contains("pickup_box, open_door, pickup_ball"),
+        "{err}"
+    );
+    assert!(
+        recv_none(&sub).is_none(),
+        "emit sent before checking every name"
+    );
     // The same command with known names reaches the daemon, even though emit exits at once.
     let out = env
         .cmd(&["emit", "--wfa", "task.wfa", "--task", "emit_unknown"])
         .args(["pickup_box", "open_door"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert_eq!(recv(&sub).progress, 1);
     let p = recv(&sub);
     assert_eq!((p.progress, p.flags), (2, flags::DONE));
@@ -327,18 +344,29 @@ fn slow_subscriber_never_blocks_the_daemon_and_sees_seq_gaps() {
         for i in 0..100 {
             publ.emit(u16::from((batch + i) % 2 == 1)).unwrap();
         }
-        while got.len() < ((batch + 1) * 100) as usize {
+        while (got.len() as u64) < (batch + 1) * 100 {
             got.push(recv(&fast).seq);
         }
     }
-    assert_eq!(got, (0..total).collect::<Vec<_>>(), "the fast subscriber lost progress");
+    assert_eq!(
+        got,
+        (0..total).collect::<Vec<_>>(),
+        "the fast subscriber lost progress"
+    );
     let mut seen = Vec::new();
     while let Some(r) = slow.try_recv().unwrap() {
         seen.push(r.value.seq);
     }
-    assert!(!seen.is_empty() && seen.len() < total as usize, "{}", seen.len());
+    assert!(
+        !seen.is_empty() && (seen.len() as u64) < total,
+        "{}",
+        seen.len()
+    );
     assert!(seen.windows(2).all(|w| w[0] < w[1]));
-    assert!(seen[0] > 0, "the slow subscriber's oldest samples should have been dropped");
+    assert!(
+        seen[0] > 0,
+        "the slow subscriber's oldest samples should have been dropped"
+    );
     assert_eq!(*seen.last().unwrap(), total - 1);
 }
 
@@ -361,8 +389,14 @@ fn unknown_ids_are_counted_and_reported_not_fatal() {
     d.signal("-TERM");
     assert_eq!(d.wait(), Some(0));
     let log = env.log("d.log");
-    assert!(log.contains("event id 9 (seq 2) is not in the vocabulary"), "{log}");
-    assert!(log.contains("5 events, 2 progress published, 0 lost in 0 gaps, 3 unknown ids"), "{log}");
+    assert!(
+        log.contains("event id 9 (seq 2) is not in the vocabulary"),
+        "{log}"
+    );
+    assert!(
+        log.contains("5 events, 2 progress published, 0 lost in 0 gaps, 3 unknown ids"),
+        "{log}"
+    );
 }
 
 #[test]
@@ -372,7 +406,10 @@ fn two_tasks_side_by_side_are_isolated() {
     let _a = env.daemon("task_a", "a.log");
     let _b = env.daemon("task_b", "b.log");
     let sub_a = env.subscriber();
-    let sub_b = env.node.progress_subscriber(&other, Wait::Blocking).unwrap();
+    let sub_b = env
+        .node
+        .progress_subscriber(&other, Wait::Blocking)
+        .unwrap();
     let mut pub_a = env.publisher();
     let mut pub_b = env.node.event_publisher(&other).unwrap();
     wait_subscribers(&pub_a, 1);
@@ -402,7 +439,10 @@ fn late_joiner_gets_the_latest_progress() {
     // Joins after both: the history (size 1) hands it the latest one, seq 1.
     let late = env.subscriber();
     let p = late.latest(LONG).unwrap().unwrap().value;
-    assert_eq!((p.seq, p.event, p.progress, p.flags), (1, 2, 1, flags::DEVIATED));
+    assert_eq!(
+        (p.seq, p.event, p.progress, p.flags),
+        (1, 2, 1, flags::DEVIATED)
+    );
 }
 
 #[test]
@@ -412,18 +452,14 @@ fn watch_prints_bar_stage_score_and_reward() {
     let mut publ = env.publisher();
     wait_subscribers(&publ, 1);
     let watch = env
-        .cmd(&["watch", "--task", "watchtxt", "--wfa", "task.wfa", "--count", "2"])
+        .cmd(&[
+            "watch", "--task", "watchtxt", "--wfa", "task.wfa", "--count", "2",
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // The watcher connects as a progress subscriber; feed events until it has two lines.
-    let progress_service_has_watch = |n| {
-        let s = env.subscriber();
-        drop(s);
-        n
-    };
-    let _ = progress_service_has_watch(0);
+    // Feed events until the watcher, once connected, has printed two lines.
     let mut w = Proc(watch);
     let end = Instant::now() + LONG;
     let mut sent = 0;
@@ -440,9 +476,12 @@ fn watch_prints_bar_stage_score_and_reward() {
     let first = out.lines().next().unwrap();
     assert!(first.starts_with('['), "{out}");
     assert!(first.contains("/2  "), "{out}");
-    assert!(first.contains("score ") && first.contains("reward "), "{out}");
-    assert!(first.contains("-> next open_door") || first.contains("-> next pickup_box"), "{out}");
+    assert!(
+        first.contains("score ") && first.contains("reward "),
+        "{out}"
+    );
+    assert!(
+        first.contains("-> next open_door") || first.contains("-> next pickup_box"),
+        "{out}"
+    );
 }
-
-#[allow(dead_code)]
-fn _uses(_: &Path) {}

@@ -326,15 +326,20 @@ impl Node {
     ///
     /// # Errors
     /// Opening the services or creating the ports.
-    pub fn subscriber<T: Payload>(&self, task: &Task, wait: Wait) -> Result<Subscriber<T>, IpcError> {
+    pub fn subscriber<T: Payload>(
+        &self,
+        task: &Task,
+        wait: Wait,
+    ) -> Result<Subscriber<T>, IpcError> {
         let (name, service, events) = self.open::<T>(task)?;
-        let port = service
-            .subscriber_builder()
-            .create()
-            .map_err(|source| IpcError::Subscriber {
-                service: name.clone(),
-                source,
-            })?;
+        let port =
+            service
+                .subscriber_builder()
+                .create()
+                .map_err(|source| IpcError::Subscriber {
+                    service: name.clone(),
+                    source,
+                })?;
         let listener = events
             .listener_builder()
             .create()
@@ -460,12 +465,10 @@ impl<T: Payload> Publisher<T> {
     /// # Errors
     /// [`IpcError::Send`] if a connection fails.
     pub fn update_connections(&self) -> Result<(), IpcError> {
-        self.port
-            .update_connections()
-            .map_err(|e| IpcError::Send {
-                service: self.service.clone(),
-                source: e.into(),
-            })
+        self.port.update_connections().map_err(|e| IpcError::Send {
+            service: self.service.clone(),
+            source: e.into(),
+        })
     }
 
     /// The `seq` of the next [`Publisher::emit`] / [`Publisher::next_seq`].
@@ -500,7 +503,6 @@ impl Publisher<Event> {
         self.next_seq += 1;
         Ok(e)
     }
-
 }
 
 /// A received sample and the publisher that sent it.
@@ -601,5 +603,32 @@ impl<T: Payload> Subscriber<T> {
             last = Some(r);
         }
         Ok(last)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn task_names_make_the_contract_service_names() {
+        let t = Task::new("kitchen-2.a_b").unwrap();
+        assert_eq!(t.events_service(), "tp2p/kitchen-2.a_b/events");
+        assert_eq!(t.progress_service(), "tp2p/kitchen-2.a_b/progress");
+        assert_eq!(Task::default().events_service(), "tp2p/default/events");
+        for bad in [
+            "",
+            "a/b",
+            ".hidden",
+            "-x",
+            "sp ace",
+            "ü",
+            &"x".repeat(MAX_TASK_LEN + 1),
+        ] {
+            assert!(
+                matches!(Task::new(bad), Err(IpcError::InvalidTask { .. })),
+                "{bad:?}"
+            );
+        }
     }
 }
