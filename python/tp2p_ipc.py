@@ -156,8 +156,8 @@ class EventPublisher:
         return e
 
     def wait_for_progress(self, progress: "ProgressSubscriber", seq: int, timeout: float) -> bool:
-        """Waits until `progress` shows the monitor stepped on event `seq` (iceoryx2 frees a
-        publisher's samples when it is dropped, so call this before exiting)."""
+        """Waits until `progress` shows the monitor stepped on event `seq` (samples of a
+        publisher that exits before the monitor read them can be lost: call this before exiting)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             p = progress.recv(timeout=max(0.0, deadline - time.monotonic()))

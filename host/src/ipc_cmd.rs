@@ -533,8 +533,9 @@ pub fn emit_cmd(
         let e = publisher.emit(id).map_err(ipc)?;
         writeln!(out, "sent seq {} {name} (id {id})", e.seq).map_err(HostError::Output)?;
     }
-    // iceoryx2 frees a publisher's samples when it goes away, so wait until the monitor has
-    // stepped on the last event (its progress carries that event_seq) before exiting.
+    // Samples of a publisher that exits before the monitor read them can be lost (seen in
+    // tests), so wait until the monitor has stepped on the last event (its progress carries
+    // that event_seq) before exiting.
     let last = publisher.peek_seq().checked_sub(1);
     if let (true, Some(last)) = (monitor_up && args.wait_ms > 0, last) {
         let end = Instant::now() + Duration::from_millis(args.wait_ms);

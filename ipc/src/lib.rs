@@ -174,10 +174,11 @@ pub enum Wait {
     BusyPoll,
 }
 
-/// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, else to warnings only (its default, info,
-/// prints which config file it loaded on every start). Call it first thing in a binary.
+/// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, else to errors only (at its default, info,
+/// and even at warn it reports on every start which config file it loaded or that it used
+/// none). Call it first thing in a binary.
 pub fn init_logging() {
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Warn);
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
 }
 
 /// Reads an iceoryx2 config file (TOML; in 0.10 the root directory key is `root-path`).

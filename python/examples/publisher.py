@@ -23,7 +23,7 @@ def main() -> int:
     ap.add_argument("--interval", type=float, default=0.0, help="seconds between events")
     ap.add_argument("ids", type=int, nargs="+")
     args = ap.parse_args()
-    iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
+    iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
     node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
     pub = tp2p_ipc.EventPublisher(node, args.task)
     progress = tp2p_ipc.ProgressSubscriber(node, args.task)
@@ -36,7 +36,7 @@ def main() -> int:
             time.sleep(args.interval)
         e = pub.emit(ev)
         print(f"sent seq {e.seq} id {e.event}", flush=True)
-    # A publisher's samples go away with it: wait until the monitor has stepped on the last one.
+    # Samples of an exited publisher can be lost: wait until the monitor has stepped on the last one.
     if pub.subscribers() > 0 and not pub.wait_for_progress(progress, pub.next_seq - 1, 2.0):
         print("warning: no progress for the last event within 2 s", file=sys.stderr)
     return 0

@@ -22,7 +22,7 @@ def main() -> int:
     ap.add_argument("--count", type=int, default=None, help="exit after N samples")
     ap.add_argument("--timeout", type=float, default=None, help="give up after S seconds idle")
     args = ap.parse_args()
-    iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
+    iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
     node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
     sub = tp2p_ipc.ProgressSubscriber(node, args.task)
     print(f"subscribed to tp2p/{args.task}/progress", file=sys.stderr, flush=True)

@@ -65,7 +65,7 @@ def main() -> int:
     log = open("daemon.log", "w")
     daemon = subprocess.Popen([tp2p, "monitor", "--wfa", "task.wfa", "--task", task], stderr=log)
     try:
-        iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
+        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
         node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
         pub = tp2p_ipc.EventPublisher(node, task)
         sub = tp2p_ipc.ProgressSubscriber(node, task)
