@@ -19,9 +19,17 @@ use tp2p_monitor::{AcceptingWfa, Params};
 
 const WARMUP: usize = 500;
 
+/// Stops a child on drop: SIGTERM first, so the daemon removes its shared memory.
 struct Kill(Child);
 impl Drop for Kill {
     fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.0.id().to_string()])
+            .status();
+        let end = Instant::now() + Duration::from_secs(5);
+        while matches!(self.0.try_wait(), Ok(None)) && Instant::now() < end {
+            std::thread::sleep(Duration::from_millis(10));
+        }
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
@@ -199,7 +207,7 @@ fn main() -> Result<(), Box<dyn core::error::Error>> {
     std::fs::write(
         &cfg,
         format!(
-            "[global]\nroot-path = \"{}/iox2/\"\nprefix = \"bench_\"\n",
+            "[global]\nroot-path = \"{}/iox2/\"\nprefix = \"tp2p_bench_\"\n",
             dir.display()
         ),
     )?;

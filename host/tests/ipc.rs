@@ -33,7 +33,7 @@ impl Env {
         std::fs::write(
             &cfg,
             format!(
-                "[global]\nroot-path = \"{}/iox2/\"\nprefix = \"{name}_\"\n",
+                "[global]\nroot-path = \"{}/iox2/\"\nprefix = \"tp2p_test_{name}_\"\n",
                 dir.path().display()
             ),
         )
@@ -123,9 +123,27 @@ impl Proc {
 }
 
 impl Drop for Proc {
+    /// SIGTERM first, so a daemon removes its shared memory; SIGKILL if it does not go.
     fn drop(&mut self) {
+        if self.alive() {
+            let _ = Command::new("kill")
+                .args(["-TERM", &self.0.id().to_string()])
+                .status();
+            let end = Instant::now() + Duration::from_secs(5);
+            while self.alive() && Instant::now() < end {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
         let _ = self.0.kill();
         let _ = self.0.wait();
+    }
+}
+
+impl Drop for Env {
+    /// Removes what processes killed by a test left in /dev/shm (the root-path, where iceoryx2
+    /// would find them later, is deleted with the temporary directory).
+    fn drop(&mut self) {
+        self.node.cleanup_dead_nodes();
     }
 }
 
@@ -333,7 +351,8 @@ fn killed_subscriber_does_not_stop_the_daemon() {
 #[test]
 fn slow_subscriber_never_blocks_the_daemon_and_sees_seq_gaps() {
     let env = Env::new("slow");
-    let _d = env.daemon("slow", "d.log");
+    let mut d = env.daemon("slow", "d.log");
+    assert!(d.alive());
     let slow = env.subscriber(); // never reads until the end
     let fast = env.subscriber();
     let mut publ = env.publisher();
@@ -368,6 +387,7 @@ fn slow_subscriber_never_blocks_the_daemon_and_sees_seq_gaps() {
         "the slow subscriber's oldest samples should have been dropped"
     );
     assert_eq!(*seen.last().unwrap(), total - 1);
+    assert!(d.alive());
 }
 
 #[test]

@@ -250,6 +250,13 @@ impl Node {
         Ok(Self { node })
     }
 
+    /// Removes the resources of dead processes of this config (e.g. a daemon killed with
+    /// SIGKILL); iceoryx2 also does it whenever a node is created. Returns (cleaned, failed).
+    pub fn cleanup_dead_nodes(&self) -> (u64, u64) {
+        let r = self.node.try_cleanup_dead_nodes();
+        (r.cleanups, r.failed_cleanups)
+    }
+
     /// The config this node uses.
     pub fn config(&self) -> &Config {
         self.node.config()
@@ -572,20 +579,16 @@ impl<T: Payload> Subscriber<T> {
             match self.wait {
                 Wait::BusyPoll => core::hint::spin_loop(),
                 Wait::Blocking => {
-                    let woke = match self.listener.timed_wait(|_| {}, deadline - now) {
-                        Ok(n) => n,
-                        // SIGINT/SIGTERM: return so the caller can look at the node.
-                        Err(ListenerWaitError::InterruptSignal) => 0,
+                    // Any wake-up (a notification, a stale one for data already taken, a
+                    // signal) only means "look again"; the deadline alone ends the wait.
+                    match self.listener.timed_wait(|_| {}, deadline - now) {
+                        Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
                         Err(source) => {
                             return Err(IpcError::Wait {
                                 service: self.service.clone(),
                                 source,
                             });
                         }
-                    };
-                    if woke == 0 {
-                        // Timed out, or a signal: one last look, then let the caller decide.
-                        return self.try_recv();
                     }
                 }
             }

@@ -55,7 +55,7 @@ def main() -> int:
     tmp = tempfile.mkdtemp(prefix="tp2p-py-")
     os.makedirs(os.path.join(tmp, "config"))
     with open(os.path.join(tmp, "config", "iceoryx2.toml"), "w") as f:
-        f.write(f'[global]\nroot-path = "{tmp}/iox2/"\nprefix = "pycheck_"\n')
+        f.write(f'[global]\nroot-path = "{tmp}/iox2/"\nprefix = "tp2p_pycheck_"\n')
     os.chdir(tmp)  # iceoryx2 (Rust and Python) reads ./config/iceoryx2.toml first
     subprocess.run(
         [tp2p, "compile", "--sequence", "pickup_box,open_door", "--events", "pickup_ball", "-o", "task.wfa"],
