@@ -189,6 +189,9 @@ pub enum HostError {
         /// Product states searched.
         expanded: usize,
     },
+    /// `tp2p monitor`, `emit` or `watch` failed.
+    #[error(transparent)]
+    Ipc(#[from] crate::ipc_cmd::IpcCmdError),
     /// The top-ranked behaviour is the empty word, which is not a task.
     #[error(
         "{dataset}: the top-ranked behaviour is the empty word (nothing happened); there is no sigma_max to compile"
@@ -242,6 +245,7 @@ impl HostError {
                 }
                 _ => Exit::Failure,
             },
+            Self::Ipc(e) => e.exit(),
             Self::Write { .. }
             | Self::NoPlan { .. }
             | Self::Output(_)

@@ -11,6 +11,7 @@ pub mod demo;
 pub mod error;
 pub mod export;
 pub mod infer;
+pub mod ipc_cmd;
 pub mod pipeline;
 pub mod plan;
 pub mod prefs;
