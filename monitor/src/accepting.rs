@@ -12,6 +12,8 @@
 //! a compare and an increment, exact for any run length, and `ln f = k ln p + m ln c` is derived
 //! on demand, so a million off-task events neither underflow nor blur the sign of a change.
 
+use core::fmt;
+
 use crate::{BuildError, Event, Params, StepError};
 
 /// What one event did to the monitor.
@@ -62,11 +64,33 @@ impl StepKind {
 
 /// The accepting WFA `A^max` of `sigma_max`, held as the sequence itself (at most `L` events)
 /// over an alphabet of `n_events` ids, with its [`Params`].
-#[derive(Debug, Clone, PartialEq)]
+// `repr(C)`, fields a step reads first: their offsets stay small whatever `L` is, which ARMv6-M's
+// 5-bit load and store offsets need.
+#[derive(Clone, PartialEq)]
+#[repr(C)]
 pub struct AcceptingWfa<const L: usize> {
-    sigma_max: heapless::Vec<Event, L>,
     n_events: u16,
+    len: u16,
+    /// `sigma_max` in `seq[..len]`, ε in the rest: `seq.get(k)` is then `sigma_max[k]` or ε
+    /// for every `k <= n` (a step's lookup needs no load of the length), and the derived
+    /// `PartialEq` compares `sigma_max`.
+    seq: [Event; L],
     params: Params,
+}
+
+// As the derived one would print a `Vec` of `sigma_max` (the padding is no information).
+#[expect(
+    clippy::missing_fields_in_debug,
+    reason = "len and seq are shown as sigma_max"
+)]
+impl<const L: usize> fmt::Debug for AcceptingWfa<L> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("AcceptingWfa")
+            .field("sigma_max", &self.sigma_max())
+            .field("n_events", &self.n_events)
+            .field("params", &self.params)
+            .finish()
+    }
 }
 
 impl<const L: usize> AcceptingWfa<L> {
@@ -89,7 +113,8 @@ impl<const L: usize> AcceptingWfa<L> {
         if sigma_max.len() >= usize::from(u16::MAX) {
             return Err(BuildError::SequenceTooLong);
         }
-        let mut seq = heapless::Vec::new();
+        let mut seq = [Event::EPSILON; L];
+        let mut len = 0;
         for (position, &e) in (0u16..).zip(sigma_max) {
             if e.is_epsilon() {
                 return Err(BuildError::EpsilonInSequence { position });
@@ -97,34 +122,37 @@ impl<const L: usize> AcceptingWfa<L> {
             if e.id() >= n_events {
                 return Err(BuildError::EventOutOfRange { position });
             }
-            seq.push(e).map_err(|_| BuildError::SequenceTooLong)?;
+            *seq.get_mut(usize::from(position))
+                .ok_or(BuildError::SequenceTooLong)? = e;
+            len = position + 1;
         }
         Ok(Self {
-            sigma_max: seq,
             n_events,
+            len,
+            seq,
             params,
         })
     }
 
     /// `sigma_max`.
     pub fn sigma_max(&self) -> &[Event] {
-        &self.sigma_max
+        // `len <= L` by construction.
+        self.seq.get(..usize::from(self.len)).unwrap_or(&[])
     }
 
     /// `n`, the length of `sigma_max`.
     pub fn len(&self) -> u16 {
-        // Checked in `new`: the length is below u16::MAX.
-        u16::try_from(self.sigma_max.len()).unwrap_or(u16::MAX)
+        self.len
     }
 
     /// Always `false`: a task has at least one event.
     pub fn is_empty(&self) -> bool {
-        self.sigma_max.is_empty()
+        self.len == 0
     }
 
     /// The number of states, `n + 1`.
     pub fn n_states(&self) -> usize {
-        self.sigma_max.len() + 1
+        usize::from(self.len) + 1
     }
 
     /// The alphabet size (ids `0..n_events`, ε excluded).
@@ -151,21 +179,37 @@ impl<const L: usize> AcceptingWfa<L> {
         self.next_from_valid(k, e)
     }
 
-    /// [`AcceptingWfa::next`] for a `k <= n` the caller guarantees ([`Monitor`] keeps it as an
-    /// invariant), so the hot path skips that check. ε is tested first (the commonest event
-    /// of a robot's stream); a match with `sigma_max[k]` needs no range check, since
-    /// `sigma_max` holds only ids of the alphabet; at `k = n` `get` is `None`, so every
-    /// non-ε event after completion is off-task.
+    /// [`AcceptingWfa::next`] for a `k <= n` the caller guarantees, so it skips that check
+    /// ([`Monitor::step`] makes the same decision on a cached `sigma_max[k]`). ε is tested
+    /// first (the commonest event of a robot's stream); a match with `sigma_max[k]` needs no
+    /// range check, since `sigma_max` holds only ids of the alphabet; at `k = n` the expected
+    /// event is ε, which never gets here, so every non-ε event after completion is off-task.
     #[inline]
     fn next_from_valid(&self, k: u16, e: Event) -> Result<(u16, StepKind), StepError> {
         if e.is_epsilon() {
             Ok((k, StepKind::Epsilon))
-        } else if self.sigma_max.get(usize::from(k)) == Some(&e) {
+        } else if self.expected_at(usize::from(k)) == e {
             Ok((k + 1, StepKind::Advanced))
         } else if e.id() < self.n_events {
             Ok((k, StepKind::Deviated))
         } else {
             Err(StepError::UnknownEvent)
+        }
+    }
+
+    /// `sigma_max[k]`, or ε for `k >= n` (ε never advances, so it stands for "nothing").
+    #[inline]
+    fn expected_at(&self, k: usize) -> Event {
+        self.seq.get(k).copied().unwrap_or(Event::EPSILON)
+    }
+
+    /// `sigma_max[k]` widened, for `k >= n` a value no non-ε event has (ε's id, or `u32::MAX`
+    /// past the capacity, which is cheaper to make than ε's id).
+    #[inline]
+    fn next_id(&self, k: usize) -> u32 {
+        match self.seq.get(k) {
+            Some(&e) => u32::from(e.id()),
+            None => u32::MAX,
         }
     }
 
@@ -239,22 +283,94 @@ pub struct Step {
 /// assert!((m.score() - 1.171875).abs() < 1e-12); // 1.25 · 0.75 · 1.25
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
-#[derive(Debug, Clone, PartialEq)]
+// The state `(k, m)` is held in a form a step reads cheaply (`state()` assembles it), ahead of the
+// automaton (`repr(C)`) so that its offsets are small for any `L`, as in `AcceptingWfa`.
+#[derive(Clone, PartialEq)]
+#[repr(C)]
 pub struct Monitor<const L: usize> {
-    wfa: AcceptingWfa<L>,
-    state: MonitorState,
+    /// Progress `k`.
+    progress: u16,
     last: Option<StepKind>,
+    /// The id of `sigma_max[k]`, the one event that advances; once done, no event's id
+    /// ([`AcceptingWfa::next_id`]). A function of `wfa` and `progress` (so the derived
+    /// `PartialEq` means what it did), cached so that a step tests for progress with one
+    /// compare instead of a bounds check and an indexed load.
+    next: u32,
+    /// `m`, saturating at `u64::MAX`, as two words: an off-task step on a 32-bit core then
+    /// touches only the low one (the carry comes once per 2³² off-task events).
+    deviations: Count64,
+    wfa: AcceptingWfa<L>,
+}
+
+/// A `u64` counter kept as two `u32` words, incremented with saturation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+struct Count64 {
+    lo: u32,
+    hi: u32,
+}
+
+impl Count64 {
+    fn new(v: u64) -> Self {
+        // Both fit: the `unwrap_or`s never apply.
+        Self {
+            lo: u32::try_from(v & u64::from(u32::MAX)).unwrap_or(u32::MAX),
+            hi: u32::try_from(v >> 32).unwrap_or(u32::MAX),
+        }
+    }
+
+    const fn get(self) -> u64 {
+        ((self.hi as u64) << 32) | self.lo as u64
+    }
+
+    /// `self = self.saturating_add(1)`.
+    #[inline]
+    fn increment(&mut self) {
+        let (lo, carry) = self.lo.overflowing_add(1);
+        self.lo = lo;
+        if carry {
+            self.carry();
+        }
+    }
+
+    /// The low word wrapped to 0: carry into the high word, or undo at `u64::MAX`.
+    #[cold]
+    #[inline]
+    fn carry(&mut self) {
+        if self.hi == u32::MAX {
+            self.lo = u32::MAX;
+        } else {
+            self.hi += 1;
+        }
+    }
+}
+
+// The fields a reader knows: the automaton, the state `(k, m)` and the last step.
+#[expect(
+    clippy::missing_fields_in_debug,
+    reason = "progress, next and deviations are shown as state"
+)]
+impl<const L: usize> fmt::Debug for Monitor<L> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Monitor")
+            .field("wfa", &self.wfa)
+            .field("state", &self.state())
+            .field("last", &self.last)
+            .finish()
+    }
 }
 
 impl<const L: usize> Monitor<L> {
     /// A monitor for `wfa` at its initial state.
     pub const fn new(wfa: AcceptingWfa<L>) -> Self {
+        let next = match wfa.seq.as_slice().first() {
+            Some(e) => e.id() as u32,
+            None => u32::MAX,
+        };
         Self {
             wfa,
-            state: MonitorState {
-                progress: 0,
-                deviations: 0,
-            },
+            progress: 0,
+            next,
+            deviations: Count64 { lo: 0, hi: 0 },
             last: None,
         }
     }
@@ -265,16 +381,30 @@ impl<const L: usize> Monitor<L> {
     /// [`StepError::UnknownEvent`] for ids outside the alphabet.
     #[inline]
     pub fn step(&mut self, e: Event) -> Result<Step, StepError> {
-        let from = self.state.progress;
-        // `progress <= n` always holds: it starts at 0, rises only on a match with
-        // `sigma_max[k]` (so `k < n`), and `set_state` refuses anything larger.
-        let (to, kind) = self.wfa.next_from_valid(from, e)?;
-        self.state.progress = to;
-        if kind == StepKind::Deviated {
-            self.state.deviations = self.state.deviations.saturating_add(1);
-        }
+        // The decision of `AcceptingWfa::next_from_valid`, in its order (ε, `sigma_max[k]`, the
+        // rest of the alphabet, unknown), on the cached `next`, which once done matches no
+        // event (ε is ruled out first), so progress never passes `n`. `progress <= n` holds:
+        // it starts at 0, rises only on a match (so `k < n`), and `set_state` refuses more.
+        let from = self.progress;
+        let kind = if e.is_epsilon() {
+            StepKind::Epsilon
+        } else if u32::from(e.id()) == self.next {
+            // `from < n`, so neither `+ 1` overflows.
+            self.progress = from + 1;
+            self.next = self.wfa.next_id(usize::from(from) + 1);
+            StepKind::Advanced
+        } else if e.id() < self.wfa.n_events {
+            self.deviations.increment();
+            StepKind::Deviated
+        } else {
+            return Err(StepError::UnknownEvent);
+        };
         self.last = Some(kind);
-        Ok(Step { kind, from, to })
+        Ok(Step {
+            kind,
+            from,
+            to: self.progress,
+        })
     }
 
     /// Reads a whole word, stopping at the first unknown event (the events before it stay read).
@@ -290,13 +420,18 @@ impl<const L: usize> Monitor<L> {
 
     /// Back to `e_0`.
     pub fn reset(&mut self) {
-        self.state = MonitorState::default();
+        self.progress = 0;
+        self.next = self.wfa.next_id(0);
+        self.deviations = Count64::default();
         self.last = None;
     }
 
     /// The current state.
     pub const fn state(&self) -> MonitorState {
-        self.state
+        MonitorState {
+            progress: self.progress,
+            deviations: self.deviations.get(),
+        }
     }
 
     /// Restores a state saved with [`Monitor::state`] (for example from a replay buffer).
@@ -307,7 +442,9 @@ impl<const L: usize> Monitor<L> {
         if state.progress > self.wfa.len() {
             return Err(StepError::InvalidState);
         }
-        self.state = state;
+        self.progress = state.progress;
+        self.next = self.wfa.next_id(usize::from(state.progress));
+        self.deviations = Count64::new(state.deviations);
         self.last = None;
         Ok(())
     }
@@ -319,7 +456,7 @@ impl<const L: usize> Monitor<L> {
 
     /// Progress `k`.
     pub const fn progress(&self) -> u16 {
-        self.state.progress
+        self.progress
     }
 
     /// `n`, the length of `sigma_max`.
@@ -334,14 +471,14 @@ impl<const L: usize> Monitor<L> {
 
     /// Whether all of `sigma_max` has happened (progress `n`).
     pub fn is_done(&self) -> bool {
-        self.state.progress == self.wfa.len()
+        self.progress == self.wfa.len()
     }
 
     /// The event that would advance the monitor, or `None` when done.
     pub fn expected(&self) -> Option<Event> {
         self.wfa
-            .sigma_max
-            .get(usize::from(self.state.progress))
+            .sigma_max()
+            .get(usize::from(self.progress))
             .copied()
     }
 
@@ -354,15 +491,15 @@ impl<const L: usize> Monitor<L> {
     /// each product for any run length.
     pub fn log_score(&self) -> f64 {
         let p = self.wfa.params();
-        f64::from(self.state.progress) * p.ln_progress()
-            + self.state.deviations as f64 * p.ln_stationary()
+        f64::from(self.progress) * p.ln_progress()
+            + self.deviations.get() as f64 * p.ln_stationary()
     }
 
     /// `f(w) = p^k c^m`; underflows to 0 after some thousands of off-task events, so compare
     /// long runs with [`Monitor::log_score`].
     pub fn score(&self) -> f64 {
         let p = self.wfa.params();
-        libm::pow(p.progress(), f64::from(self.state.progress))
-            * libm::pow(p.stationary(), self.state.deviations as f64)
+        libm::pow(p.progress(), f64::from(self.progress))
+            * libm::pow(p.stationary(), self.deviations.get() as f64)
     }
 }

@@ -246,6 +246,65 @@ fn edge_trigger_turns_levels_into_events() {
 }
 
 #[test]
+fn deviation_counter_carries_past_32_bits() {
+    let mut m: Monitor<8> = example2().monitor();
+    let start = u64::from(u32::MAX) - 1;
+    m.set_state(MonitorState {
+        progress: 1,
+        deviations: start,
+    })
+    .unwrap();
+    for i in 1..=3 {
+        m.step(PICKUP_BOX).unwrap();
+        assert_eq!(m.state().deviations, start + i);
+    }
+    m.set_state(MonitorState {
+        progress: 0,
+        deviations: u64::MAX - 1,
+    })
+    .unwrap();
+    for _ in 0..3 {
+        m.step(OPEN_DOOR).unwrap();
+        assert_eq!(m.state().deviations, u64::MAX);
+    }
+}
+
+#[test]
+fn sigma_max_filling_the_capacity() {
+    let wfa = AcceptingWfa::<2>::new(&[PICKUP_BOX, OPEN_DOOR], 2, Params::paper()).unwrap();
+    let mut m = wfa.monitor();
+    m.run(&[PICKUP_BOX, OPEN_DOOR]).unwrap();
+    assert!(m.is_done());
+    assert_eq!(m.expected(), None);
+    for e in [PICKUP_BOX, OPEN_DOOR] {
+        assert_eq!(m.step(e).unwrap().kind, StepKind::Deviated);
+    }
+    assert_eq!(m.step(EPS).unwrap().kind, StepKind::Epsilon);
+    assert_eq!(m.state().progress, 2);
+    let mut again = wfa.monitor();
+    again.set_state(m.state()).unwrap();
+    assert_eq!(again.expected(), None);
+    again.reset();
+    assert_eq!(again, wfa.monitor());
+    assert_eq!(again.expected(), Some(PICKUP_BOX));
+}
+
+#[test]
+fn debug_shows_sigma_max_and_state() {
+    let mut m = example2().monitor();
+    m.run(&[PICKUP_BOX, PICKUP_BOX]).unwrap();
+    let p = format!("{:?}", example2().params());
+    assert_eq!(
+        format!("{m:?}"),
+        format!(
+            "Monitor {{ wfa: AcceptingWfa {{ sigma_max: [Event(0), Event(1)], n_events: 2, \
+             params: {p} }}, state: MonitorState {{ progress: 1, deviations: 1 }}, \
+             last: Some(Deviated) }}"
+        )
+    );
+}
+
+#[test]
 fn static_construction() {
     static TRIGGER: EdgeTrigger = EdgeTrigger::new();
     assert_eq!(TRIGGER, EdgeTrigger::default());

@@ -5,8 +5,8 @@
 
 use proptest::prelude::*;
 use tp2p_monitor::{
-    AcceptingWfa, DenseWfa, EdgeTrigger, Event, Params, RewardShaper, ScoreChange, StepKind,
-    TaskFile,
+    AcceptingWfa, DenseWfa, EdgeTrigger, Event, MonitorState, Params, RewardShaper, ScoreChange,
+    Step, StepError, StepKind, TaskFile,
 };
 
 const K: u16 = 5; // alphabet size used by the generators
@@ -120,6 +120,57 @@ proptest! {
             }
         }
         prop_assert_eq!(with.state(), without.state());
+    }
+
+    /// `Monitor::step` is the textbook step on `(k, m)`: a reference written from Def. 4.3
+    /// (ε, then `sigma_max[k]`, then the alphabet, else an error that changes nothing; `m`
+    /// saturating), from any state, with unknown ids, and with `sigma_max` filling the capacity.
+    #[test]
+    fn step_matches_the_reference(
+        (sigma, word) in (1usize..=4).prop_flat_map(|n| (
+            prop::collection::vec(event(), n),
+            prop::collection::vec(prop_oneof![6 => event_or_eps(), 1 => (K..=u16::MAX).prop_map(Event::new)], 0..40),
+        )),
+        k0 in 0u16..=4,
+        m0 in prop_oneof![Just(0u64), Just(u64::from(u32::MAX) - 2), Just((7u64 << 32) - 1), Just(u64::MAX - 1), Just(u64::MAX), any::<u64>()],
+    ) {
+        // Capacity 4: a 4-event sigma_max fills it.
+        let wfa = AcceptingWfa::<4>::new(&sigma, K, Params::paper()).unwrap();
+        let mut m = wfa.monitor();
+        let k0 = k0.min(wfa.len());
+        m.set_state(MonitorState { progress: k0, deviations: m0 }).unwrap();
+        let (mut k, mut dev) = (k0, m0);
+        let mut last = None;
+        for &e in &word {
+            let want = if e.is_epsilon() {
+                Ok(Step { kind: StepKind::Epsilon, from: k, to: k })
+            } else if sigma.get(usize::from(k)) == Some(&e) {
+                Ok(Step { kind: StepKind::Advanced, from: k, to: k + 1 })
+            } else if e.id() < K {
+                Ok(Step { kind: StepKind::Deviated, from: k, to: k })
+            } else {
+                Err(StepError::UnknownEvent)
+            };
+            prop_assert_eq!(m.step(e), want);
+            if let Ok(s) = want {
+                k = s.to;
+                if s.kind == StepKind::Deviated {
+                    dev = dev.saturating_add(1);
+                }
+                last = Some(s.kind);
+            }
+            prop_assert_eq!(m.state(), MonitorState { progress: k, deviations: dev });
+            prop_assert_eq!(m.last(), last);
+            prop_assert_eq!(m.expected(), sigma.get(usize::from(k)).copied());
+            prop_assert_eq!(m.is_done(), usize::from(k) == sigma.len());
+            // Equality is on (automaton, state, last step), however the state was reached.
+            let mut same = wfa.monitor();
+            same.set_state(m.state()).unwrap();
+            prop_assert_eq!(same.state(), m.state());
+            if last.is_none() {
+                prop_assert_eq!(&same, &m);
+            }
+        }
     }
 
     /// load(store(x)) == x, and the encoded size is within the advertised bound.
