@@ -385,26 +385,38 @@ impl<const L: usize> Monitor<L> {
         // rest of the alphabet, unknown), on the cached `next`, which once done matches no
         // event (ε is ruled out first), so progress never passes `n`. `progress <= n` holds:
         // it starts at 0, rises only on a match (so `k < n`), and `set_state` refuses more.
+        // One return per outcome, each writing only what changes (`progress` only on advance):
+        // fewer instructions per event on Cortex-M (README, "On microcontrollers").
         let from = self.progress;
-        let kind = if e.is_epsilon() {
-            StepKind::Epsilon
-        } else if u32::from(e.id()) == self.next {
+        if e.is_epsilon() {
+            self.last = Some(StepKind::Epsilon);
+            return Ok(Step {
+                kind: StepKind::Epsilon,
+                from,
+                to: from,
+            });
+        }
+        if u32::from(e.id()) == self.next {
             // `from < n`, so neither `+ 1` overflows.
             self.progress = from + 1;
             self.next = self.wfa.next_id(usize::from(from) + 1);
-            StepKind::Advanced
-        } else if e.id() < self.wfa.n_events {
+            self.last = Some(StepKind::Advanced);
+            return Ok(Step {
+                kind: StepKind::Advanced,
+                from,
+                to: from + 1,
+            });
+        }
+        if e.id() < self.wfa.n_events {
             self.deviations.increment();
-            StepKind::Deviated
-        } else {
-            return Err(StepError::UnknownEvent);
-        };
-        self.last = Some(kind);
-        Ok(Step {
-            kind,
-            from,
-            to: self.progress,
-        })
+            self.last = Some(StepKind::Deviated);
+            return Ok(Step {
+                kind: StepKind::Deviated,
+                from,
+                to: from,
+            });
+        }
+        Err(StepError::UnknownEvent)
     }
 
     /// Reads a whole word, stopping at the first unknown event (the events before it stay read).
