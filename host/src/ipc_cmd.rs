@@ -269,7 +269,6 @@ fn shaper(args: &MonitorArgs) -> Result<RewardShaper, HostError> {
 pub struct Daemon {
     monitor: tp2p_monitor::Monitor<{ export::HOST_CAPACITY }>,
     shaper: RewardShaper,
-    n_events: u16,
     next_seq: HashMap<u128, u64>,
     gap_pending: bool,
     restarted: bool,
@@ -293,7 +292,6 @@ impl Daemon {
         Self {
             monitor: task.wfa().monitor(),
             shaper,
-            n_events: task.wfa().n_events(),
             next_seq: HashMap::new(),
             gap_pending: false,
             restarted,
@@ -320,9 +318,12 @@ impl Daemon {
         self.next_seq.insert(publisher, event.seq.saturating_add(1));
         let e = tp2p_monitor::Event::new(event.event);
         // Ids past the vocabulary (and ε, which is never sent) are not steps of this task.
-        let Some(step) = (event.event < self.n_events)
-            .then(|| self.monitor.step(e).ok())
-            .flatten()
+        // The monitor refuses ids past the vocabulary itself; ε it would accept as a no-op.
+        let Some(step) = self
+            .monitor
+            .step(e)
+            .ok()
+            .filter(|s| s.kind != StepKind::Epsilon)
         else {
             self.stats.unknown += 1;
             return (lost, Outcome::Unknown);
@@ -789,5 +790,9 @@ mod tests {
                 restarted: false
             }
         );
+        // ε is never sent; if it arrives it is not a step of the task either.
+        let (lost, o) = d.handle(&ev(5, u16::MAX), 1);
+        assert_eq!((lost, o), (0, Outcome::Unknown));
+        assert_eq!((d.stats.unknown, d.stats.published), (2, 3));
     }
 }
