@@ -124,6 +124,12 @@ pub enum Problem {
         /// Number of fields in this record.
         found: usize,
     },
+    /// A retraction record names an id that no earlier, unretracted judgment has.
+    #[error("retraction of id {id:?}, but no earlier judgment with that id is left to retract")]
+    UnknownRetraction {
+        /// The id.
+        id: String,
+    },
     /// The CSV parser failed (csv's message).
     #[error("invalid CSV: {message}")]
     Csv {

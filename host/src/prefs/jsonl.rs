@@ -56,6 +56,10 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
         if line.trim().is_empty() {
             continue;
         }
+        if let Some(id) = retraction(line) {
+            b.retract(line_no, id)?;
+            continue;
+        }
         match parse_line(line, &slot) {
             Ok(raw) => b.add(Parsed {
                 line: line_no,
@@ -75,6 +79,22 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
             }
         }
     }
+}
+
+/// The id of a retraction record, `{"retract": "<id>"}` (an undo: see the module docs of
+/// [`super`]), or `None` if the line is not one.
+fn retraction(line: &str) -> Option<String> {
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Retraction {
+        retract: String,
+    }
+    if !line.contains("\"retract\"") {
+        return None;
+    }
+    serde_json::from_str::<Retraction>(line)
+        .ok()
+        .map(|r| r.retract)
 }
 
 fn parse_line<'a>(line: &'a str, slot: &Slot) -> Result<Raw<'a>, serde_json::Error> {

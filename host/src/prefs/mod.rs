@@ -44,6 +44,10 @@
 //!   information.
 //! - A tie counts as half a win each way: [`Dataset::comparisons`] turns it into two
 //!   [`Comparison`]s of weight 0.5.
+//! - **Retractions** (JSON Lines only): a line `{"retract": "q3:r16-r17"}` withdraws the latest
+//!   earlier judgment whose `id` is that string, as if its line were not there (an undo in
+//!   `tp2p-label`, which never rewrites a line it wrote). Items are numbered as if the
+//!   retracted line were absent; a retraction naming no such judgment is a malformed line.
 //! - A malformed line is an error naming `file:line:column`; nothing is half-accepted unless
 //!   [`ReadOptions::skip_invalid`] is set, in which case [`Dataset::skipped`] says which lines
 //!   were dropped and why. A UTF-8 byte-order mark at the start of the file is ignored.
@@ -364,6 +368,7 @@ struct Builder {
     judgments: Vec<Judgment>,
     skipped: Vec<Skipped>,
     first_problem: Option<Problem>,
+    retracted: bool,
 }
 
 impl Builder {
@@ -375,6 +380,23 @@ impl Builder {
             judgments: Vec::new(),
             skipped: Vec::new(),
             first_problem: None,
+            retracted: false,
+        }
+    }
+
+    /// Withdraws the latest judgment with `id` (a retraction record at `line`).
+    fn retract(&mut self, line: usize, id: String) -> Result<(), DatasetError> {
+        match self
+            .judgments
+            .iter()
+            .rposition(|j| j.id.as_deref() == Some(id.as_str()))
+        {
+            Some(i) => {
+                self.judgments.remove(i);
+                self.retracted = true;
+                Ok(())
+            }
+            None => self.reject(line, 1, Problem::UnknownRetraction { id }),
         }
     }
 
@@ -461,14 +483,43 @@ impl Builder {
                 _ => DatasetError::Empty { file: self.file },
             });
         }
+        let mut items = self.interner.into_items();
+        let mut judgments = self.judgments;
+        if self.retracted {
+            items = renumber(items, &mut judgments);
+        }
         Ok(Dataset {
             source: self.file,
             format,
-            items: self.interner.into_items(),
-            judgments: self.judgments,
+            items,
+            judgments,
             skipped: self.skipped,
         })
     }
+}
+
+/// Renumbers items in order of first appearance in `judgments` and drops items no judgment
+/// uses (left by retracted lines), so a dataset reads as if retracted lines were absent.
+fn renumber(items: Vec<Vec<String>>, judgments: &mut [Judgment]) -> Vec<Vec<String>> {
+    let mut new_of = vec![usize::MAX; items.len()];
+    let mut order = Vec::new();
+    let mut map = |old: usize| {
+        let slot = new_of.get_mut(old)?;
+        if *slot == usize::MAX {
+            *slot = order.len();
+            order.push(old);
+        }
+        Some(*slot)
+    };
+    for j in judgments.iter_mut() {
+        j.preferred = map(j.preferred).unwrap_or(j.preferred);
+        j.rejected = map(j.rejected).unwrap_or(j.rejected);
+    }
+    let mut items: Vec<Option<Vec<String>>> = items.into_iter().map(Some).collect();
+    order
+        .into_iter()
+        .filter_map(|old| items.get_mut(old).and_then(Option::take))
+        .collect()
 }
 
 /// 1-based character column of the byte at 1-based byte column `byte_col` of `line`
