@@ -1,0 +1,303 @@
+"use strict";
+// The labelling page: two behaviours on one clock, answers by button or key. Rollouts are
+// fetched once and cached, the next question's are fetched while the person watches this one
+// (prefetch), and the next pair is shown only after the server says the answer is on disk.
+
+const params = new URLSearchParams(location.search);
+const TOKEN = params.get("token") || "";
+const STEPS_PER_S = 4;
+const $ = (id) => document.getElementById(id);
+const annotatorInput = $("annotator");
+annotatorInput.value = params.get("annotator") || localStorage.getItem("tp2p-annotator") || DEFAULT_ANNOTATOR;
+annotatorInput.addEventListener("change", () => localStorage.setItem("tp2p-annotator", annotatorInput.value));
+let CLIENT = sessionStorage.getItem("tp2p-client");
+if (!CLIENT) {
+  CLIENT = Math.random().toString(36).slice(2) + Date.now().toString(36);
+  sessionStorage.setItem("tp2p-client", CLIENT);
+}
+
+const cache = new Map();
+let current = null;
+let shownAt = 0;
+let busy = false;
+const clock = { t: 0, playing: false, last: 0 };
+
+function api(path, body) {
+  const opts = { headers: { "X-Token": TOKEN } };
+  if (body !== undefined) {
+    opts.method = "POST";
+    opts.body = JSON.stringify(body);
+    opts.headers["Content-Type"] = "application/json";
+  }
+  return fetch(path, opts).then((r) => {
+    if (!r.ok) return r.text().then((t) => { throw new Error(r.status + " " + t); });
+    return r.json();
+  });
+}
+
+function rollout(id) {
+  if (!cache.has(id)) cache.set(id, api("/api/rollout/" + id));
+  return cache.get(id);
+}
+
+function annotator() { return annotatorInput.value.trim(); }
+
+async function apply(reply) {
+  for (const q of reply.questions) { rollout(q.left); rollout(q.right); }
+  renderStatus(reply);
+  const q = reply.questions[0];
+  if (!q) { current = null; showNone(); return; }
+  if (current && current.q.lease === q.lease) { setButtons(true); return; }
+  const [left, right] = await Promise.all([rollout(q.left), rollout(q.right)]);
+  current = { q, left, right };
+  shownAt = performance.now();
+  showPair();
+}
+
+function renderStatus(reply) {
+  const s = reply.status;
+  const used = s.answered + s.skipped;
+  $("progress").textContent = reply.questions.length
+    ? `question ${used + 1} of ${s.budget}` : `${used} of ${s.budget} asked`;
+  $("progress").dataset.answered = s.answered;
+  const leader = s.leader.length ? s.leader.join(" ") : "(empty word)";
+  $("leader").textContent = `σmax candidate: ${leader} · P(best) ${s.p_best.toFixed(2)} · ${s.words} words · ${reply.strategy}`;
+  const stop = $("stop");
+  if (s.stop) {
+    stop.hidden = false;
+    stop.dataset.stop = s.stop;
+    stop.textContent = s.stop === "confident"
+      ? `Stop rule met: P(best) of the σmax candidate reached the threshold. ${s.answered} answers saved; you may close this page.`
+      : `Budget spent: ${s.answered} answers saved; you may close this page.`;
+  } else {
+    stop.hidden = true;
+  }
+}
+
+function showNone() {
+  $("pair").style.visibility = "hidden";
+  $("qid").textContent = "";
+  document.body.dataset.lease = "";
+  setButtons(false);
+  $("undo").disabled = false;
+}
+
+function showPair() {
+  $("pair").style.visibility = "visible";
+  const q = current.q;
+  $("qid").textContent = `q${q.q}:r${q.left}-r${q.right}`;
+  document.body.dataset.lease = q.lease;
+  for (const side of ["left", "right"]) setupVideo(side, current[side]);
+  clock.t = 0;
+  play(true);
+  setButtons(true);
+}
+
+function setButtons(on) {
+  for (const b of document.querySelectorAll("button.answer")) b.disabled = !on;
+  $("undo").disabled = !on && !current;
+}
+
+function setupVideo(side, r) {
+  const v = $(side + "-video");
+  const c = $(side + "-canvas");
+  if (r.video) {
+    v.src = `/video/${r.id}?token=${encodeURIComponent(TOKEN)}`;
+    v.hidden = false;
+    c.hidden = true;
+  } else {
+    v.removeAttribute("src");
+    v.hidden = true;
+    c.hidden = false;
+  }
+}
+
+function duration() {
+  let d = 0;
+  for (const side of ["left", "right"]) {
+    const r = current[side];
+    const v = $(side + "-video");
+    d = Math.max(d, r.video && isFinite(v.duration) ? v.duration : (r.frames.length - 1) / STEPS_PER_S);
+  }
+  return d;
+}
+
+function play(on) {
+  clock.playing = on;
+  clock.last = performance.now();
+  $("play").textContent = on ? "❚❚ pause" : "▶ play";
+  for (const side of ["left", "right"]) {
+    const v = $(side + "-video");
+    if (!v.hidden) { if (on) v.play().catch(() => {}); else v.pause(); }
+  }
+}
+
+function tick(now) {
+  if (current) {
+    if (clock.playing) {
+      clock.t += (now - clock.last) / 1000 * Number($("speed").value);
+      if (clock.t >= duration()) { clock.t = duration(); play(false); }
+    }
+    clock.last = now;
+    draw();
+  }
+  requestAnimationFrame(tick);
+}
+
+function draw() {
+  const step = Math.floor(clock.t * STEPS_PER_S + 1e-9);
+  $("time").textContent = `t = ${step}`;
+  for (const side of ["left", "right"]) {
+    const r = current[side];
+    const v = $(side + "-video");
+    if (!v.hidden) {
+      v.playbackRate = Number($("speed").value);
+      if (Math.abs(v.currentTime - clock.t) > 0.15 && clock.t <= (v.duration || 0)) v.currentTime = clock.t;
+    } else {
+      const frame = r.frames[Math.min(step, r.frames.length - 1)];
+      drawGrid($(side + "-canvas"), r.env, frame.state);
+    }
+    drawWord($(side + "-word"), r, step);
+  }
+}
+
+function drawWord(ol, r, step) {
+  const key = `${r.id}:${step}`;
+  if (ol.dataset.key === key) return;
+  ol.dataset.key = key;
+  ol.replaceChildren(...r.events.map((e) => {
+    const li = document.createElement("li");
+    li.textContent = e.event;
+    li.className = e.t <= step ? "done" : "later";
+    return li;
+  }));
+  ol.classList.toggle("empty", r.events.length === 0);
+}
+
+const COLORS = { red: "#ff3030", green: "#30c030", blue: "#3060ff", purple: "#a050e0", yellow: "#f0e020", grey: "#909090" };
+
+function drawGrid(canvas, env, s) {
+  const W = env.config.width, H = env.config.height;
+  const ctx = canvas.getContext("2d");
+  const cell = Math.floor(Math.min(canvas.width / W, canvas.height / H));
+  ctx.fillStyle = "#111";
+  ctx.fillRect(0, 0, canvas.width, canvas.height);
+  const wall = Math.floor(W / 2);
+  const at = (x, y) => [x * cell, y * cell];
+  for (let y = 0; y < H; y++) {
+    for (let x = 0; x < W; x++) {
+      const [px, py] = at(x, y);
+      const border = x === 0 || y === 0 || x === W - 1 || y === H - 1;
+      if (border || (x === wall && y !== env.layout.door_y)) {
+        ctx.fillStyle = "#777";
+        ctx.fillRect(px, py, cell, cell);
+      } else {
+        ctx.strokeStyle = "#333";
+        ctx.strokeRect(px + 0.5, py + 0.5, cell - 1, cell - 1);
+      }
+    }
+  }
+  const keyColor = COLORS[env.config.key_color] || "#ff0";
+  const boxColor = COLORS[env.config.box_color] || "#a5e";
+  const [dx, dy] = at(wall, env.layout.door_y);
+  ctx.strokeStyle = keyColor;
+  ctx.lineWidth = 3;
+  if (s.door === "locked") { ctx.fillStyle = keyColor; ctx.fillRect(dx + 2, dy + 2, cell - 4, cell - 4); }
+  else if (s.door === "closed") { ctx.strokeRect(dx + 3, dy + 3, cell - 6, cell - 6); }
+  else { ctx.strokeRect(dx + 2, dy + 2, 4, cell - 4); }
+  ctx.lineWidth = 1;
+  const carried = [];
+  if (s.key.floor) drawKey(ctx, ...at(s.key.floor.x, s.key.floor.y), cell, keyColor);
+  else if (s.key === "carried") carried.push(["key", keyColor]);
+  if (s.box.floor) drawBox(ctx, ...at(s.box.floor.x, s.box.floor.y), cell, boxColor);
+  else if (s.box === "carried") carried.push(["box", boxColor]);
+  drawAgent(ctx, ...at(s.agent.x, s.agent.y), cell, s.dir);
+  ctx.font = `${Math.max(10, cell / 3)}px DejaVu Sans, sans-serif`;
+  ctx.fillStyle = "#eee";
+  ctx.fillText(carried.length ? "carrying " + carried.map((c) => c[0]).join(", ") : "", 4, canvas.height - 4);
+}
+
+function drawKey(ctx, x, y, c, color) {
+  ctx.fillStyle = color;
+  ctx.beginPath();
+  ctx.arc(x + c * 0.35, y + c * 0.5, c * 0.18, 0, 2 * Math.PI);
+  ctx.fill();
+  ctx.fillRect(x + c * 0.45, y + c * 0.45, c * 0.4, c * 0.1);
+  ctx.fillRect(x + c * 0.72, y + c * 0.5, c * 0.08, c * 0.18);
+}
+
+function drawBox(ctx, x, y, c, color) {
+  ctx.strokeStyle = color;
+  ctx.lineWidth = 3;
+  ctx.strokeRect(x + c * 0.15, y + c * 0.15, c * 0.7, c * 0.7);
+  ctx.beginPath();
+  ctx.moveTo(x + c * 0.15, y + c * 0.5);
+  ctx.lineTo(x + c * 0.85, y + c * 0.5);
+  ctx.stroke();
+  ctx.lineWidth = 1;
+}
+
+function drawAgent(ctx, x, y, c, dir) {
+  const angle = { right: 0, down: Math.PI / 2, left: Math.PI, up: -Math.PI / 2 }[dir] || 0;
+  ctx.save();
+  ctx.translate(x + c / 2, y + c / 2);
+  ctx.rotate(angle);
+  ctx.fillStyle = "#f33";
+  ctx.beginPath();
+  ctx.moveTo(c * 0.35, 0);
+  ctx.lineTo(-c * 0.3, -c * 0.28);
+  ctx.lineTo(-c * 0.3, c * 0.28);
+  ctx.closePath();
+  ctx.fill();
+  ctx.restore();
+}
+
+function answer(verdict) {
+  if (!current || busy) return;
+  busy = true;
+  setButtons(false);
+  const body = {
+    client: CLIENT, annotator: annotator(), lease: current.q.lease, verdict,
+    time_s: (performance.now() - shownAt) / 1000,
+  };
+  api("/api/answer", body)
+    .then((reply) => { $("saved").textContent = verdict === "skip" ? "skipped" : "answer saved"; return apply(reply); })
+    .catch((e) => { $("saved").textContent = "not saved: " + e.message; return refresh(); })
+    .finally(() => { busy = false; });
+}
+
+function undo() {
+  if (busy) return;
+  busy = true;
+  api("/api/undo", { client: CLIENT, annotator: annotator() })
+    .then((reply) => { current = null; $("saved").textContent = "last answer withdrawn"; return apply(reply); })
+    .catch((e) => { $("saved").textContent = "undo failed: " + e.message; })
+    .finally(() => { busy = false; });
+}
+
+function refresh() {
+  return api("/api/questions?client=" + encodeURIComponent(CLIENT)).then(apply);
+}
+
+$("left-better").onclick = () => answer("left");
+$("right-better").onclick = () => answer("right");
+$("equal").onclick = () => answer("equal");
+$("skip").onclick = () => answer("skip");
+$("undo").onclick = undo;
+$("play").onclick = () => play(!clock.playing);
+$("step").onclick = () => { play(false); clock.t = (Math.floor(clock.t * STEPS_PER_S + 1e-9) + 1) / STEPS_PER_S; };
+$("replay").onclick = () => { clock.t = 0; play(true); };
+
+document.addEventListener("keydown", (e) => {
+  if (e.target === annotatorInput || e.ctrlKey || e.metaKey || e.altKey) return;
+  const actions = {
+    ArrowLeft: () => answer("left"), ArrowRight: () => answer("right"), ArrowDown: () => answer("equal"),
+    s: () => answer("skip"), u: undo, Backspace: undo, " ": () => play(!clock.playing),
+    ".": () => $("step").click(), r: () => $("replay").click(),
+  };
+  const f = actions[e.key];
+  if (f) { e.preventDefault(); f(); }
+});
+
+refresh().catch((e) => { $("progress").textContent = "cannot reach the labelling server: " + e.message; });
+requestAnimationFrame(tick);

@@ -1,0 +1,582 @@
+//! A labelling session, independent of how the questions reach a person (page, terminal or a
+//! simulated human): candidate words, the posterior, the strategy, the stop rule, leases per
+//! annotator and the durable answer file.
+//!
+//! A question is a pair of rollouts with different words (Alg. 1 line 2), shown left and
+//! right in random order; its id is `q<k>:r<left>-r<right>` as in `tp2p demo`'s prefs. An
+//! answer is appended to the file and synced before [`Session::answer`] returns, so whatever
+//! the caller shows next comes after the answer is safe. A question handed out is a *lease*
+//! of its client (a browser tab): others get different pairs while it is open
+//! ([`SessionConfig::lease_s`], as rl-teacher's two minutes).
+
+use std::collections::{HashMap, HashSet};
+
+use rand::seq::IndexedRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::posterior::{Outcome, Posterior};
+use crate::rollouts::Behaviour;
+use crate::store::{AnswerRecord, Opened, Record, Retraction, Store, StoreError};
+use crate::strategy::{Context, Strategy, ordered};
+
+/// How a session asks and when it stops.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SessionConfig {
+    /// Pair selection.
+    pub strategy: Strategy,
+    /// Questions at most (answers and skips).
+    pub budget: usize,
+    /// `auto` stops when the leader's P(best) reaches this.
+    pub stop_at: f64,
+    /// Seeds pair choice and sides.
+    pub seed: u64,
+    /// Seconds after which an unanswered question is no longer reserved for its client.
+    pub lease_s: f64,
+    /// Questions handed to a client at once (the one shown and those prefetched).
+    pub prefetch: usize,
+}
+
+impl Default for SessionConfig {
+    /// `auto`, the paper's 15 answers, stop at 0.9, seed 0, 120 s leases, 2 questions per client.
+    fn default() -> Self {
+        Self {
+            strategy: Strategy::Auto,
+            budget: 15,
+            stop_at: 0.9,
+            seed: 0,
+            lease_s: 120.0,
+            prefetch: 2,
+        }
+    }
+}
+
+/// An answer to "which is better?".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// The left behaviour is better.
+    Left,
+    /// The right behaviour is better.
+    Right,
+    /// Equally good (a tie).
+    Equal,
+    /// Can't tell: no line is written, but the question counts against the budget.
+    Skip,
+}
+
+/// A question handed to a client.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Question {
+    /// Its lease, quoted in the answer.
+    pub lease: u64,
+    /// Question number `k` of the id `q<k>:...`.
+    pub q: usize,
+    /// Rollout id shown on the left.
+    pub left: usize,
+    /// Rollout id shown on the right.
+    pub right: usize,
+}
+
+/// Why a session asks no more.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stop {
+    /// The leader's P(best) reached the threshold (`auto` only).
+    Confident,
+    /// The budget is spent.
+    Budget,
+}
+
+/// Where a session stands.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Status {
+    /// Judgments in the file (retracted ones excluded).
+    pub answered: usize,
+    /// Skipped questions in this run.
+    pub skipped: usize,
+    /// The budget.
+    pub budget: usize,
+    /// The current `sigma_max` candidate (the posterior's leader).
+    pub leader: Vec<String>,
+    /// Its P(best).
+    pub p_best: f64,
+    /// Why no more questions are asked, if so.
+    pub stop: Option<Stop>,
+    /// Candidate words.
+    pub words: usize,
+}
+
+/// Errors of a session.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// The answer file failed; the answer was not acknowledged.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// An answer quoted a lease that is not open (answered already, or never given).
+    #[error("no open question with lease {0}")]
+    UnknownLease(u64),
+    /// The answer file does not fit these rollouts.
+    #[error("{path}:{line}: {message}")]
+    Resume {
+        /// The answer file.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// What does not fit.
+        message: String,
+    },
+}
+
+#[derive(Debug, Clone)]
+struct Given {
+    outcome: Outcome,
+    id: String,
+    annotator: Option<String>,
+}
+
+#[derive(Debug, Clone)]
+struct Lease {
+    question: Question,
+    client: String,
+    issued: f64,
+    /// Sort key among a client's questions (a re-asked question after undo comes first).
+    order: i64,
+}
+
+/// A labelling session.
+#[derive(Debug)]
+pub struct Session {
+    words: Vec<Vec<String>>,
+    members: Vec<Vec<usize>>,
+    word_of: HashMap<usize, usize>,
+    store: Store,
+    config: SessionConfig,
+    rng: ChaCha8Rng,
+    posterior: Posterior,
+    p_best: Vec<f64>,
+    live: Vec<Given>,
+    skipped: usize,
+    next_q: usize,
+    next_lease: u64,
+    leases: Vec<Lease>,
+    shown: HashMap<usize, usize>,
+}
+
+/// `q<k>:r<a>-r<b>` → `(k, a, b)`.
+fn parse_id(id: &str) -> Option<(usize, usize, usize)> {
+    let rest = id.strip_prefix('q')?;
+    let (k, pair) = rest.split_once(":r")?;
+    let (a, b) = pair.split_once("-r")?;
+    Some((k.parse().ok()?, a.parse().ok()?, b.parse().ok()?))
+}
+
+impl Session {
+    /// A session over `behaviours` writing to the opened answer file, resuming from the
+    /// records already in it.
+    ///
+    /// # Errors
+    /// [`SessionError::Resume`] when a judgment in the file compares words that are not
+    /// among the behaviours', or a retraction names no earlier judgment.
+    pub fn new(
+        behaviours: &[Behaviour],
+        opened: Opened,
+        config: SessionConfig,
+    ) -> Result<Self, SessionError> {
+        let mut words: Vec<Vec<String>> = Vec::new();
+        let mut members: Vec<Vec<usize>> = Vec::new();
+        let mut word_of = HashMap::new();
+        for b in behaviours {
+            let w = if let Some(i) = words.iter().position(|w| *w == b.word) {
+                i
+            } else {
+                words.push(b.word.clone());
+                members.push(Vec::new());
+                words.len() - 1
+            };
+            if let Some(m) = members.get_mut(w) {
+                m.push(b.id);
+            }
+            word_of.insert(b.id, w);
+        }
+        let n = words.len();
+        let mut s = Self {
+            words,
+            members,
+            word_of,
+            store: opened.store,
+            config,
+            rng: ChaCha8Rng::seed_from_u64(config.seed),
+            posterior: Posterior::new(n),
+            p_best: Vec::new(),
+            live: Vec::new(),
+            skipped: 0,
+            next_q: 1,
+            next_lease: 1,
+            leases: Vec::new(),
+            shown: HashMap::new(),
+        };
+        for (line, record) in opened.records {
+            s.replay(line, record)?;
+        }
+        s.refit();
+        Ok(s)
+    }
+
+    fn replay(&mut self, line: usize, record: Record) -> Result<(), SessionError> {
+        let bad = |message: String| SessionError::Resume {
+            path: self.store.path().to_owned(),
+            line,
+            message,
+        };
+        match record {
+            Record::Retract(r) => {
+                let Some(i) = self.live.iter().rposition(|g| g.id == r.retract) else {
+                    return Err(bad(format!(
+                        "retraction of {:?}, which no earlier judgment has",
+                        r.retract
+                    )));
+                };
+                self.live.remove(i);
+            }
+            Record::Answer(a) => {
+                let find = |w: &[String]| self.words.iter().position(|x| x.as_slice() == w);
+                let (Some(p), Some(q)) = (find(&a.preferred), find(&a.rejected)) else {
+                    return Err(bad(
+                        "a judgment about a word none of the rollouts shows (another rollouts file?)"
+                            .to_owned(),
+                    ));
+                };
+                let id = a.id.unwrap_or_default();
+                if let Some((k, l, r)) = parse_id(&id) {
+                    self.next_q = self.next_q.max(k + 1);
+                    *self.shown.entry(l).or_default() += 1;
+                    *self.shown.entry(r).or_default() += 1;
+                }
+                self.live.push(Given {
+                    outcome: Outcome {
+                        winner: p,
+                        loser: q,
+                        tie: a.tie,
+                    },
+                    id,
+                    annotator: a.annotator,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Rebuilds the posterior from the live answers (after undo or resume).
+    fn refit(&mut self) {
+        self.posterior =
+            Posterior::from_outcomes(self.words.len(), self.live.iter().map(|g| g.outcome));
+        self.p_best = self.posterior.p_best();
+    }
+
+    /// The candidate words, by word index.
+    pub fn words(&self) -> &[Vec<String>] {
+        &self.words
+    }
+
+    /// The word index of rollout `id`.
+    pub fn word_of(&self, id: usize) -> Option<usize> {
+        self.word_of.get(&id).copied()
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &SessionConfig {
+        &self.config
+    }
+
+    /// The answer file.
+    pub fn store(&self) -> &Store {
+        &self.store
+    }
+
+    /// The posterior.
+    pub fn posterior(&self) -> &Posterior {
+        &self.posterior
+    }
+
+    /// Questions used: answers in the file plus skips.
+    fn used(&self) -> usize {
+        self.live.len() + self.skipped
+    }
+
+    /// The leader's word index and P(best).
+    fn leader(&self) -> (usize, f64) {
+        let i = self.posterior.leader().unwrap_or(0);
+        (i, self.p_best.get(i).copied().unwrap_or(0.0))
+    }
+
+    /// Why no more questions are asked, if so.
+    pub fn stop(&self) -> Option<Stop> {
+        let (_, p) = self.leader();
+        if self.config.strategy.stops_early() && !self.live.is_empty() && p >= self.config.stop_at {
+            Some(Stop::Confident)
+        } else if self.used() >= self.config.budget {
+            Some(Stop::Budget)
+        } else {
+            None
+        }
+    }
+
+    /// Where the session stands.
+    pub fn status(&self) -> Status {
+        let (i, p) = self.leader();
+        Status {
+            answered: self.live.len(),
+            skipped: self.skipped,
+            budget: self.config.budget,
+            leader: self.words.get(i).cloned().unwrap_or_default(),
+            p_best: p,
+            stop: self.stop(),
+            words: self.words.len(),
+        }
+    }
+
+    fn open(&self, now: f64) -> impl Iterator<Item = &Lease> {
+        let lease_s = self.config.lease_s;
+        self.leases.iter().filter(move |l| now - l.issued < lease_s)
+    }
+
+    /// The open questions of `client`, topped up to [`SessionConfig::prefetch`] while the
+    /// budget and the stop rule allow; the first is the one to show.
+    pub fn questions(&mut self, client: &str, now: f64) -> Vec<Question> {
+        let mine = self.leases.iter().filter(|l| l.client == client).count();
+        let out_there = self.open(now).count();
+        let room = self.config.budget.saturating_sub(self.used() + out_there);
+        let want = self.config.prefetch.saturating_sub(mine).min(room);
+        if self.stop().is_none() {
+            for _ in 0..want {
+                let Some(q) = self.ask(now) else { break };
+                let order = i64::try_from(q.lease).unwrap_or(i64::MAX);
+                self.leases.push(Lease {
+                    question: q,
+                    client: client.to_owned(),
+                    issued: now,
+                    order,
+                });
+            }
+        }
+        let mut mine: Vec<&Lease> = self.leases.iter().filter(|l| l.client == client).collect();
+        mine.sort_by_key(|l| l.order);
+        mine.into_iter().map(|l| l.question.clone()).collect()
+    }
+
+    /// Chooses a new question.
+    fn ask(&mut self, now: f64) -> Option<Question> {
+        let n = self.words.len();
+        let mut compared = vec![0usize; n];
+        let mut asked: HashMap<(usize, usize), usize> = HashMap::new();
+        let pairs_out: Vec<(usize, usize)> = self
+            .open(now)
+            .filter_map(|l| {
+                Some((
+                    self.word_of(l.question.left)?,
+                    self.word_of(l.question.right)?,
+                ))
+            })
+            .collect();
+        let given = self
+            .live
+            .iter()
+            .map(|g| (g.outcome.winner, g.outcome.loser));
+        for (a, b) in given.chain(pairs_out.iter().copied()) {
+            for w in [a, b] {
+                if let Some(c) = compared.get_mut(w) {
+                    *c += 1;
+                }
+            }
+            *asked.entry(ordered(a, b)).or_default() += 1;
+        }
+        let busy: HashSet<(usize, usize)> = pairs_out.iter().map(|&(a, b)| ordered(a, b)).collect();
+        let ctx = Context {
+            posterior: &self.posterior,
+            p_best: &self.p_best,
+            compared: &compared,
+            asked: &asked,
+            busy: &busy,
+        };
+        let (a, b) = self.config.strategy.choose(&ctx, &mut self.rng)?;
+        let (ra, rb) = (self.pick_rollout(a)?, self.pick_rollout(b)?);
+        let (left, right) = if self.rng.random_bool(0.5) {
+            (ra, rb)
+        } else {
+            (rb, ra)
+        };
+        *self.shown.entry(left).or_default() += 1;
+        *self.shown.entry(right).or_default() += 1;
+        let q = Question {
+            lease: self.next_lease,
+            q: self.next_q,
+            left,
+            right,
+        };
+        self.next_lease += 1;
+        self.next_q += 1;
+        Some(q)
+    }
+
+    /// A rollout showing word `w`: one shown least often so far.
+    fn pick_rollout(&mut self, w: usize) -> Option<usize> {
+        let members = self.members.get(w)?;
+        let times = |r: &usize| self.shown.get(r).copied().unwrap_or(0);
+        let least = members.iter().map(times).min()?;
+        let pool: Vec<usize> = members
+            .iter()
+            .copied()
+            .filter(|r| times(r) == least)
+            .collect();
+        pool.choose(&mut self.rng).copied()
+    }
+
+    /// Records the answer to the question of `lease`; for a judgment the line is on disk when
+    /// this returns.
+    ///
+    /// # Errors
+    /// [`SessionError::UnknownLease`] for a lease not open, [`SessionError::Store`] if the
+    /// answer could not be made durable (the question stays open).
+    pub fn answer(
+        &mut self,
+        lease: u64,
+        verdict: Verdict,
+        annotator: Option<&str>,
+        time_s: Option<f64>,
+    ) -> Result<Status, SessionError> {
+        let i = self
+            .leases
+            .iter()
+            .position(|l| l.question.lease == lease)
+            .ok_or(SessionError::UnknownLease(lease))?;
+        let q = self
+            .leases
+            .get(i)
+            .map(|l| l.question.clone())
+            .ok_or(SessionError::UnknownLease(lease))?;
+        let (Some(wl), Some(wr)) = (self.word_of(q.left), self.word_of(q.right)) else {
+            return Err(SessionError::UnknownLease(lease));
+        };
+        let outcome = match verdict {
+            Verdict::Left => Outcome {
+                winner: wl,
+                loser: wr,
+                tie: false,
+            },
+            Verdict::Right => Outcome {
+                winner: wr,
+                loser: wl,
+                tie: false,
+            },
+            Verdict::Equal => Outcome {
+                winner: wl,
+                loser: wr,
+                tie: true,
+            },
+            Verdict::Skip => {
+                self.leases.remove(i);
+                self.skipped += 1;
+                return Ok(self.status());
+            }
+        };
+        let id = format!("q{}:r{}-r{}", q.q, q.left, q.right);
+        let word = |w: usize| self.words.get(w).cloned().unwrap_or_default();
+        let record = AnswerRecord {
+            preferred: word(outcome.winner),
+            rejected: word(outcome.loser),
+            tie: outcome.tie,
+            annotator: annotator.map(str::to_owned),
+            time_s: time_s.filter(|t| t.is_finite() && *t >= 0.0),
+            id: Some(id.clone()),
+        };
+        self.store.append(&Record::Answer(record))?;
+        self.leases.remove(i);
+        self.live.push(Given {
+            outcome,
+            id,
+            annotator: annotator.map(str::to_owned),
+        });
+        self.posterior.update(outcome);
+        self.p_best = self.posterior.p_best();
+        Ok(self.status())
+    }
+
+    /// Withdraws `annotator`'s latest judgment (a retraction line, synced) and hands its
+    /// question back to `client` as the next one to show. `Ok(false)` if there is none.
+    ///
+    /// # Errors
+    /// [`SessionError::Store`] if the retraction could not be made durable.
+    pub fn undo(
+        &mut self,
+        client: &str,
+        annotator: Option<&str>,
+        now: f64,
+    ) -> Result<bool, SessionError> {
+        let Some(i) = self
+            .live
+            .iter()
+            .rposition(|g| g.annotator.as_deref() == annotator)
+        else {
+            return Ok(false);
+        };
+        let id = self.live.get(i).map(|g| g.id.clone()).unwrap_or_default();
+        self.store.append(&Record::Retract(Retraction {
+            retract: id.clone(),
+        }))?;
+        self.live.remove(i);
+        self.refit();
+        if let Some((_, left, right)) = parse_id(&id) {
+            let q = Question {
+                lease: self.next_lease,
+                q: self.next_q,
+                left,
+                right,
+            };
+            self.next_lease += 1;
+            self.next_q += 1;
+            let first = self
+                .leases
+                .iter()
+                .map(|l| l.order)
+                .min()
+                .unwrap_or(0)
+                .min(0)
+                - 1;
+            self.leases.push(Lease {
+                question: q,
+                client: client.to_owned(),
+                issued: now,
+                order: first,
+            });
+        }
+        Ok(true)
+    }
+}
+
+/// Answers questions: a person behind a page or terminal, or a simulated human.
+pub trait Answerer {
+    /// The annotator name written with each answer.
+    fn annotator(&self) -> String;
+    /// The answer to "left (rollout id) or right?".
+    fn answer(&mut self, left: usize, right: usize) -> Verdict;
+}
+
+/// Asks `answerer` until the session stops (one question at a time, so every choice sees
+/// every earlier answer); returns the final status.
+///
+/// # Errors
+/// As [`Session::answer`].
+pub fn run(session: &mut Session, answerer: &mut dyn Answerer) -> Result<Status, SessionError> {
+    let name = answerer.annotator();
+    let mut now = 0.0;
+    loop {
+        now += 1.0;
+        let Some(q) = session.questions(&name, now).into_iter().next() else {
+            return Ok(session.status());
+        };
+        let v = answerer.answer(q.left, q.right);
+        session.answer(q.lease, v, Some(&name), None)?;
+    }
+}

@@ -1,0 +1,336 @@
+//! The durable answer file: the preference dataset (`tp2p_host::prefs` JSON Lines, what
+//! `tp2p infer` reads), appended one line per answer and fsynced before the answer is
+//! acknowledged. Undo appends a retraction record `{"retract": "<id>"}`, which every dataset
+//! reader honours; an acknowledged line is never changed.
+//!
+//! On resume every complete line is parsed (an unreadable line is an error and nothing is
+//! touched). A last line without its newline is what a crash during the write leaves: if it
+//! does not parse it was never acknowledged, so it is cut off and reported ([`Torn`]); if it
+//! parses (a hand-written file), its newline is added.
+
+use std::fs::{File, OpenOptions};
+use std::io::{self, Read, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// One judgment line, in the dataset's canonical field order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnswerRecord {
+    /// The preferred word (the left one for a tie).
+    pub preferred: Vec<String>,
+    /// The other word.
+    pub rejected: Vec<String>,
+    /// "Equal".
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub tie: bool,
+    /// Who answered.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub annotator: Option<String>,
+    /// Seconds the person took.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_s: Option<f64>,
+    /// `q<k>:r<left>-r<right>`: the question number and the two rollouts, left first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<String>,
+}
+
+/// A retraction record: withdraws the latest earlier judgment with this id.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Retraction {
+    /// The id of the judgment withdrawn.
+    pub retract: String,
+}
+
+/// A line of the answer file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Record {
+    /// A judgment.
+    Answer(AnswerRecord),
+    /// An undo.
+    Retract(Retraction),
+}
+
+/// A torn last line that was cut off on resume.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Torn {
+    /// Its 1-based line number.
+    pub line: usize,
+    /// Bytes removed.
+    pub bytes: usize,
+}
+
+/// Errors of the answer file.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// Reading, writing or syncing failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        #[source]
+        source: io::Error,
+    },
+    /// A complete line is neither a judgment nor a retraction.
+    #[error("{path}:{line}: expected a judgment or a retraction record: {message}")]
+    Line {
+        /// The file.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// What the parser said.
+        message: String,
+    },
+}
+
+enum Backend {
+    File(File),
+    Memory(Vec<u8>),
+}
+
+/// The append-only answer file (or an in-memory one, for studies).
+pub struct Store {
+    backend: Backend,
+    path: String,
+    lines: usize,
+}
+
+impl std::fmt::Debug for Store {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Store")
+            .field("path", &self.path)
+            .field("lines", &self.lines)
+            .finish_non_exhaustive()
+    }
+}
+
+/// What [`Store::open`] found.
+#[derive(Debug)]
+pub struct Opened {
+    /// The store, positioned at the end.
+    pub store: Store,
+    /// The records already in the file, with their 1-based line numbers.
+    pub records: Vec<(usize, Record)>,
+    /// The torn last line, if one was cut off.
+    pub torn: Option<Torn>,
+}
+
+fn parse_record(line: &str) -> Result<Record, String> {
+    if let Ok(r) = serde_json::from_str::<Retraction>(line) {
+        return Ok(Record::Retract(r));
+    }
+    serde_json::from_str::<AnswerRecord>(line)
+        .map(Record::Answer)
+        .map_err(|e| e.to_string())
+}
+
+/// Parses the complete lines of `text` (blank lines skipped).
+fn parse_all(path: &str, text: &[u8]) -> Result<Vec<(usize, Record)>, StoreError> {
+    let mut out = Vec::new();
+    for (i, raw) in text.split(|&b| b == b'\n').enumerate() {
+        let bad = |message: String| StoreError::Line {
+            path: path.to_owned(),
+            line: i + 1,
+            message,
+        };
+        let line = std::str::from_utf8(raw).map_err(|e| bad(e.to_string()))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        out.push((i + 1, parse_record(line).map_err(bad)?));
+    }
+    Ok(out)
+}
+
+impl Store {
+    /// Opens (or creates) the answer file at `path` for appending, after reading what is in it.
+    ///
+    /// # Errors
+    /// [`StoreError::Line`] for a complete line that does not parse (the file is left as it
+    /// was), [`StoreError::Io`] for I/O failures.
+    pub fn open(path: &Path) -> Result<Opened, StoreError> {
+        let name = path.display().to_string();
+        let io = |source| StoreError::Io {
+            path: name.clone(),
+            source,
+        };
+        let mut bytes = Vec::new();
+        let existed = match File::open(path) {
+            Ok(mut f) => {
+                f.read_to_end(&mut bytes).map_err(io)?;
+                true
+            }
+            Err(e) if e.kind() == io::ErrorKind::NotFound => false,
+            Err(e) => return Err(io(e)),
+        };
+        let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        let (head, tail) = bytes.split_at(complete);
+        let mut records = parse_all(&name, head)?;
+        let lines = head.iter().filter(|&&b| b == b'\n').count();
+        let tail_record = std::str::from_utf8(tail)
+            .ok()
+            .and_then(|t| parse_record(t).ok());
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        let mut torn = None;
+        if let Some(r) = tail_record {
+            records.push((lines + 1, r));
+            (&file).write_all(b"\n").map_err(io)?;
+        } else if !tail.is_empty() {
+            file.set_len(complete as u64).map_err(io)?;
+            torn = Some(Torn {
+                line: lines + 1,
+                bytes: tail.len(),
+            });
+        }
+        file.sync_all().map_err(io)?;
+        if !existed {
+            sync_dir(path).map_err(io)?;
+        }
+        let lines = lines + usize::from(tail_record_present(&records, lines));
+        Ok(Opened {
+            store: Self {
+                backend: Backend::File(file),
+                path: name,
+                lines,
+            },
+            records,
+            torn,
+        })
+    }
+
+    /// An in-memory store (nothing is written to disk).
+    pub fn memory() -> Self {
+        Self {
+            backend: Backend::Memory(Vec::new()),
+            path: "(memory)".to_owned(),
+            lines: 0,
+        }
+    }
+
+    /// The file name, for messages.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// Lines in the file.
+    pub fn lines(&self) -> usize {
+        self.lines
+    }
+
+    /// The bytes of an in-memory store (`None` for a file).
+    pub fn memory_bytes(&self) -> Option<&[u8]> {
+        match &self.backend {
+            Backend::Memory(v) => Some(v),
+            Backend::File(_) => None,
+        }
+    }
+
+    /// Appends `record` as one line and, for a file, waits until it is on disk.
+    ///
+    /// # Errors
+    /// [`StoreError::Io`] if writing or syncing fails; the answer is then not acknowledged.
+    pub fn append(&mut self, record: &Record) -> Result<(), StoreError> {
+        let mut line = match record {
+            Record::Answer(a) => serde_json::to_vec(a),
+            Record::Retract(r) => serde_json::to_vec(r),
+        }
+        .map_err(|e| StoreError::Io {
+            path: self.path.clone(),
+            source: io::Error::other(e),
+        })?;
+        line.push(b'\n');
+        let result = match &mut self.backend {
+            Backend::Memory(v) => {
+                v.extend_from_slice(&line);
+                Ok(())
+            }
+            // One write per line: a crash leaves at most this line torn.
+            Backend::File(f) => f.write_all(&line).and_then(|()| f.sync_data()),
+        };
+        result.map_err(|source| StoreError::Io {
+            path: self.path.clone(),
+            source,
+        })?;
+        self.lines += 1;
+        Ok(())
+    }
+}
+
+fn tail_record_present(records: &[(usize, Record)], lines: usize) -> bool {
+    records.last().is_some_and(|(l, _)| *l == lines + 1)
+}
+
+/// Syncs the folder holding `path`, so a newly created file's name survives a crash.
+fn sync_dir(path: &Path) -> io::Result<()> {
+    let dir: PathBuf = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    File::open(dir)?.sync_all()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn answer(id: &str) -> Record {
+        Record::Answer(AnswerRecord {
+            preferred: vec!["a".into()],
+            rejected: vec![],
+            tie: false,
+            annotator: Some("ann".into()),
+            time_s: Some(1.5),
+            id: Some(id.into()),
+        })
+    }
+
+    #[test]
+    fn appends_resume_and_a_torn_tail_is_cut() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.jsonl");
+        let mut s = Store::open(&path).unwrap().store;
+        s.append(&answer("q1:r0-r1")).unwrap();
+        s.append(&Record::Retract(Retraction {
+            retract: "q1:r0-r1".into(),
+        }))
+        .unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(
+            text,
+            "{\"preferred\":[\"a\"],\"rejected\":[],\"annotator\":\"ann\",\"time_s\":1.5,\"id\":\"q1:r0-r1\"}\n{\"retract\":\"q1:r0-r1\"}\n"
+        );
+        // A crash mid-line: the torn tail is cut, the acknowledged lines stay byte for byte.
+        std::fs::write(&path, format!("{text}{{\"preferred\":[\"a")).unwrap();
+        let o = Store::open(&path).unwrap();
+        assert_eq!(o.torn, Some(Torn { line: 3, bytes: 16 }));
+        assert_eq!(o.records.len(), 2);
+        assert_eq!(o.store.lines(), 2);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+        // A complete last line without its newline is kept and completed.
+        std::fs::write(&path, text.trim_end()).unwrap();
+        let o = Store::open(&path).unwrap();
+        assert_eq!((o.torn, o.records.len(), o.store.lines()), (None, 2, 2));
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+    }
+
+    #[test]
+    fn a_bad_complete_line_is_an_error_and_the_file_is_untouched() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.jsonl");
+        let text = "{\"preferred\":[],\"rejected\":[\"b\"]}\n{\"oops\":1}\n{\"pre";
+        std::fs::write(&path, text).unwrap();
+        let err = Store::open(&path).unwrap_err();
+        assert!(
+            err.to_string().contains("p.jsonl:2: expected a judgment"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+    }
+}
