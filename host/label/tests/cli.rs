@@ -1,0 +1,213 @@
+//! The `tp2p-label` binary: bad rollout files, simulated sessions and resume, and a kill -9
+//! loop against the page server (nothing acknowledged is lost or duplicated).
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tp2p_host::prefs::{Dataset, Format, ReadOptions};
+
+const BIN: &str = env!("CARGO_BIN_EXE_tp2p-label");
+
+fn fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/rollouts.jsonl")
+}
+
+fn label(args: &[&str]) -> std::process::Output {
+    Command::new(BIN).arg("label").args(args).output().unwrap()
+}
+
+#[test]
+fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(fixture()).unwrap();
+    let first: Vec<&str> = good.lines().take(3).collect();
+    let edit = |line: &str, from: &str, to: &str| line.replacen(from, to, 1);
+    let cases: Vec<(String, &str)> = vec![
+        (format!("{}\n{{not json\n", first[0]), ":2: expected a tp2p-rollout/1 rollout: key must be a string"),
+        (
+            format!("{}\n{}\n", first[0], edit(first[1], "tp2p-rollout/1", "tp2p-rollout/9")),
+            ":2: expected a tp2p-rollout/1 rollout: \"format\" is \"tp2p-rollout/9\"",
+        ),
+        (
+            format!("{}\n{}\n", first[0], edit(first[1], "\"id\":1,", "\"id\":0,")),
+            ":2: expected a tp2p-rollout/1 rollout: \"id\" 0 appears twice",
+        ),
+        (
+            format!("{}\n{}\n", first[0], edit(first[1], "\"id\":1,", "\"id\":1,\"video\":\"nope.mp4\",")),
+            "is not a file",
+        ),
+        (
+            format!("{}\n{}\n", first[0], edit(first[1], "\"word\":[\"pickup_key\"", "\"word\":[\"drop_key\"")),
+            ":2: expected a tp2p-rollout/1 rollout: \"word\" is not the events in order",
+        ),
+        (format!("{}\n", first[0]), "1 distinct word(s) among the rollouts"),
+    ];
+    for (i, (text, want)) in cases.iter().enumerate() {
+        let path = dir.path().join(format!("bad{i}.jsonl"));
+        std::fs::write(&path, text).unwrap();
+        let out = dir.path().join(format!("prefs{i}.jsonl"));
+        let o = label(&[path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--simulate", "oracle"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "case {i}: {err}");
+        assert!(err.contains(want), "case {i}: {err}");
+        assert!(err.contains(&format!("bad{i}.jsonl")), "case {i}: {err}");
+        assert!(!out.exists(), "case {i}: wrote {}", out.display());
+    }
+}
+
+fn read_dataset(path: &Path) -> Dataset {
+    Dataset::read_path(path, &ReadOptions { format: Some(Format::Jsonl), skip_invalid: false }).unwrap()
+}
+
+#[test]
+fn a_simulated_session_resumes_where_it_stopped() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("prefs.jsonl");
+    let (fx, o) = (fixture(), out.to_str().unwrap().to_owned());
+    let run = |budget: &str| label(&[fx.to_str().unwrap(), "--out", &o, "--simulate", "mistake", "--strategy", "random", "--budget", budget]);
+    assert!(run("4").status.success());
+    let first = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(first.lines().count(), 4);
+    let o2 = run("9");
+    assert!(o2.status.success(), "{}", String::from_utf8_lossy(&o2.stderr));
+    assert!(String::from_utf8_lossy(&o2.stderr).contains("resuming"));
+    let all = std::fs::read_to_string(&out).unwrap();
+    // The first four lines are untouched; ids continue and never repeat.
+    assert!(all.starts_with(&first));
+    let d = read_dataset(&out);
+    let ids: Vec<String> = d.judgments().iter().map(|j| j.id.clone().unwrap()).collect();
+    assert_eq!(ids.len(), 9);
+    for (k, id) in ids.iter().enumerate() {
+        assert!(id.starts_with(&format!("q{}:r", k + 1)), "{ids:?}");
+    }
+    // A prefs file from other rollouts is refused on resume (exit 2), and left alone.
+    std::fs::write(&out, "{\"preferred\":[\"x\"],\"rejected\":[]}\n").unwrap();
+    let o3 = run("9");
+    assert_eq!(o3.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o3.stderr).contains("prefs.jsonl:1: a judgment about a word none of the rollouts shows"));
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "{\"preferred\":[\"x\"],\"rejected\":[]}\n");
+}
+
+/// One HTTP/1.1 request to the labelling server; `None` if the connection failed or broke.
+fn http(port: u16, method: &str, path: &str, token: &str, body: &str) -> Option<(u16, String)> {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).ok()?;
+    s.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
+    let req = format!(
+        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nX-Token: {token}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    );
+    s.write_all(req.as_bytes()).ok()?;
+    let mut reply = String::new();
+    s.read_to_string(&mut reply).ok()?;
+    let (head, body) = reply.split_once("\r\n\r\n")?;
+    let code = head.split_whitespace().nth(1)?.parse().ok()?;
+    Some((code, body.to_owned()))
+}
+
+struct Labeller {
+    child: Child,
+    port: u16,
+    token: String,
+    stderr: PathBuf,
+}
+
+fn start(rollouts: &Path, out: &Path, dir: &Path, k: usize) -> Labeller {
+    let (so, se) = (dir.join(format!("stdout{k}")), dir.join(format!("stderr{k}")));
+    let child = Command::new(BIN)
+        .args(["label", rollouts.to_str().unwrap(), "--out", out.to_str().unwrap(), "--budget", "25", "--strategy", "infogain"])
+        .stdout(std::fs::File::create(&so).unwrap())
+        .stderr(std::fs::File::create(&se).unwrap())
+        .stdin(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    loop {
+        let text = std::fs::read_to_string(&so).unwrap_or_default();
+        if let Some(url) = text.lines().next().and_then(|l| l.strip_prefix("label at http://127.0.0.1:")) {
+            let (port, token) = url.split_once("/?token=").unwrap();
+            return Labeller { child, port: port.parse().unwrap(), token: token.to_owned(), stderr: se };
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "no URL printed");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn kill_9_at_random_moments_loses_nothing_acknowledged() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("prefs.jsonl");
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut acknowledged: Vec<String> = Vec::new();
+    let mut torn_reported = 0;
+    let mut torn_made = 0;
+    for round in 0..40 {
+        let mut l = start(&fixture(), &out, dir.path(), round);
+        let client = format!("c{round}");
+        let answers_this_round = rng.random_range(0..4);
+        let mut done = false;
+        for a in 0..=answers_this_round {
+            let Some((200, body)) = http(l.port, "GET", &format!("/api/questions?client={client}"), &l.token, "") else {
+                panic!("questions failed");
+            };
+            let v: serde_json::Value = serde_json::from_str(&body).unwrap();
+            let Some(q) = v["questions"].get(0) else {
+                done = true;
+                break;
+            };
+            let id = format!("q{}:r{}-r{}", q["q"], q["left"], q["right"]);
+            let verdict = ["left", "right", "equal"][rng.random_range(0..3)];
+            let body = format!(
+                r#"{{"client":"{client}","annotator":"k9","lease":{},"verdict":"{verdict}","time_s":0.1}}"#,
+                q["lease"]
+            );
+            if a == answers_this_round {
+                // The last request races the kill: it may or may not be acknowledged.
+                let (port, token) = (l.port, l.token.clone());
+                let t = std::thread::spawn(move || http(port, "POST", "/api/answer", &token, &body));
+                std::thread::sleep(Duration::from_micros(rng.random_range(0..3000)));
+                l.child.kill().unwrap();
+                if let Some((200, _)) = t.join().unwrap() {
+                    acknowledged.push(id);
+                }
+            } else if let Some((200, _)) = http(l.port, "POST", "/api/answer", &l.token, &body) {
+                acknowledged.push(id);
+            }
+        }
+        let _ = l.child.kill();
+        l.child.wait().unwrap();
+        torn_reported += usize::from(std::fs::read_to_string(&l.stderr).unwrap().contains("torn last line"));
+        if done {
+            break;
+        }
+        // Now and then, what a crash in the middle of a write leaves: half a line.
+        if round % 7 == 3 {
+            let mut f = std::fs::OpenOptions::new().append(true).open(&out).unwrap();
+            f.write_all(br#"{"preferred":["pickup_key"],"rej"#).unwrap();
+            torn_made += 1;
+        }
+    }
+    let mut l = start(&fixture(), &out, dir.path(), 99);
+    l.child.kill().unwrap();
+    l.child.wait().unwrap();
+    torn_reported += usize::from(std::fs::read_to_string(&l.stderr).unwrap().contains("torn last line"));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.ends_with('\n'));
+    let d = read_dataset(&out);
+    let ids: Vec<String> = d.judgments().iter().filter_map(|j| j.id.clone()).collect();
+    let mut unique = ids.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(unique.len(), ids.len(), "duplicated ids: {ids:?}");
+    for a in &acknowledged {
+        assert!(ids.contains(a), "acknowledged {a} is missing from {ids:?}");
+    }
+    assert!(ids.len() >= acknowledged.len());
+    assert!(acknowledged.len() >= 10, "only {} acknowledged", acknowledged.len());
+    eprintln!("kill -9 loop: {} acknowledged, {} lines kept, {torn_made} torn tails cut", acknowledged.len(), ids.len());
+    assert_eq!(torn_reported, torn_made, "every torn tail is reported on resume");
+}
