@@ -28,30 +28,62 @@ fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
     let first: Vec<&str> = good.lines().take(3).collect();
     let edit = |line: &str, from: &str, to: &str| line.replacen(from, to, 1);
     let cases: Vec<(String, &str)> = vec![
-        (format!("{}\n{{not json\n", first[0]), ":2: expected a tp2p-rollout/1 rollout: key must be a string"),
         (
-            format!("{}\n{}\n", first[0], edit(first[1], "tp2p-rollout/1", "tp2p-rollout/9")),
+            format!("{}\n{{not json\n", first[0]),
+            ":2: expected a tp2p-rollout/1 rollout: key must be a string",
+        ),
+        (
+            format!(
+                "{}\n{}\n",
+                first[0],
+                edit(first[1], "tp2p-rollout/1", "tp2p-rollout/9")
+            ),
             ":2: expected a tp2p-rollout/1 rollout: \"format\" is \"tp2p-rollout/9\"",
         ),
         (
-            format!("{}\n{}\n", first[0], edit(first[1], "\"id\":1,", "\"id\":0,")),
+            format!(
+                "{}\n{}\n",
+                first[0],
+                edit(first[1], "\"id\":1,", "\"id\":0,")
+            ),
             ":2: expected a tp2p-rollout/1 rollout: \"id\" 0 appears twice",
         ),
         (
-            format!("{}\n{}\n", first[0], edit(first[1], "\"id\":1,", "\"id\":1,\"video\":\"nope.mp4\",")),
+            format!(
+                "{}\n{}\n",
+                first[0],
+                edit(first[1], "\"id\":1,", "\"id\":1,\"video\":\"nope.mp4\",")
+            ),
             "is not a file",
         ),
         (
-            format!("{}\n{}\n", first[0], edit(first[1], "\"word\":[\"pickup_key\"", "\"word\":[\"drop_key\"")),
+            format!(
+                "{}\n{}\n",
+                first[0],
+                edit(
+                    first[1],
+                    "\"word\":[\"pickup_key\"",
+                    "\"word\":[\"drop_key\""
+                )
+            ),
             ":2: expected a tp2p-rollout/1 rollout: \"word\" is not the events in order",
         ),
-        (format!("{}\n", first[0]), "1 distinct word(s) among the rollouts"),
+        (
+            format!("{}\n", first[0]),
+            "1 distinct word(s) among the rollouts",
+        ),
     ];
     for (i, (text, want)) in cases.iter().enumerate() {
         let path = dir.path().join(format!("bad{i}.jsonl"));
         std::fs::write(&path, text).unwrap();
         let out = dir.path().join(format!("prefs{i}.jsonl"));
-        let o = label(&[path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--simulate", "oracle"]);
+        let o = label(&[
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--simulate",
+            "oracle",
+        ]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "case {i}: {err}");
         assert!(err.contains(want), "case {i}: {err}");
@@ -61,7 +93,14 @@ fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
 }
 
 fn read_dataset(path: &Path) -> Dataset {
-    Dataset::read_path(path, &ReadOptions { format: Some(Format::Jsonl), skip_invalid: false }).unwrap()
+    Dataset::read_path(
+        path,
+        &ReadOptions {
+            format: Some(Format::Jsonl),
+            skip_invalid: false,
+        },
+    )
+    .unwrap()
 }
 
 #[test]
@@ -69,18 +108,38 @@ fn a_simulated_session_resumes_where_it_stopped() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("prefs.jsonl");
     let (fx, o) = (fixture(), out.to_str().unwrap().to_owned());
-    let run = |budget: &str| label(&[fx.to_str().unwrap(), "--out", &o, "--simulate", "mistake", "--strategy", "random", "--budget", budget]);
+    let run = |budget: &str| {
+        label(&[
+            fx.to_str().unwrap(),
+            "--out",
+            &o,
+            "--simulate",
+            "mistake",
+            "--strategy",
+            "random",
+            "--budget",
+            budget,
+        ])
+    };
     assert!(run("4").status.success());
     let first = std::fs::read_to_string(&out).unwrap();
     assert_eq!(first.lines().count(), 4);
     let o2 = run("9");
-    assert!(o2.status.success(), "{}", String::from_utf8_lossy(&o2.stderr));
+    assert!(
+        o2.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o2.stderr)
+    );
     assert!(String::from_utf8_lossy(&o2.stderr).contains("resuming"));
     let all = std::fs::read_to_string(&out).unwrap();
     // The first four lines are untouched; ids continue and never repeat.
     assert!(all.starts_with(&first));
     let d = read_dataset(&out);
-    let ids: Vec<String> = d.judgments().iter().map(|j| j.id.clone().unwrap()).collect();
+    let ids: Vec<String> = d
+        .judgments()
+        .iter()
+        .map(|j| j.id.clone().unwrap())
+        .collect();
     assert_eq!(ids.len(), 9);
     for (k, id) in ids.iter().enumerate() {
         assert!(id.starts_with(&format!("q{}:r", k + 1)), "{ids:?}");
@@ -89,8 +148,14 @@ fn a_simulated_session_resumes_where_it_stopped() {
     std::fs::write(&out, "{\"preferred\":[\"x\"],\"rejected\":[]}\n").unwrap();
     let o3 = run("9");
     assert_eq!(o3.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o3.stderr).contains("prefs.jsonl:1: a judgment about a word none of the rollouts shows"));
-    assert_eq!(std::fs::read_to_string(&out).unwrap(), "{\"preferred\":[\"x\"],\"rejected\":[]}\n");
+    assert!(
+        String::from_utf8_lossy(&o3.stderr)
+            .contains("prefs.jsonl:1: a judgment about a word none of the rollouts shows")
+    );
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        "{\"preferred\":[\"x\"],\"rejected\":[]}\n"
+    );
 }
 
 /// One HTTP/1.1 request to the labelling server; `None` if the connection failed or broke.
@@ -117,9 +182,21 @@ struct Labeller {
 }
 
 fn start(rollouts: &Path, out: &Path, dir: &Path, k: usize) -> Labeller {
-    let (so, se) = (dir.join(format!("stdout{k}")), dir.join(format!("stderr{k}")));
+    let (so, se) = (
+        dir.join(format!("stdout{k}")),
+        dir.join(format!("stderr{k}")),
+    );
     let child = Command::new(BIN)
-        .args(["label", rollouts.to_str().unwrap(), "--out", out.to_str().unwrap(), "--budget", "25", "--strategy", "infogain"])
+        .args([
+            "label",
+            rollouts.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--budget",
+            "25",
+            "--strategy",
+            "infogain",
+        ])
         .stdout(std::fs::File::create(&so).unwrap())
         .stderr(std::fs::File::create(&se).unwrap())
         .stdin(Stdio::null())
@@ -128,9 +205,18 @@ fn start(rollouts: &Path, out: &Path, dir: &Path, k: usize) -> Labeller {
     let t0 = Instant::now();
     loop {
         let text = std::fs::read_to_string(&so).unwrap_or_default();
-        if let Some(url) = text.lines().next().and_then(|l| l.strip_prefix("label at http://127.0.0.1:")) {
+        if let Some(url) = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("label at http://127.0.0.1:"))
+        {
             let (port, token) = url.split_once("/?token=").unwrap();
-            return Labeller { child, port: port.parse().unwrap(), token: token.to_owned(), stderr: se };
+            return Labeller {
+                child,
+                port: port.parse().unwrap(),
+                token: token.to_owned(),
+                stderr: se,
+            };
         }
         assert!(t0.elapsed() < Duration::from_secs(20), "no URL printed");
         std::thread::sleep(Duration::from_millis(10));
@@ -151,7 +237,13 @@ fn kill_9_at_random_moments_loses_nothing_acknowledged() {
         let answers_this_round = rng.random_range(0..4);
         let mut done = false;
         for a in 0..=answers_this_round {
-            let Some((200, body)) = http(l.port, "GET", &format!("/api/questions?client={client}"), &l.token, "") else {
+            let Some((200, body)) = http(
+                l.port,
+                "GET",
+                &format!("/api/questions?client={client}"),
+                &l.token,
+                "",
+            ) else {
                 panic!("questions failed");
             };
             let v: serde_json::Value = serde_json::from_str(&body).unwrap();
@@ -168,7 +260,8 @@ fn kill_9_at_random_moments_loses_nothing_acknowledged() {
             if a == answers_this_round {
                 // The last request races the kill: it may or may not be acknowledged.
                 let (port, token) = (l.port, l.token.clone());
-                let t = std::thread::spawn(move || http(port, "POST", "/api/answer", &token, &body));
+                let t =
+                    std::thread::spawn(move || http(port, "POST", "/api/answer", &token, &body));
                 std::thread::sleep(Duration::from_micros(rng.random_range(0..3000)));
                 l.child.kill().unwrap();
                 if let Some((200, _)) = t.join().unwrap() {
@@ -180,7 +273,11 @@ fn kill_9_at_random_moments_loses_nothing_acknowledged() {
         }
         let _ = l.child.kill();
         l.child.wait().unwrap();
-        torn_reported += usize::from(std::fs::read_to_string(&l.stderr).unwrap().contains("torn last line"));
+        torn_reported += usize::from(
+            std::fs::read_to_string(&l.stderr)
+                .unwrap()
+                .contains("torn last line"),
+        );
         if done {
             break;
         }
@@ -194,7 +291,11 @@ fn kill_9_at_random_moments_loses_nothing_acknowledged() {
     let mut l = start(&fixture(), &out, dir.path(), 99);
     l.child.kill().unwrap();
     l.child.wait().unwrap();
-    torn_reported += usize::from(std::fs::read_to_string(&l.stderr).unwrap().contains("torn last line"));
+    torn_reported += usize::from(
+        std::fs::read_to_string(&l.stderr)
+            .unwrap()
+            .contains("torn last line"),
+    );
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.ends_with('\n'));
     let d = read_dataset(&out);
@@ -207,7 +308,18 @@ fn kill_9_at_random_moments_loses_nothing_acknowledged() {
         assert!(ids.contains(a), "acknowledged {a} is missing from {ids:?}");
     }
     assert!(ids.len() >= acknowledged.len());
-    assert!(acknowledged.len() >= 10, "only {} acknowledged", acknowledged.len());
-    eprintln!("kill -9 loop: {} acknowledged, {} lines kept, {torn_made} torn tails cut", acknowledged.len(), ids.len());
-    assert_eq!(torn_reported, torn_made, "every torn tail is reported on resume");
+    assert!(
+        acknowledged.len() >= 10,
+        "only {} acknowledged",
+        acknowledged.len()
+    );
+    eprintln!(
+        "kill -9 loop: {} acknowledged, {} lines kept, {torn_made} torn tails cut",
+        acknowledged.len(),
+        ids.len()
+    );
+    assert_eq!(
+        torn_reported, torn_made,
+        "every torn tail is reported on resume"
+    );
 }
