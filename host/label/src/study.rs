@@ -113,9 +113,11 @@ pub struct Synthetic {
 }
 
 impl Synthetic {
-    /// A problem drawn from `seed`.
+    /// A problem drawn from `seed` (on its own ChaCha stream, so a session seeded alike
+    /// draws nothing in common with the truth).
     pub fn new(n: usize, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(1);
         let theta = (0..n)
             .map(|_| rand_distr::Distribution::<f64>::sample(&rand_distr::StandardNormal, &mut rng))
             .collect();

@@ -212,7 +212,12 @@ fn label(args: &LabelArgs) -> Result<(), Failure> {
         let mut who = Simulated {
             human: SimulatedHuman::preset(preset),
             rollouts: &set.rollouts,
-            rng: ChaCha8Rng::seed_from_u64(args.seed ^ 0x5eed),
+            rng: {
+                // Its own stream: shares no draws with the session's choices.
+                let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+                rng.set_stream(2);
+                rng
+            },
         };
         let status = run(&mut session, &mut who)?;
         println!("{}", summary(&status));

@@ -54,11 +54,10 @@ pub(crate) struct StudyArgs {
 
 fn warehouse_trial(seed: u64) -> (Trial, Vec<tp2p_host::pipeline::rollouts::Rollout>) {
     let env = Warehouse::from_seed(seed);
-    let rollouts = generate(
-        &env,
-        &RolloutConfig::default(),
-        &mut ChaCha8Rng::seed_from_u64(seed),
-    );
+    // Streams 1 and 2 of the seed: the session's own stream 0 shares nothing with them.
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(1);
+    let rollouts = generate(&env, &RolloutConfig::default(), &mut rng);
     let behaviours = rollouts
         .iter()
         .map(|r| Behaviour {
@@ -76,6 +75,12 @@ fn warehouse_trial(seed: u64) -> (Trial, Vec<tp2p_host::pipeline::rollouts::Roll
     )
 }
 
+fn answer_rng(seed: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(2);
+    rng
+}
+
 pub(crate) fn run(args: &StudyArgs) -> Result<(), Failure> {
     let max = args.budgets.iter().copied().max().unwrap_or(15);
     let mut table: Vec<Row> = Vec::new();
@@ -87,7 +92,7 @@ pub(crate) fn run(args: &StudyArgs) -> Result<(), Failure> {
                 let mut who = Simulated {
                     human: SimulatedHuman::preset(preset),
                     rollouts,
-                    rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed),
+                    rng: answer_rng(seed),
                 };
                 results.push(run_trial(trial, s, max, args.stop_at, seed, &mut who)?);
             }
