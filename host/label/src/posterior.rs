@@ -5,14 +5,17 @@
 //! Each word has an independent `N(μ_i, s_i)`, starting at the prior `N(0, 1)` (the prior of
 //! `tp2p infer`'s default MAP fit, α = 0.5). An answer is absorbed by assumed-density
 //! filtering with the probit link `P(i ≻ j) = Φ((θ_i − θ_j)/β)`, `β = 1.702` (the probit that
-//! best matches the logistic of Bradley–Terry), i.e. the TrueSkill / ASAP update: with
+//! best matches the logistic of Bradley–Terry), i.e. the `TrueSkill` / ASAP update: with
 //! `c² = β² + s_i + s_j`, `t = (μ_i − μ_j)/c`,
 //! `μ_i += s_i v(t)/c`, `μ_j −= s_j v(t)/c`, `s_i ← s_i (1 − s_i w(t)/c²)`, where
-//! `v = φ/Φ` and `w = v (v + t)`. A tie ("equal") is TrueSkill's draw with margin
+//! `v = φ/Φ` and `w = v (v + t)`. A tie ("equal") is `TrueSkill`'s draw with margin
 //! [`DRAW_MARGIN`]. The update costs O(1); undo replays the remaining answers.
 //!
 //! P(best) is estimated by Monte Carlo draws from the posterior with a fixed seed, so it is a
 //! deterministic function of the answers.
+
+// The update is written in the symbols of its derivation (t, c, v, w, s, m).
+#![allow(clippy::many_single_char_names)]
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -45,7 +48,7 @@ fn win_vw(t: f64) -> (f64, f64) {
     (v, (v * (v + t)).clamp(0.0, 1.0))
 }
 
-/// `v` and `w` of a draw with margin `eps` (both in units of `c`), TrueSkill's formulas.
+/// `v` and `w` of a draw with margin `eps` (both in units of `c`), `TrueSkill`'s formulas.
 fn draw_vw(t: f64, eps: f64) -> (f64, f64) {
     let (a, b) = (eps - t, -eps - t);
     let denom = (big_phi(a) - big_phi(b)).max(1e-300);

@@ -10,6 +10,7 @@
 //! `POST /api/answer`, `POST /api/undo` (JSON, below); `GET /api/rollout/<id>` what the page
 //! shows of a rollout; `GET /video/<id>` its video.
 
+use std::fmt::Write as _;
 use std::io::Read;
 use std::net::SocketAddr;
 use std::path::Path;
@@ -68,7 +69,10 @@ pub fn new_token() -> Result<String, ServerError> {
     rand::rngs::OsRng
         .try_fill_bytes(&mut bytes)
         .map_err(|e| ServerError::Token(e.to_string()))?;
-    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+    Ok(bytes.iter().fold(String::new(), |mut s, b| {
+        let _ = write!(s, "{b:02x}");
+        s
+    }))
 }
 
 /// The page server.

@@ -169,7 +169,8 @@ impl Store {
         let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
         let (head, tail) = bytes.split_at(complete);
         let mut records = parse_all(&name, head)?;
-        let lines = head.iter().filter(|&&b| b == b'\n').count();
+        // Counting newlines of a file read once on resume; not a hot path.
+        let lines = head.split(|&b| b == b'\n').count().saturating_sub(1);
         let tail_record = std::str::from_utf8(tail)
             .ok()
             .and_then(|t| parse_record(t).ok());

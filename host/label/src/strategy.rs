@@ -137,7 +137,7 @@ impl Context<'_> {
         best.choose(rng).copied()
     }
 
-    fn all_pairs(&self, words: &[usize]) -> Vec<(usize, usize)> {
+    fn all_pairs(words: &[usize]) -> Vec<(usize, usize)> {
         let mut out = Vec::new();
         for (k, &a) in words.iter().enumerate() {
             for &b in words.get(k + 1..).unwrap_or_default() {
@@ -159,7 +159,7 @@ impl Strategy {
             Self::Random => random(ctx, rng),
             Self::Top2 => top2(ctx, rng),
             Self::Infogain => {
-                let pairs = ctx.all_pairs(&ctx.pool());
+                let pairs = Context::all_pairs(&ctx.pool());
                 ctx.best_of(
                     pairs.into_iter(),
                     |(a, b)| ctx.posterior.info_gain(a, b),
@@ -254,7 +254,7 @@ fn auto(ctx: &Context<'_>, rng: &mut ChaCha8Rng) -> Option<(usize, usize)> {
             }
         }
     }
-    let pairs = ctx.all_pairs(&ctx.pool());
+    let pairs = Context::all_pairs(&ctx.pool());
     let pb = |i: usize| ctx.p_best.get(i).copied().unwrap_or(0.0);
     ctx.best_of(
         pairs.into_iter(),

@@ -8,6 +8,7 @@
 //! Every answer goes through [`Session`] and the in-memory [`Store`], and `sigma_max` is
 //! refitted from the written lines with `tp2p_host`'s dataset reader and Bradley–Terry fit.
 
+use std::fmt::Write as _;
 use std::path::Path;
 
 use plotters::prelude::*;
@@ -113,7 +114,7 @@ pub struct Synthetic {
 }
 
 impl Synthetic {
-    /// A problem drawn from `seed` (on its own ChaCha stream, so a session seeded alike
+    /// A problem drawn from `seed` (on its own `ChaCha` stream, so a session seeded alike
     /// draws nothing in common with the truth).
     pub fn new(n: usize, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -220,7 +221,7 @@ pub fn rows(
 pub fn markdown(rows: &[Row], budgets: &[usize]) -> String {
     let mut out = String::from("| candidates | human | strategy |");
     for b in budgets {
-        out.push_str(&format!(" {b} |"));
+        let _ = write!(out, " {b} |");
     }
     out.push_str("\n|---|---|---|");
     out.push_str(&"---:|".repeat(budgets.len()));
@@ -233,16 +234,18 @@ pub fn markdown(rows: &[Row], budgets: &[usize]) -> String {
         }
     }
     for (regime, human, strategy) in keys {
-        out.push_str(&format!("| {regime} | {human} | {} |", strategy.name()));
+        let _ = write!(out, "| {regime} | {human} | {} |", strategy.name());
         for b in budgets {
             let cell = rows.iter().find(|r| {
                 r.regime == regime && r.human == human && r.strategy == strategy && r.budget == *b
             });
             match cell {
                 Some(r) if strategy.stops_early() => {
-                    out.push_str(&format!(" {:.0}% ({:.1}) |", 100.0 * r.correct, r.used));
+                    let _ = write!(out, " {:.0}% ({:.1}) |", 100.0 * r.correct, r.used);
                 }
-                Some(r) => out.push_str(&format!(" {:.0}% |", 100.0 * r.correct)),
+                Some(r) => {
+                    let _ = write!(out, " {:.0}% |", 100.0 * r.correct);
+                }
                 None => out.push_str(" |"),
             }
         }

@@ -186,22 +186,27 @@ fn start(rollouts: &Path, out: &Path, dir: &Path, k: usize) -> Labeller {
         dir.join(format!("stdout{k}")),
         dir.join(format!("stderr{k}")),
     );
-    let child = Command::new(BIN)
-        .args([
-            "label",
-            rollouts.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--budget",
-            "25",
-            "--strategy",
-            "infogain",
-        ])
-        .stdout(std::fs::File::create(&so).unwrap())
-        .stderr(std::fs::File::create(&se).unwrap())
-        .stdin(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut l = Labeller {
+        child: Command::new(BIN)
+            .args([
+                "label",
+                rollouts.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--budget",
+                "25",
+                "--strategy",
+                "infogain",
+            ])
+            .stdout(std::fs::File::create(&so).unwrap())
+            .stderr(std::fs::File::create(&se).unwrap())
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap(),
+        port: 0,
+        token: String::new(),
+        stderr: se,
+    };
     let t0 = Instant::now();
     loop {
         let text = std::fs::read_to_string(&so).unwrap_or_default();
@@ -211,14 +216,15 @@ fn start(rollouts: &Path, out: &Path, dir: &Path, k: usize) -> Labeller {
             .and_then(|l| l.strip_prefix("label at http://127.0.0.1:"))
         {
             let (port, token) = url.split_once("/?token=").unwrap();
-            return Labeller {
-                child,
-                port: port.parse().unwrap(),
-                token: token.to_owned(),
-                stderr: se,
-            };
+            l.port = port.parse().unwrap();
+            token.clone_into(&mut l.token);
+            return l;
         }
-        assert!(t0.elapsed() < Duration::from_secs(20), "no URL printed");
+        if t0.elapsed() > Duration::from_secs(20) {
+            let _ = l.child.kill();
+            let _ = l.child.wait();
+            panic!("no URL printed");
+        }
         std::thread::sleep(Duration::from_millis(10));
     }
 }

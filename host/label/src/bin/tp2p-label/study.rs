@@ -99,7 +99,7 @@ pub(crate) fn run(args: &StudyArgs) -> Result<(), Failure> {
             table.extend(rows("warehouse", preset.name(), s, &args.budgets, &results));
         }
     }
-    for &n in &args.sizes {
+    for &n in args.sizes.iter().filter(|_| args.synthetic > 0) {
         for &s in &args.strategies {
             let mut results = Vec::new();
             for seed in 0..args.synthetic {

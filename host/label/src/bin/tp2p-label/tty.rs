@@ -105,38 +105,39 @@ fn header(s: &Status, q: Option<&Question>) -> String {
     )
 }
 
+/// The two sides next to each other, with the clock line.
+fn pair_lines(question: &Question, set: &RolloutSet, clock: &Clock) -> Vec<String> {
+    let (Some(left), Some(right)) = (set.get(question.left), set.get(question.right)) else {
+        return Vec::new();
+    };
+    let (lhs, rhs) = (side(left, clock.t), side(right, clock.t));
+    let title = format!("LEFT  q{}:r{}", question.q, question.left);
+    let mut lines = vec![format!("{title:<28}RIGHT r{}", question.right)];
+    for row in 0..lhs.len().max(rhs.len()) {
+        let cell_l = lhs.get(row).map_or("", String::as_str);
+        let cell_r = rhs.get(row).map_or("", String::as_str);
+        lines.push(format!("{cell_l:<28}{cell_r}"));
+    }
+    let state = if clock.playing { "playing" } else { "paused" };
+    lines.push(String::new());
+    lines.push(format!("t = {} ({state}, {}x)", clock.t, clock.speed));
+    lines
+}
+
 fn draw(
     out: &mut impl Write,
-    s: &Status,
-    q: Option<&Question>,
+    status: &Status,
+    question: Option<&Question>,
     set: &RolloutSet,
     clock: &Clock,
     note: &str,
 ) -> std::io::Result<()> {
     queue!(out, cursor::MoveTo(0, 0), terminal::Clear(ClearType::All))?;
-    let mut lines = vec![header(s, q), String::new()];
-    match (q, s.stop) {
-        (Some(q), _) => {
-            let (Some(l), Some(r)) = (set.get(q.left), set.get(q.right)) else {
-                return Ok(());
-            };
-            let (a, b) = (side(l, clock.t), side(r, clock.t));
-            lines.push(format!(
-                "{:<28}{}",
-                format!("LEFT  q{}:r{}", q.q, q.left),
-                format!("RIGHT r{}", q.right)
-            ));
-            for i in 0..a.len().max(b.len()) {
-                let x = a.get(i).map_or("", String::as_str);
-                let y = b.get(i).map_or("", String::as_str);
-                lines.push(format!("{x:<28}{y}"));
-            }
-            let state = if clock.playing { "playing" } else { "paused" };
-            lines.push(String::new());
-            lines.push(format!("t = {} ({state}, {}x)", clock.t, clock.speed));
-        }
+    let mut lines = vec![header(status, question), String::new()];
+    match (question, status.stop) {
+        (Some(q), _) => lines.extend(pair_lines(q, set, clock)),
         (None, Some(Stop::Confident)) => {
-            lines.push("Stop rule met: P(best) reached the threshold. q to quit.".to_owned())
+            lines.push("Stop rule met: P(best) reached the threshold. q to quit.".to_owned());
         }
         (None, _) => lines.push("Budget spent. q to quit.".to_owned()),
     }
@@ -222,7 +223,7 @@ fn main_loop(
         speed: 1.0,
         last: Instant::now(),
     };
-    let mut note = String::new();
+    let mut note = "";
     let mut current: Option<(Question, Instant)> = None;
     loop {
         if current.is_none() {
@@ -235,7 +236,7 @@ fn main_loop(
             clock.playing = true;
         }
         let q = current.as_ref().map(|(q, _)| q);
-        draw(out, &session.status(), q, set, &clock, &note)?;
+        draw(out, &session.status(), q, set, &clock, note)?;
         let longest = q.map_or(0, |q| {
             let len = |id| set.get(id).map_or(0, |r| r.frames.len().saturating_sub(1));
             len(q.left).max(len(q.right))
@@ -256,8 +257,7 @@ fn main_loop(
                         "last answer withdrawn"
                     } else {
                         "nothing to undo"
-                    }
-                    .to_owned();
+                    };
                     // The retracted question comes back first.
                     current = None;
                 }
@@ -273,8 +273,7 @@ fn main_loop(
                             "skipped"
                         } else {
                             "answer saved"
-                        }
-                        .to_owned();
+                        };
                     }
                 }
                 Key::Other => {}
