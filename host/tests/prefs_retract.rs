@@ -7,8 +7,11 @@ fn read(text: &str, opts: &ReadOptions) -> Result<Dataset, DatasetError> {
     Dataset::read(text.as_bytes(), "p.jsonl", Format::Jsonl, opts)
 }
 
+/// A judgment without its line number: preferred, rejected, tie, id.
+type Bare = (usize, usize, bool, Option<String>);
+
 /// Items and judgments without the line numbers (which differ by construction).
-fn shape(d: &Dataset) -> (Vec<Vec<String>>, Vec<(usize, usize, bool, Option<String>)>) {
+fn shape(d: &Dataset) -> (Vec<Vec<String>>, Vec<Bare>) {
     let js = d
         .judgments()
         .iter()

@@ -322,7 +322,11 @@ pub fn plot(rows: &[Row], path: &Path) -> Result<(), PlotError> {
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(if regime.starts_with("bt") {
+                SeriesLabelPosition::UpperLeft
+            } else {
+                SeriesLabelPosition::LowerRight
+            })
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .draw()
