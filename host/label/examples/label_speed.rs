@@ -40,7 +40,10 @@ fn main() {
                 // One answer as the page sees it: the answer is stored and absorbed, then the
                 // next pair is chosen.
                 let t0 = Instant::now();
-                if session.answer(question.lease, v, Some("speed"), None).is_err() {
+                if session
+                    .answer(question.lease, v, Some("speed"), None)
+                    .is_err()
+                {
                     return;
                 }
                 q = session.questions("speed", f64::from(k)).into_iter().next();

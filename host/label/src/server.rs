@@ -257,7 +257,12 @@ impl Server {
             {
                 body.clear();
             }
-            self.route(req.method(), req.url(), &body, on_event)
+            let range = req
+                .headers()
+                .iter()
+                .find(|h| h.field.equiv("Range"))
+                .map(|h| h.value.as_str().to_owned());
+            self.route(req.method(), req.url(), &body, range.as_deref(), on_event)
         };
         // The client may have gone; nothing to do about it.
         let _ = req.respond(reply);
@@ -272,6 +277,7 @@ impl Server {
         method: &Method,
         url: &str,
         body: &str,
+        range: Option<&str>,
         on_event: &mut impl FnMut(&Event),
     ) -> Reply {
         let path = url.split('?').next().unwrap_or("");
@@ -292,7 +298,7 @@ impl Server {
             }
             (Method::Get, p) if p.starts_with("/video/") => {
                 let id = p.trim_start_matches("/video/").parse::<usize>().ok();
-                self.video(id)
+                self.video(id, range)
             }
             _ => text(404, "not found"),
         }
@@ -373,24 +379,53 @@ impl Server {
         }
     }
 
-    fn video(&self, id: Option<usize>) -> Reply {
+    /// The video of rollout `id`, whole or the byte range asked for (browsers seek with
+    /// ranges, which the page's clock sync relies on).
+    fn video(&self, id: Option<usize>, range: Option<&str>) -> Reply {
         let path = id
             .and_then(|id| self.rollouts.behaviours.iter().find(|b| b.id == id))
             .and_then(|b| b.video.as_deref());
         let Some(path) = path else {
             return text(404, "no video for this rollout");
         };
-        match std::fs::read(path) {
-            Ok(bytes) => {
-                let r = Response::from_data(bytes);
-                match header("Content-Type", video_type(path)) {
-                    Some(h) => r.with_header(h),
-                    None => r,
-                }
+        let Ok(bytes) = std::fs::read(path) else {
+            return text(404, "video unreadable");
+        };
+        let len = bytes.len();
+        let (code, part, content_range) = match range.and_then(|r| byte_range(r, len)) {
+            Some((a, b)) => (
+                206,
+                bytes.get(a..=b).unwrap_or_default().to_vec(),
+                Some(format!("bytes {a}-{b}/{len}")),
+            ),
+            None => (200, bytes, None),
+        };
+        let mut r = Response::from_data(part).with_status_code(code);
+        let headers = [
+            Some(("Content-Type", video_type(path).to_owned())),
+            Some(("Accept-Ranges", "bytes".to_owned())),
+            content_range.map(|c| ("Content-Range", c)),
+        ];
+        for (k, v) in headers.into_iter().flatten() {
+            if let Some(h) = header(k, &v) {
+                r = r.with_header(h);
             }
-            Err(_) => text(404, "video unreadable"),
         }
+        r
     }
+}
+
+/// The inclusive byte range of a `Range: bytes=a-b` header (`a-`, `-n` too) within `len`.
+fn byte_range(header: &str, len: usize) -> Option<(usize, usize)> {
+    let spec = header.trim().strip_prefix("bytes=")?;
+    let (a, b) = spec.split_once('-')?;
+    let last = len.checked_sub(1)?;
+    let (start, end) = match (a.trim(), b.trim()) {
+        ("", n) => (len.saturating_sub(n.parse().ok()?), last),
+        (a, "") => (a.parse().ok()?, last),
+        (a, b) => (a.parse().ok()?, b.parse::<usize>().ok()?.min(last)),
+    };
+    (start <= end).then_some((start, end))
 }
 
 fn video_type(path: &Path) -> &'static str {
@@ -398,5 +433,31 @@ fn video_type(path: &Path) -> &'static str {
         Some("webm") => "video/webm",
         Some("ogv" | "ogg") => "video/ogg",
         _ => "video/mp4",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn byte_ranges_as_browsers_send_them() {
+        assert_eq!(byte_range("bytes=0-", 10), Some((0, 9)));
+        assert_eq!(byte_range("bytes=2-4", 10), Some((2, 4)));
+        assert_eq!(byte_range("bytes=5-100", 10), Some((5, 9)));
+        assert_eq!(byte_range("bytes=-3", 10), Some((7, 9)));
+        assert_eq!(byte_range("bytes=9-2", 10), None);
+        assert_eq!(byte_range("bytes=0-", 0), None);
+        assert_eq!(byte_range("items=0-1", 10), None);
+    }
+
+    #[test]
+    fn query_values_and_constant_time_equality() {
+        assert_eq!(
+            query("/api/questions?client=c1&token=t", "token"),
+            Some("t")
+        );
+        assert_eq!(query("/api/questions?client=c1", "token"), None);
+        assert!(same("abc", "abc") && !same("abc", "abd") && !same("abc", "ab"));
     }
 }

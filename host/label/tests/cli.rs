@@ -160,10 +160,21 @@ fn a_simulated_session_resumes_where_it_stopped() {
 
 /// One HTTP/1.1 request to the labelling server; `None` if the connection failed or broke.
 fn http(port: u16, method: &str, path: &str, token: &str, body: &str) -> Option<(u16, String)> {
+    http_with(port, method, path, token, body, "")
+}
+
+fn http_with(
+    port: u16,
+    method: &str,
+    path: &str,
+    token: &str,
+    body: &str,
+    extra: &str,
+) -> Option<(u16, String)> {
     let mut s = TcpStream::connect(("127.0.0.1", port)).ok()?;
     s.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
     let req = format!(
-        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nX-Token: {token}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nX-Token: {token}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n{extra}\r\n{body}",
         body.len()
     );
     s.write_all(req.as_bytes()).ok()?;
@@ -182,6 +193,10 @@ struct Labeller {
 }
 
 fn start(rollouts: &Path, out: &Path, dir: &Path, k: usize) -> Labeller {
+    start_with(rollouts, out, dir, k, "infogain")
+}
+
+fn start_with(rollouts: &Path, out: &Path, dir: &Path, k: usize, strategy: &str) -> Labeller {
     let (so, se) = (
         dir.join(format!("stdout{k}")),
         dir.join(format!("stderr{k}")),
@@ -196,7 +211,7 @@ fn start(rollouts: &Path, out: &Path, dir: &Path, k: usize) -> Labeller {
                 "--budget",
                 "25",
                 "--strategy",
-                "infogain",
+                strategy,
             ])
             .stdout(std::fs::File::create(&so).unwrap())
             .stderr(std::fs::File::create(&se).unwrap())
@@ -328,4 +343,48 @@ fn kill_9_at_random_moments_loses_nothing_acknowledged() {
         torn_reported, torn_made,
         "every torn tail is reported on resume"
     );
+}
+
+#[test]
+fn only_the_videos_named_in_the_rollouts_file_are_served_with_ranges() {
+    let dir = tempfile::tempdir().unwrap();
+    // Text bytes, so the little client can read them as a string.
+    let video: Vec<u8> = (0..256u16)
+        .map(|i| b'A' + u8::try_from(i % 26).unwrap())
+        .collect();
+    std::fs::write(dir.path().join("r1.webm"), &video).unwrap();
+    let text = std::fs::read_to_string(fixture()).unwrap();
+    let with_video: Vec<String> = text
+        .lines()
+        .map(|l| l.replacen("\"id\":1,", "\"id\":1,\"video\":\"r1.webm\",", 1))
+        .collect();
+    let rollouts = dir.path().join("rollouts.jsonl");
+    std::fs::write(&rollouts, with_video.join("\n")).unwrap();
+    let mut l = start_with(
+        &rollouts,
+        &dir.path().join("p.jsonl"),
+        dir.path(),
+        0,
+        "random",
+    );
+    let get = |path: &str, extra: &str| http_with(l.port, "GET", path, &l.token, "", extra);
+    let (code, body) = get("/video/1", "").unwrap();
+    assert_eq!((code, body.len()), (200, 256));
+    let (code, body) = get("/video/1", "Range: bytes=65-70\r\n").unwrap();
+    assert_eq!((code, body.as_bytes()), (206, &video[65..=70]));
+    assert_eq!(get("/video/0", "").unwrap().0, 404);
+    assert_eq!(get("/video/r1.webm", "").unwrap().0, 404);
+    assert_eq!(get("/video/../r1.webm", "").unwrap().0, 404);
+    let rollout: serde_json::Value =
+        serde_json::from_str(&get("/api/rollout/1", "").unwrap().1).unwrap();
+    assert_eq!(rollout["video"], true);
+    assert!(rollout.get("hidden").is_none() && rollout.get("intended").is_none());
+    assert_eq!(
+        http_with(l.port, "GET", "/video/1", "wrong", "", "")
+            .unwrap()
+            .0,
+        403
+    );
+    l.child.kill().unwrap();
+    l.child.wait().unwrap();
 }
