@@ -194,7 +194,21 @@ def main():
         assert len(got) == 5 and got[4]["id"] == q7 and got[4]["preferred"] == l7, got
         progress = d.text("#progress")
         assert progress.startswith("question 5 of 8"), progress
-        print("browser test: click, keys, equal, undo, reload, skip: the file has", len(got), "lines as expected")
+
+        # 6. Answer until the budget is spent: the banner says so and no pair is left.
+        q = d.text("#qid")
+        for _ in range(3):
+            d.key(ARROW_LEFT)
+            q = next_question(d, q)[0]
+        d.key(ARROW_LEFT)
+        wait("the stop banner", lambda: d.script("return !document.getElementById('stop').hidden"))
+        assert d.text("#stop").startswith("Budget spent: 7 answers saved"), d.text("#stop")
+        assert d.text("#qid") == ""
+        got = lines(out)
+        live = [l for l in got if "retract" not in l]
+        assert len(got) == 9 and len(live) == 8, got
+        assert len({l["id"] for l in live}) == 8
+        print("browser test: click, keys, equal, undo, reload, skip, budget banner: the file has", len(got), "lines as expected")
     finally:
         if d:
             d.quit()

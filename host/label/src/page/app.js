@@ -90,6 +90,7 @@ function showPair() {
   for (const side of ["left", "right"]) setupVideo(side, current[side]);
   clock.t = 0;
   play(true);
+  draw(); // the words and grids of the new pair, in the same task as its id
   setButtons(true);
 }
 
