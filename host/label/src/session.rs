@@ -580,3 +580,149 @@ pub fn run(session: &mut Session, answerer: &mut dyn Answerer) -> Result<Status,
         session.answer(q.lease, v, Some(&name), None)?;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn behaviours(n: usize) -> Vec<Behaviour> {
+        (0..n)
+            .map(|i| Behaviour {
+                id: 10 + i,
+                word: vec![format!("e{i}")],
+                video: None,
+            })
+            .collect()
+    }
+
+    fn session(n: usize, config: SessionConfig) -> Session {
+        let opened = Opened {
+            store: Store::memory(),
+            records: Vec::new(),
+            torn: None,
+        };
+        Session::new(&behaviours(n), opened, config).unwrap()
+    }
+
+    fn pair(s: &Session, q: &Question) -> (usize, usize) {
+        ordered(s.word_of(q.left).unwrap(), s.word_of(q.right).unwrap())
+    }
+
+    #[test]
+    fn two_tabs_get_different_pairs_until_a_lease_expires() {
+        let config = SessionConfig {
+            strategy: Strategy::Random,
+            prefetch: 1,
+            lease_s: 10.0,
+            ..SessionConfig::default()
+        };
+        // Three words, three pairs: three tabs hold all of them at once.
+        let mut s = session(3, config);
+        let tab_a = s.questions("a", 0.0);
+        let tab_b = s.questions("b", 0.0);
+        let tab_c = s.questions("c", 0.0);
+        let mut pairs: Vec<_> = [&tab_a, &tab_b, &tab_c]
+            .iter()
+            .map(|q| pair(&s, &q[0]))
+            .collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        assert_eq!(pairs.len(), 3);
+        // The same tab asking again (a reload) gets its question back; a fourth tab gets
+        // nothing while every pair is out, and a pair once the leases have expired.
+        assert_eq!(s.questions("a", 1.0), tab_a);
+        assert!(s.questions("d", 1.0).is_empty());
+        assert_eq!(s.questions("d", 20.0).len(), 1);
+        // Answering a lease twice is refused; an unknown lease too.
+        let q = &tab_a[0];
+        s.answer(q.lease, Verdict::Left, Some("ann"), Some(1.0))
+            .unwrap();
+        assert!(matches!(
+            s.answer(q.lease, Verdict::Left, Some("ann"), None),
+            Err(SessionError::UnknownLease(_))
+        ));
+        let text = String::from_utf8(s.store().memory_bytes().unwrap().to_vec()).unwrap();
+        let id = format!("q{}:r{}-r{}", q.q, q.left, q.right);
+        assert!(
+            text.contains(&id) && text.contains("\"annotator\":\"ann\""),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn undo_retracts_and_re_asks_the_same_rollouts_and_resume_replays() {
+        let config = SessionConfig {
+            strategy: Strategy::Infogain,
+            prefetch: 1,
+            ..SessionConfig::default()
+        };
+        let mut s = session(4, config);
+        let q1 = s.questions("t", 0.0).remove(0);
+        s.answer(q1.lease, Verdict::Right, Some("ann"), None)
+            .unwrap();
+        let q2 = s.questions("t", 1.0).remove(0);
+        s.answer(q2.lease, Verdict::Equal, Some("ann"), None)
+            .unwrap();
+        let before = s.posterior().clone();
+        assert!(
+            !s.undo("t", Some("other"), 2.0).unwrap(),
+            "nothing of 'other' to undo"
+        );
+        assert!(s.undo("t", Some("ann"), 2.0).unwrap());
+        let again = s.questions("t", 2.0).remove(0);
+        assert_eq!((again.left, again.right), (q2.left, q2.right));
+        assert!(again.q > q2.q);
+        assert_eq!(s.status().answered, 1);
+        assert_ne!(s.posterior(), &before);
+        // Resuming from the written lines gives the same posterior and continues numbering.
+        let bytes = s.store().memory_bytes().unwrap().to_vec();
+        let records: Vec<(usize, Record)> = std::str::from_utf8(&bytes)
+            .unwrap()
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, crate::store::tests_parse(l)))
+            .collect();
+        let opened = Opened {
+            store: Store::memory(),
+            records,
+            torn: None,
+        };
+        let mut r = Session::new(&behaviours(4), opened, config).unwrap();
+        assert_eq!(r.posterior(), s.posterior());
+        assert!(r.questions("t", 0.0)[0].q > again.q - 1);
+    }
+
+    #[test]
+    fn auto_stops_when_confident_and_every_strategy_at_the_budget() {
+        for strategy in Strategy::ALL {
+            let config = SessionConfig {
+                strategy,
+                budget: 12,
+                stop_at: 0.6,
+                prefetch: 1,
+                ..SessionConfig::default()
+            };
+            let mut s = session(3, config);
+            // Word 0 always wins: the truth is clear early.
+            let mut asked = 0;
+            while let Some(q) = s.questions("t", f64::from(asked)).into_iter().next() {
+                let (wl, wr) = (s.word_of(q.left).unwrap(), s.word_of(q.right).unwrap());
+                let v = match (wl, wr) {
+                    (0, _) => Verdict::Left,
+                    (_, 0) => Verdict::Right,
+                    _ => Verdict::Skip,
+                };
+                s.answer(q.lease, v, None, None).unwrap();
+                asked += 1;
+            }
+            let st = s.status();
+            if strategy == Strategy::Auto {
+                assert_eq!(st.stop, Some(Stop::Confident), "{st:?}");
+                assert!(asked < 12 && st.p_best >= 0.6, "{asked} {st:?}");
+            } else {
+                assert_eq!((asked, st.stop), (12, Some(Stop::Budget)), "{strategy:?}");
+            }
+            assert_eq!(st.leader, ["e0"], "{strategy:?}");
+        }
+    }
+}

@@ -264,6 +264,12 @@ impl Store {
     }
 }
 
+/// [`parse_record`] for tests of other modules.
+#[cfg(test)]
+pub(crate) fn tests_parse(line: &str) -> Record {
+    parse_record(line).unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn tail_record_present(records: &[(usize, Record)], lines: usize) -> bool {
     records.last().is_some_and(|(l, _)| *l == lines + 1)
 }
