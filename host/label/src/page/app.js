@@ -261,19 +261,29 @@ function answer(verdict) {
     client: CLIENT, annotator: annotator(), lease: current.q.lease, verdict,
     time_s: (performance.now() - shownAt) / 1000,
   };
+  // Not busy any more once the server has acknowledged: the next pair may be answered as
+  // soon as it is shown (its id appears in the same task as `current`).
   api("/api/answer", body)
-    .then((reply) => { $("saved").textContent = verdict === "skip" ? "skipped" : "answer saved"; return apply(reply); })
-    .catch((e) => { $("saved").textContent = "not saved: " + e.message; return refresh(); })
-    .finally(() => { busy = false; });
+    .then((reply) => {
+      current = null;
+      busy = false;
+      $("saved").textContent = verdict === "skip" ? "skipped" : "answer saved";
+      return apply(reply);
+    })
+    .catch((e) => { busy = false; $("saved").textContent = "not saved: " + e.message; return refresh(); });
 }
 
 function undo() {
   if (busy) return;
   busy = true;
   api("/api/undo", { client: CLIENT, annotator: annotator() })
-    .then((reply) => { current = null; $("saved").textContent = "last answer withdrawn"; return apply(reply); })
-    .catch((e) => { $("saved").textContent = "undo failed: " + e.message; })
-    .finally(() => { busy = false; });
+    .then((reply) => {
+      current = null;
+      busy = false;
+      $("saved").textContent = "last answer withdrawn";
+      return apply(reply);
+    })
+    .catch((e) => { busy = false; $("saved").textContent = "undo failed: " + e.message; });
 }
 
 function refresh() {
