@@ -220,6 +220,8 @@ impl Session {
         for (line, record) in opened.records {
             s.replay(line, record)?;
         }
+        // Only now that the file fits these rollouts is a torn tail cut off.
+        s.store.repair()?;
         s.refit();
         Ok(s)
     }

@@ -86,6 +86,15 @@ pub enum StoreError {
     },
 }
 
+/// What resuming must fix before the next line is appended.
+#[derive(Debug, Clone, Copy)]
+enum Repair {
+    /// Cut the file to this length (a torn last line).
+    Truncate(u64),
+    /// Add the missing newline of a complete last line.
+    Newline,
+}
+
 enum Backend {
     File(File),
     Memory(Vec<u8>),
@@ -96,6 +105,7 @@ pub struct Store {
     backend: Backend,
     path: String,
     lines: usize,
+    repair: Option<Repair>,
 }
 
 impl std::fmt::Debug for Store {
@@ -179,18 +189,17 @@ impl Store {
             .append(true)
             .open(path)
             .map_err(io)?;
-        let mut torn = None;
+        let (mut torn, mut repair) = (None, None);
         if let Some(r) = tail_record {
             records.push((lines + 1, r));
-            (&file).write_all(b"\n").map_err(io)?;
+            repair = Some(Repair::Newline);
         } else if !tail.is_empty() {
-            file.set_len(complete as u64).map_err(io)?;
+            repair = Some(Repair::Truncate(complete as u64));
             torn = Some(Torn {
                 line: lines + 1,
                 bytes: tail.len(),
             });
         }
-        file.sync_all().map_err(io)?;
         if !existed {
             sync_dir(path).map_err(io)?;
         }
@@ -200,10 +209,33 @@ impl Store {
                 backend: Backend::File(file),
                 path: name,
                 lines,
+                repair,
             },
             records,
             torn,
         })
+    }
+
+    /// Cuts the torn tail off (or completes a last line without its newline) found by
+    /// [`Store::open`]; called once the records are known to fit, so a refused file is left
+    /// as it was. Appending repairs first too.
+    ///
+    /// # Errors
+    /// [`StoreError::Io`] if truncating, writing or syncing fails.
+    pub fn repair(&mut self) -> Result<(), StoreError> {
+        let (Some(repair), Backend::File(f)) = (self.repair.take(), &mut self.backend) else {
+            return Ok(());
+        };
+        let result = match repair {
+            Repair::Truncate(len) => f.set_len(len),
+            Repair::Newline => f.write_all(b"\n"),
+        };
+        result
+            .and_then(|()| f.sync_all())
+            .map_err(|source| StoreError::Io {
+                path: self.path.clone(),
+                source,
+            })
     }
 
     /// An in-memory store (nothing is written to disk).
@@ -212,6 +244,7 @@ impl Store {
             backend: Backend::Memory(Vec::new()),
             path: "(memory)".to_owned(),
             lines: 0,
+            repair: None,
         }
     }
 
@@ -238,6 +271,7 @@ impl Store {
     /// # Errors
     /// [`StoreError::Io`] if writing or syncing fails; the answer is then not acknowledged.
     pub fn append(&mut self, record: &Record) -> Result<(), StoreError> {
+        self.repair()?;
         let mut line = match record {
             Record::Answer(a) => serde_json::to_vec(a),
             Record::Retract(r) => serde_json::to_vec(r),
@@ -315,15 +349,19 @@ mod tests {
         );
         // A crash mid-line: the torn tail is cut, the acknowledged lines stay byte for byte.
         std::fs::write(&path, format!("{text}{{\"preferred\":[\"a")).unwrap();
-        let o = Store::open(&path).unwrap();
+        let mut o = Store::open(&path).unwrap();
         assert_eq!(o.torn, Some(Torn { line: 3, bytes: 16 }));
         assert_eq!(o.records.len(), 2);
         assert_eq!(o.store.lines(), 2);
+        // Nothing changes until the records are accepted (`repair`).
+        assert!(std::fs::read_to_string(&path).unwrap().len() > text.len());
+        o.store.repair().unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
         // A complete last line without its newline is kept and completed.
         std::fs::write(&path, text.trim_end()).unwrap();
-        let o = Store::open(&path).unwrap();
+        let mut o = Store::open(&path).unwrap();
         assert_eq!((o.torn, o.records.len(), o.store.lines()), (None, 2, 2));
+        o.store.repair().unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
     }
 

@@ -144,18 +144,17 @@ fn a_simulated_session_resumes_where_it_stopped() {
     for (k, id) in ids.iter().enumerate() {
         assert!(id.starts_with(&format!("q{}:r", k + 1)), "{ids:?}");
     }
-    // A prefs file from other rollouts is refused on resume (exit 2), and left alone.
-    std::fs::write(&out, "{\"preferred\":[\"x\"],\"rejected\":[]}\n").unwrap();
+    // A prefs file from other rollouts is refused on resume (exit 2), and left alone, torn
+    // tail included.
+    let foreign = "{\"preferred\":[\"x\"],\"rejected\":[]}\n{\"pre";
+    std::fs::write(&out, foreign).unwrap();
     let o3 = run("9");
     assert_eq!(o3.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&o3.stderr)
             .contains("prefs.jsonl:1: a judgment about a word none of the rollouts shows")
     );
-    assert_eq!(
-        std::fs::read_to_string(&out).unwrap(),
-        "{\"preferred\":[\"x\"],\"rejected\":[]}\n"
-    );
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), foreign);
 }
 
 /// One HTTP/1.1 request to the labelling server; `None` if the connection failed or broke.

@@ -165,14 +165,7 @@ fn open_session(args: &LabelArgs) -> Result<(RolloutSet, Session), Failure> {
         StoreError::Line { .. } => bad_input(e),
         StoreError::Io { .. } => Failure::from(e),
     })?;
-    if let Some(t) = opened.torn {
-        eprintln!(
-            "warning: {}:{}: a torn last line ({} bytes, an answer being written when the labeller stopped) was cut off",
-            args.out.display(),
-            t.line,
-            t.bytes
-        );
-    }
+    let torn = opened.torn;
     let resumed = opened.records.len();
     let config = SessionConfig {
         strategy: args.strategy,
@@ -190,6 +183,14 @@ fn open_session(args: &LabelArgs) -> Result<(RolloutSet, Session), Failure> {
         SessionError::Resume { .. } => bad_input(e),
         _ => Failure::from(e),
     })?;
+    if let Some(t) = torn {
+        eprintln!(
+            "warning: {}:{}: a torn last line ({} bytes, an answer being written when the labeller stopped) was cut off",
+            args.out.display(),
+            t.line,
+            t.bytes
+        );
+    }
     if resumed > 0 {
         eprintln!(
             "resuming {}: {}",
