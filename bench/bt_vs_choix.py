@@ -72,7 +72,7 @@ def main():
     ap.add_argument("--skip-slow", action="store_true", help="skip choix ilsr/opt at 10k items / 1M comparisons")
     args = ap.parse_args()
 
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "tp2p-host", "--example", "bt_bench"],
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "tp2p-bt", "--example", "bt_bench"],
                    check=True, cwd=ROOT)
     binary = os.path.join(ROOT, "target", "release", "examples", "bt_bench")
     a = args.alpha

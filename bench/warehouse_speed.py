@@ -1,14 +1,14 @@
 #!/usr/bin/env python3
 """Steps per second: the Rust warehouse vs the same task on the real Minigrid library (not a test).
 
-Python side: the reference env `host/tests/minigrid/warehouse_minigrid.py` (minigrid 3.2.0),
+Python side: the reference env `host/warehouse/tests/minigrid/warehouse_minigrid.py` (minigrid 3.2.0),
 uniformly random actions over its six, `reset()` at every episode end (a fresh random layout),
 once through `gym.make("Warehouse-v0")` (the reference's own `throughput`, with gymnasium's
 wrappers) and once on the bare `WarehouseEnv`; best of --repeat. Rust side: the release example
-`host/examples/warehouse_speed.rs`, same policy and resets, with the observation computed every
+`host/warehouse/examples/warehouse_speed.rs`, same policy and resets, with the observation computed every
 step (Minigrid's work per `step`) and without it (what a planner pays); best of --repeat.
 
-    python3 -m venv .venv-minigrid && .venv-minigrid/bin/pip install -r host/tests/minigrid/requirements.txt
+    python3 -m venv .venv-minigrid && .venv-minigrid/bin/pip install -r host/warehouse/tests/minigrid/requirements.txt
     .venv-minigrid/bin/python bench/warehouse_speed.py [--py-steps 50000] [--rust-steps 5000000]
 """
 import argparse
@@ -47,7 +47,7 @@ def main():
     args = ap.parse_args()
 
     subprocess.run(
-        ["cargo", "build", "--release", "--quiet", "-p", "tp2p-host", "--example", "warehouse_speed"],
+        ["cargo", "build", "--release", "--quiet", "-p", "tp2p-warehouse", "--example", "warehouse_speed"],
         cwd=ROOT, check=True,
     )
     exe = os.path.join(ROOT, "target", "release", "examples", "warehouse_speed")

@@ -37,6 +37,7 @@
 //!
 //! [iceoryx2]: https://docs.rs/iceoryx2
 
+pub mod daemon;
 mod error;
 pub mod payload;
 

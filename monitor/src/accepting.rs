@@ -16,8 +16,9 @@ use core::fmt;
 
 use crate::{BuildError, Event, Params, StepError};
 
-/// What one event did to the monitor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// What one event did to the monitor (`advanced`, `deviated` or `epsilon` in JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum StepKind {
     /// The event was the next one of `sigma_max`: progress rose by one, the score by `p`.
@@ -52,6 +53,15 @@ impl ScoreChange {
 }
 
 impl StepKind {
+    /// Its lower-case name, as in JSON: `advanced`, `deviated` or `epsilon`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Advanced => "advanced",
+            Self::Deviated => "deviated",
+            Self::Epsilon => "epsilon",
+        }
+    }
+
     /// The score change this step caused. Exact: `p > 1` and `0 < c < 1` fix the sign.
     pub const fn score_change(self) -> ScoreChange {
         match self {

@@ -1,15 +1,15 @@
 //! The host writes exactly the bytes the format spec pins, and the monitor reads what the host
-//! writes: `tp2p_host::export` → `docs/example2.wfa` (golden) → `tp2p_monitor::TaskFile`.
+//! writes: `tp2p_task` → `docs/example2.wfa` (golden) → `tp2p_monitor::TaskFile`.
 
 #![allow(clippy::float_cmp)] // exact binary fractions
 
-use tp2p_host::export::compile_sequence;
+use tp2p_task::compile;
 use tp2p_monitor::{DenseWfa, Params, TaskFile};
 
 #[test]
 fn host_output_is_the_golden_file() {
     let names = ["pickup_box".to_owned(), "open_door".to_owned()];
-    let compiled = compile_sequence(&names, &[], Params::paper()).unwrap();
+    let compiled = compile(&names, &[], Params::paper()).unwrap();
     let bytes = compiled.to_bytes().unwrap();
     let golden =
         std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/example2.wfa")).unwrap();
@@ -29,7 +29,7 @@ fn firmware_capacity_monitor_agrees_with_the_dense_reference_on_host_output() {
     .map(|s| (*s).to_owned())
     .collect();
     let extra = ["pickup_ball".to_owned(), "drop_box".to_owned()];
-    let bytes = compile_sequence(&names, &extra, Params::new(1.5, 0.5).unwrap())
+    let bytes = compile(&names, &extra, Params::new(1.5, 0.5).unwrap())
         .unwrap()
         .to_bytes()
         .unwrap();

@@ -6,7 +6,7 @@
 mod target_checks;
 
 use target_checks::{CHECKS, HOST_EXTRA, HOST_PROGRESS, HOST_SEQUENCE, HOST_STATIONARY, Inputs};
-use tp2p_host::export::compile_sequence;
+use tp2p_task::compile;
 use tp2p_monitor::Params;
 
 #[test]
@@ -16,7 +16,7 @@ fn the_on_target_checks_pass_on_the_host() {
     let names: Vec<String> = HOST_SEQUENCE.iter().map(|s| (*s).to_owned()).collect();
     let extra: Vec<String> = HOST_EXTRA.iter().map(|s| (*s).to_owned()).collect();
     let params = Params::new(HOST_PROGRESS, HOST_STATIONARY).unwrap();
-    let host = compile_sequence(&names, &extra, params)
+    let host = compile(&names, &extra, params)
         .unwrap()
         .to_bytes()
         .unwrap();

@@ -1,0 +1,517 @@
+//! `tp2p monitor`, `tp2p emit`, `tp2p watch`: the task monitor as a process, over
+//! [`tp2p_ipc`] (iceoryx2). The contract (service names, payloads, flags) is `docs/ipc.md`;
+//! the daemon's per-event logic and its restart marker are [`tp2p_ipc::daemon`]. Here are the
+//! flags, the transport loop, signals and messages.
+
+// Doc comments on the clap types are the `--help` text, where backticks would show literally.
+#![allow(clippy::doc_markdown)]
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use clap::{Args, ValueEnum};
+use serde::Serialize;
+use tp2p_ipc::daemon::{Daemon, Marker, Outcome};
+use tp2p_ipc::{Event, Node, Progress, Publisher, Task, Wait};
+use tp2p_monitor::RewardShaper;
+use tp2p_task::{Compiled, HOST_CAPACITY, read_task};
+
+use crate::commands::line as say;
+use crate::exit::{Output, Usage};
+
+/// How often an idle daemon checks for SIGINT/SIGTERM and hands history to new subscribers.
+const TICK: Duration = Duration::from_millis(50);
+/// Individual reports of lost events and unknown ids before they are only counted.
+const REPORT_LIMIT: u64 = 10;
+
+/// Reward shaping of the daemon's `reward` field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ShapingMode {
+    /// Def. 4.7: +r_p when the score rose, −r_c when it fell.
+    Paper,
+    /// γΦ(k') − Φ(k) with Φ(k) = scale·k/n (policy-invariant).
+    Potential,
+}
+
+/// `tp2p monitor --wfa TASK.wfa`.
+#[derive(Debug, Clone, Args)]
+pub struct MonitorArgs {
+    /// Task file.
+    #[arg(long, value_name = "TASK.wfa")]
+    pub wfa: PathBuf,
+    /// Task name: the services are tp2p/NAME/events and tp2p/NAME/progress.
+    #[arg(long, value_name = "NAME", default_value = tp2p_ipc::DEFAULT_TASK)]
+    pub task: String,
+    /// Reward shaping of the progress' reward field.
+    #[arg(long, value_enum, default_value_t = ShapingMode::Paper)]
+    pub shaping: ShapingMode,
+    /// Progress bonus r_p (paper shaping).
+    #[arg(long, value_name = "R", default_value_t = 1.0)]
+    pub r_p: f64,
+    /// Off-task penalty r_c (paper shaping).
+    #[arg(long, value_name = "R", default_value_t = 1.0)]
+    pub r_c: f64,
+    /// Discount γ (potential shaping); must match the learner's.
+    #[arg(long, value_name = "G", default_value_t = 0.99)]
+    pub gamma: f64,
+    /// Φ at completion (potential shaping).
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    pub scale: f64,
+    /// Spin on the events queue instead of sleeping on the event service (lowest latency,
+    /// one core at 100 %).
+    #[arg(long)]
+    pub busy_poll: bool,
+}
+
+/// `tp2p emit --wfa TASK.wfa EVENT...`.
+#[derive(Debug, Clone, Args)]
+pub struct EmitArgs {
+    /// Task file (its vocabulary maps names to ids).
+    #[arg(long, value_name = "TASK.wfa")]
+    pub wfa: PathBuf,
+    /// Task name.
+    #[arg(long, value_name = "NAME", default_value = tp2p_ipc::DEFAULT_TASK)]
+    pub task: String,
+    /// Pause between events, in milliseconds.
+    #[arg(long, value_name = "MS", default_value_t = 0)]
+    pub interval_ms: u64,
+    /// How long to wait for the monitor's progress on the last event, in milliseconds; emit
+    /// exits early when it arrives (0: do not wait; events sent just before exit may then be
+    /// lost if the monitor has not read them yet).
+    #[arg(long, value_name = "MS", default_value_t = 2000)]
+    pub wait_ms: u64,
+    /// Event names, in order. All are checked before the first is sent.
+    #[arg(value_name = "EVENT", required = true)]
+    pub events: Vec<String>,
+}
+
+/// `tp2p watch`.
+#[derive(Debug, Clone, Args)]
+pub struct WatchArgs {
+    /// Task name.
+    #[arg(long, value_name = "NAME", default_value = tp2p_ipc::DEFAULT_TASK)]
+    pub task: String,
+    /// Task file, to show event names instead of ids.
+    #[arg(long, value_name = "TASK.wfa")]
+    pub wfa: Option<PathBuf>,
+    /// One JSON object per progress on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Exit after this many progress samples.
+    #[arg(long, value_name = "N")]
+    pub count: Option<u64>,
+}
+
+/// Set by SIGINT/SIGTERM/SIGHUP; every loop here checks it at least once per [`TICK`].
+static STOP: AtomicBool = AtomicBool::new(false);
+
+fn stop_requested() -> bool {
+    STOP.load(Ordering::Relaxed)
+}
+
+/// Installs the handler once per process (tests call the commands more than once).
+fn handle_signals() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // Without a handler the default action still ends the process; only the summary and
+        // the clean-exit marker would be lost.
+        let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    });
+}
+
+fn task_name(name: &str) -> anyhow::Result<Task> {
+    tp2p_ipc::init_logging();
+    handle_signals();
+    Ok(Task::new(name)?)
+}
+
+fn shaper(args: &MonitorArgs) -> anyhow::Result<RewardShaper> {
+    Ok(match args.shaping {
+        ShapingMode::Paper => RewardShaper::paper(args.r_p, args.r_c),
+        ShapingMode::Potential => RewardShaper::potential(args.gamma, args.scale),
+    }
+    .context("invalid reward shaping")?)
+}
+
+/// `tp2p monitor`: runs until SIGINT or SIGTERM, then prints its counts on stderr.
+///
+/// # Errors
+/// Bad task file or name (exit 2); iceoryx2 failures, a second daemon for the task (exit 1).
+pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result<()> {
+    let loaded = read_task(&args.wfa)?;
+    let task = task_name(&args.task)?;
+    let shaper = shaper(args)?;
+    let node = Node::new(&format!("tp2p-monitor-{task}"))?;
+    let root = PathBuf::from(node.config().global.root_path().to_string());
+    let (marker, crashed) = Marker::acquire(&root, &task)?;
+    let wait = if args.busy_poll {
+        Wait::BusyPoll
+    } else {
+        Wait::Blocking
+    };
+    let events = node.event_subscriber(&task, wait)?;
+    let mut progress = node.progress_publisher(&task)?;
+    let mut daemon = Daemon::new(loaded.task.monitor(), shaper, crashed);
+    let out = |err: &mut dyn Write, s: &str| say(err, &s);
+    out(
+        err,
+        &format!(
+            "tp2p monitor: task {task} from {}: sigma_max {} ({} events), vocabulary of {}; \
+             {} -> {}{}",
+            args.wfa.display(),
+            loaded.task.sigma_max_names().join(" "),
+            loaded.task.len(),
+            loaded.task.vocabulary().len(),
+            task.events_service(),
+            task.progress_service(),
+            if crashed {
+                "; the previous monitor of this task died: progress is flagged restarted"
+            } else {
+                ""
+            }
+        ),
+    )?;
+    let result = run_daemon(&events, &mut progress, &mut daemon, &loaded.task, err);
+    let s = daemon.stats;
+    // Report even after a failure, then release the marker only on a clean stop.
+    out(
+        err,
+        &format!(
+            "tp2p monitor: stopped: {} events, {} progress published, {} lost in {} gaps, {} unknown ids{}",
+            s.events,
+            s.published,
+            s.lost,
+            s.gaps,
+            s.unknown,
+            if s.restarted { ", restarted" } else { "" }
+        ),
+    )?;
+    result?;
+    Ok(marker.release()?)
+}
+
+fn run_daemon(
+    events: &tp2p_ipc::Subscriber<Event>,
+    progress: &mut Publisher<Progress>,
+    daemon: &mut Daemon<HOST_CAPACITY>,
+    task: &Compiled,
+    err: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let mut last_tick = Instant::now();
+    loop {
+        if last_tick.elapsed() >= TICK {
+            if stop_requested() {
+                return Ok(());
+            }
+            // Hands the latest progress (history) to subscribers that joined while idle.
+            progress.update_connections()?;
+            last_tick = Instant::now();
+        }
+        let Some(r) = events.recv_timeout(TICK)? else {
+            continue;
+        };
+        let before = daemon.stats;
+        let (lost, outcome) = daemon.handle(&r.value, r.publisher);
+        if lost > 0 && before.gaps < REPORT_LIMIT {
+            writeln!(
+                err,
+                "tp2p monitor: warning: {lost} event(s) lost before seq {} of publisher {:032x}",
+                r.value.seq, r.publisher
+            )
+            .map_err(Output)?;
+        }
+        match outcome {
+            Outcome::Progress(p) => {
+                progress.send(p)?;
+            }
+            Outcome::Unknown => {
+                if before.unknown < REPORT_LIMIT {
+                    writeln!(
+                        err,
+                        "tp2p monitor: warning: event id {} (seq {}) is not in the vocabulary of {} events; ignored{}",
+                        r.value.event,
+                        r.value.seq,
+                        task.vocabulary().len(),
+                        if before.unknown + 1 == REPORT_LIMIT {
+                            " (further unknown ids are only counted)"
+                        } else {
+                            ""
+                        }
+                    )
+                    .map_err(Output)?;
+                }
+            }
+        }
+    }
+}
+
+/// Maps `names` through the task's one naming rule ([`Compiled::resolve`]); ε, which that rule
+/// allows, is no event to send.
+fn resolve(task: &Compiled, names: &[String]) -> anyhow::Result<Vec<u16>> {
+    let events = task.resolve(names)?;
+    if let Some(i) = events.iter().position(|e| e.is_epsilon()) {
+        return Err(Usage(format!(
+            "event {} ({:?}) is the empty event ε, which is not sent; the task's events are: {}",
+            i + 1,
+            names.get(i).map_or("", String::as_str),
+            task.vocabulary().join(", ")
+        ))
+        .into());
+    }
+    Ok(events.iter().map(|e| e.id()).collect())
+}
+
+/// `tp2p emit`: checks every name, then sends the events in order.
+///
+/// # Errors
+/// Bad task file, unknown event names (exit 2, nothing sent); iceoryx2 failures.
+pub(crate) fn emit(
+    args: &EmitArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let loaded = read_task(&args.wfa)?;
+    let task = task_name(&args.task)?;
+    let ids = resolve(&loaded.task, &args.events)?;
+    let node = Node::new(&format!("tp2p-emit-{task}"))?;
+    let mut publisher = node.event_publisher(&task)?;
+    let progress = node
+        .progress_subscriber(&task, Wait::Blocking)
+        ?;
+    // Skip the history (an earlier event's progress).
+    while progress.try_recv()?.is_some() {}
+    let monitor_up = publisher.subscribers() > 0;
+    if !monitor_up {
+        writeln!(
+            err,
+            "tp2p emit: warning: no monitor is subscribed to {}; these events reach nobody",
+            task.events_service()
+        )
+        .map_err(Output)?;
+    }
+    for (i, (name, &id)) in args.events.iter().zip(&ids).enumerate() {
+        if i > 0 && args.interval_ms > 0 {
+            std::thread::sleep(Duration::from_millis(args.interval_ms));
+        }
+        if stop_requested() {
+            break;
+        }
+        let e = publisher.emit(id)?;
+        writeln!(out, "sent seq {} {name} (id {id})", e.seq).map_err(Output)?;
+    }
+    // Samples of a publisher that exits before the monitor read them can be lost (seen in
+    // tests), so wait until the monitor has stepped on the last event (its progress carries
+    // that event_seq) before exiting.
+    let last = publisher.peek_seq().checked_sub(1);
+    if let (true, Some(last)) = (monitor_up && args.wait_ms > 0, last) {
+        let end = Instant::now() + Duration::from_millis(args.wait_ms);
+        let mut confirmed = false;
+        while !confirmed && !stop_requested() {
+            let now = Instant::now();
+            if now >= end {
+                break;
+            }
+            let left = (end - now).min(TICK);
+            if let Some(r) = progress.recv_timeout(left)? {
+                confirmed = r.value.event_seq == last;
+            }
+        }
+        if !confirmed {
+            writeln!(
+                err,
+                "tp2p emit: warning: no progress for seq {last} within {} ms",
+                args.wait_ms
+            )
+            .map_err(Output)?;
+        }
+    }
+    out.flush().map_err(Output)?;
+    Ok(())
+}
+
+/// One progress sample as `watch --json` prints it (the flag bits spelled out as booleans).
+#[derive(Debug, Clone, Serialize)]
+#[allow(clippy::struct_excessive_bools)]
+pub struct ProgressLine {
+    /// Progress seq.
+    pub seq: u64,
+    /// Seq of the causing event.
+    pub event_seq: u64,
+    /// Stamp of the causing event.
+    pub stamp_ns: u64,
+    /// Vocabulary id.
+    pub event: u16,
+    /// Its name (with --wfa).
+    pub event_name: Option<String>,
+    /// The next event of sigma_max (with --wfa; none when done).
+    pub next: Option<String>,
+    /// k.
+    pub progress: u16,
+    /// n.
+    pub length: u16,
+    /// f(w).
+    pub score: f64,
+    /// ln f(w).
+    pub log_score: f64,
+    /// Shaping term.
+    pub reward: f64,
+    /// Raw flags.
+    pub flags: u16,
+    /// Bit 0.
+    pub done: bool,
+    /// Bit 1.
+    pub deviated: bool,
+    /// Bit 2.
+    pub gap: bool,
+    /// Bit 3.
+    pub restarted: bool,
+    /// Progress samples this watcher missed just before this one (it was too slow, or it
+    /// joined late).
+    pub missed: u64,
+}
+
+fn line(p: &Progress, task: Option<&Compiled>, missed: u64) -> ProgressLine {
+    let name = |id: u16| task.and_then(|t| t.name(tp2p_monitor::Event::new(id)).map(str::to_owned));
+    let next = task.and_then(|t| {
+        t.sigma_max()
+            .get(usize::from(p.progress))
+            .and_then(|&e| t.name(e).map(str::to_owned))
+    });
+    ProgressLine {
+        seq: p.seq,
+        event_seq: p.event_seq,
+        stamp_ns: p.stamp_ns,
+        event: p.event,
+        event_name: name(p.event),
+        next,
+        progress: p.progress,
+        length: p.length,
+        score: p.score(),
+        log_score: p.log_score,
+        reward: p.reward,
+        flags: p.flags,
+        done: p.is_done(),
+        deviated: p.deviated(),
+        gap: p.after_gap(),
+        restarted: p.restarted(),
+        missed,
+    }
+}
+
+fn bar(k: u16, n: u16) -> String {
+    const WIDTH: usize = 20;
+    let filled = if n == 0 {
+        WIDTH
+    } else {
+        usize::from(k.min(n)) * WIDTH / usize::from(n)
+    };
+    format!("[{}{}]", "#".repeat(filled), ".".repeat(WIDTH - filled))
+}
+
+fn human(l: &ProgressLine) -> String {
+    let ev = l
+        .event_name
+        .clone()
+        .unwrap_or_else(|| format!("#{}", l.event));
+    let stage = if l.done {
+        "done".to_owned()
+    } else {
+        l.next
+            .as_ref()
+            .map_or_else(|| "next ?".to_owned(), |n| format!("next {n}"))
+    };
+    let mut notes = Vec::new();
+    if l.deviated {
+        notes.push("off-task".to_owned());
+    }
+    if l.gap {
+        notes.push("events lost".to_owned());
+    }
+    if l.restarted {
+        notes.push("monitor restarted".to_owned());
+    }
+    if l.missed > 0 {
+        notes.push(format!("missed {} progress", l.missed));
+    }
+    format!(
+        "{} {}/{}  {ev} -> {stage}  score {:.6} (log {:.6})  reward {:+.3}  seq {}{}",
+        bar(l.progress, l.length),
+        l.progress,
+        l.length,
+        l.score,
+        l.log_score,
+        l.reward,
+        l.seq,
+        if notes.is_empty() {
+            String::new()
+        } else {
+            format!("  [{}]", notes.join(", "))
+        }
+    )
+}
+
+/// `tp2p watch`: prints progress until SIGINT/SIGTERM (or `--count` samples). On a terminal
+/// the line is redrawn in place; otherwise one line per sample.
+///
+/// # Errors
+/// Bad task file or name (exit 2); iceoryx2 failures; output errors.
+pub(crate) fn watch(
+    args: &WatchArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let loaded = args.wfa.as_deref().map(read_task).transpose()?;
+    let task_file = loaded.as_ref().map(|l| &l.task);
+    let task = task_name(&args.task)?;
+    let node = Node::new(&format!("tp2p-watch-{task}"))?;
+    let sub = node
+        .progress_subscriber(&task, Wait::Blocking)
+        ?;
+    let tty = !args.json && std::io::stdout().is_terminal();
+    writeln!(
+        err,
+        "tp2p watch: waiting for progress on {}",
+        task.progress_service()
+    )
+    .map_err(Output)?;
+    let mut last: Option<(u128, u64)> = None;
+    let mut seen = 0u64;
+    while args.count.is_none_or(|c| seen < c) {
+        if stop_requested() {
+            break;
+        }
+        let Some(r) = sub.recv_timeout(TICK * 4)? else {
+            continue;
+        };
+        let p = r.value;
+        let missed = match last {
+            Some((publisher, seq)) if publisher == r.publisher => p.seq.saturating_sub(seq + 1),
+            Some(_) => {
+                writeln!(err, "tp2p watch: a new monitor instance is publishing")
+                    .map_err(Output)?;
+                0
+            }
+            None => 0,
+        };
+        last = Some((r.publisher, p.seq));
+        seen += 1;
+        let l = line(&p, task_file, missed);
+        if args.json {
+            let s = serde_json::to_string(&l).context("cannot produce JSON output")?;
+            writeln!(out, "{s}").map_err(Output)?;
+        } else if tty {
+            write!(out, "\r\x1b[2K{}", human(&l)).map_err(Output)?;
+        } else {
+            writeln!(out, "{}", human(&l)).map_err(Output)?;
+        }
+        out.flush().map_err(Output)?;
+    }
+    if tty {
+        writeln!(out).map_err(Output)?;
+    }
+    Ok(())
+}
+

@@ -1,0 +1,24 @@
+//! # tp2p-host: the `tp2p` command line
+//!
+//! Argument parsing ([`cli`]), output, exit codes ([`exit`]), progress bars and signals, over
+//! the library crates: `tp2p-prefs` → `tp2p-bt` → `tp2p-task` → `tp2p-monitor` →
+//! `tp2p-plan` / `tp2p-ipc`. Also the demo pipeline ([`pipeline`]: candidate rollouts, a
+//! simulated human, Algorithm 1 end to end) that `tp2p demo` runs.
+//!
+//! ```
+//! use clap::Parser;
+//! let cli = tp2p_host::cli::Cli::try_parse_from(["tp2p", "demo", "--paper"])?;
+//! let (mut out, mut err) = (Vec::new(), Vec::new());
+//! cli.run(&mut out, &mut err)?;
+//! assert!(String::from_utf8(out)?.starts_with("Paper Example 2"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod cli;
+pub mod commands;
+pub mod demo;
+pub mod exit;
+pub mod ipc_cmd;
+pub mod pipeline;
+pub mod plan_cmd;
+mod render;

@@ -1,0 +1,29 @@
+//! The `tp2p` command-line tool: parses arguments, runs [`tp2p_host::cli::Cli::run`], prints
+//! errors as `error: {:#}` chains and exits 0 (success, or stdout closed early), 1 (runtime
+//! failure) or 2 (bad usage or bad input).
+
+use std::io::{BufWriter, Write};
+use std::process::ExitCode;
+
+use clap::Parser;
+use tp2p_host::cli::Cli;
+use tp2p_host::exit::{Exit, Output, exit_code, is_broken_pipe};
+
+fn main() -> ExitCode {
+    // clap prints its own usage errors and exits with 2.
+    let cli = Cli::parse();
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    let mut err = std::io::stderr();
+    let result = cli
+        .run(&mut out, &mut err)
+        .and_then(|()| out.flush().map_err(|e| Output(e).into()));
+    match result {
+        Ok(()) => Exit::Success.into(),
+        Err(e) if is_broken_pipe(&e) => Exit::Success.into(),
+        Err(e) => {
+            // Nothing more can be done if stderr is gone too.
+            let _ = writeln!(err, "error: {e:#}");
+            exit_code(&e).into()
+        }
+    }
+}

@@ -1,0 +1,209 @@
+//! A **simulated** human who compares rollouts (Alg. 1 line 2), with the teacher models of
+//! B-Pref (Lee et al., 2021, "B-Pref: Benchmarking Preference-Based Reinforcement Learning").
+//!
+//! The simulated human secretly scores a rollout by its *hidden return*: the warehouse's ground
+//! truth stage at the end ([`tp2p_warehouse::record::Hidden::stage`], how many sub-tasks of the true
+//! ordered task were done, in order). So it prefers behaviours that do more of the true task.
+//! Given two rollouts with returns `r_a`, `r_b` it answers like B-Pref's scripted teacher:
+//! 1. **skip** if both returns are below `skip_below` (neither shows anything useful);
+//! 2. **equal** (a tie) if `|r_a − r_b| ≤ equal_within`;
+//! 3. otherwise prefer `a` with probability `σ((r_a − r_b)/T)` (Bradley–Terry with
+//!    temperature `T`; `T = 0` is B-Pref's perfectly rational `β = ∞`: always the higher
+//!    return, a tie when equal);
+//! 4. then flip the answer with probability `mistake`.
+//!
+//! The [presets](Preset) are B-Pref's teachers (myopic is left out: the hidden return here is
+//! a final stage, not a sum over steps).
+
+use rand::Rng;
+use serde::Serialize;
+
+use tp2p_warehouse::record::Rollout;
+
+/// B-Pref's scripted teachers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// Always right: the higher hidden return, a tie when equal.
+    Oracle,
+    /// Bradley–Terry answers with temperature 1 (B-Pref's "stoc", `β = 1`).
+    Noisy,
+    /// The oracle, but 10 % of answers flipped (B-Pref's "mistake", `ε = 0.1`).
+    Mistake,
+    /// The oracle, but skips pairs where both returns are 0 (B-Pref's "skip").
+    Skip,
+    /// The oracle, but a tie when the returns differ by at most 1 (B-Pref's "equal").
+    Equal,
+}
+
+impl Preset {
+    /// All presets.
+    pub const ALL: [Self; 5] = [
+        Self::Oracle,
+        Self::Noisy,
+        Self::Mistake,
+        Self::Skip,
+        Self::Equal,
+    ];
+
+    /// Its name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Oracle => "oracle",
+            Self::Noisy => "noisy",
+            Self::Mistake => "mistake",
+            Self::Skip => "skip",
+            Self::Equal => "equal",
+        }
+    }
+}
+
+/// The simulated human's parameters (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SimulatedHuman {
+    /// Which preset these came from.
+    pub preset: Preset,
+    /// Bradley–Terry temperature `T ≥ 0`; 0 is perfectly rational.
+    pub temperature: f64,
+    /// Probability of flipping an answer.
+    pub mistake: f64,
+    /// Skip a pair when both returns are below this (`None`: never skip).
+    pub skip_below: Option<f64>,
+    /// Tie when the returns differ by at most this.
+    pub equal_within: f64,
+}
+
+impl SimulatedHuman {
+    /// The preset's parameters.
+    pub const fn preset(preset: Preset) -> Self {
+        let oracle = Self {
+            preset,
+            temperature: 0.0,
+            mistake: 0.0,
+            skip_below: None,
+            equal_within: 0.0,
+        };
+        match preset {
+            Preset::Oracle => oracle,
+            Preset::Noisy => Self {
+                temperature: 1.0,
+                ..oracle
+            },
+            Preset::Mistake => Self {
+                mistake: 0.1,
+                ..oracle
+            },
+            Preset::Skip => Self {
+                skip_below: Some(0.5),
+                ..oracle
+            },
+            Preset::Equal => Self {
+                equal_within: 1.0,
+                ..oracle
+            },
+        }
+    }
+
+    /// The hidden return of a rollout: its final ground-truth stage.
+    pub fn hidden_return(r: &Rollout) -> f64 {
+        f64::from(r.hidden.stage)
+    }
+
+    /// The simulated answer to "which of `a` and `b` is better?".
+    pub fn answer(&self, a: &Rollout, b: &Rollout, rng: &mut impl Rng) -> Answer {
+        let (ra, rb) = (Self::hidden_return(a), Self::hidden_return(b));
+        if self.skip_below.is_some_and(|t| ra < t && rb < t) {
+            return Answer::Skip;
+        }
+        if (ra - rb).abs() <= self.equal_within {
+            return Answer::Tie;
+        }
+        let first = if self.temperature > 0.0 {
+            let p = 1.0 / (1.0 + (-(ra - rb) / self.temperature).exp());
+            rng.random_bool(p.clamp(0.0, 1.0))
+        } else {
+            ra > rb
+        };
+        let flip = self.mistake > 0.0 && rng.random_bool(self.mistake.clamp(0.0, 1.0));
+        // Exclusive or: a mistake flips the answer.
+        if first ^ flip {
+            Answer::First
+        } else {
+            Answer::Second
+        }
+    }
+}
+
+/// A simulated answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Answer {
+    /// The first is better.
+    First,
+    /// The second is better.
+    Second,
+    /// Equally good.
+    Tie,
+    /// No answer.
+    Skip,
+}
+
+#[cfg(test)]
+#[allow(clippy::float_cmp)] // rates of 0 and 1 are exact
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use tp2p_warehouse::Warehouse;
+    use tp2p_warehouse::record::{Hidden, ROLLOUT_FORMAT};
+
+    fn with_stage(stage: u8) -> Rollout {
+        Rollout {
+            format: ROLLOUT_FORMAT.to_owned(),
+            id: 0,
+            env: Warehouse::fixed(),
+            intended: vec![],
+            noise: 0.0,
+            actions: vec![],
+            events: vec![],
+            word: vec![],
+            frames: vec![],
+            terminated: false,
+            truncated: false,
+            hidden: Hidden {
+                stage,
+                task_done: stage == 6,
+            },
+        }
+    }
+
+    fn rate(h: &SimulatedHuman, a: u8, b: u8, want: Answer) -> f64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (a, b) = (with_stage(a), with_stage(b));
+        let n = 20_000;
+        (0..n)
+            .filter(|_| h.answer(&a, &b, &mut rng) == want)
+            .count() as f64
+            / f64::from(n)
+    }
+
+    #[test]
+    fn presets_answer_as_b_pref_defines_them() {
+        let oracle = SimulatedHuman::preset(Preset::Oracle);
+        assert_eq!(rate(&oracle, 5, 2, Answer::First), 1.0);
+        assert_eq!(rate(&oracle, 2, 5, Answer::Second), 1.0);
+        assert_eq!(rate(&oracle, 3, 3, Answer::Tie), 1.0);
+        // Bradley–Terry, T = 1: P(first) = σ(1) for a one-stage difference.
+        let noisy = SimulatedHuman::preset(Preset::Noisy);
+        let p = rate(&noisy, 3, 2, Answer::First);
+        assert!((p - 1.0 / (1.0 + (-1.0f64).exp())).abs() < 0.015, "{p}");
+        let mistake = SimulatedHuman::preset(Preset::Mistake);
+        let p = rate(&mistake, 6, 0, Answer::Second);
+        assert!((p - 0.1).abs() < 0.01, "{p}");
+        let skip = SimulatedHuman::preset(Preset::Skip);
+        assert_eq!(rate(&skip, 0, 0, Answer::Skip), 1.0);
+        assert_eq!(rate(&skip, 1, 0, Answer::First), 1.0);
+        let equal = SimulatedHuman::preset(Preset::Equal);
+        assert_eq!(rate(&equal, 3, 2, Answer::Tie), 1.0);
+        assert_eq!(rate(&equal, 4, 2, Answer::First), 1.0);
+    }
+}

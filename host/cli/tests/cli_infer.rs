@@ -1,0 +1,282 @@
+//! `tp2p infer` and `tp2p compile PREFS`: datasets in, ranking and task files out.
+
+#![allow(clippy::float_cmp)] // the paper's values are exact binary fractions
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use assert_cmd::Command;
+use tempfile::TempDir;
+use tp2p_monitor::{Event, TaskFile};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/data")
+        .join(name)
+}
+
+fn tp2p(args: &[&str], dir: &Path) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_tp2p"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let dir = TempDir::new().unwrap();
+    let (code, out, err) = tp2p(args, dir.path());
+    assert_eq!(code, 0, "{err}");
+    serde_json::from_str(&out).unwrap()
+}
+
+const WAREHOUSE_TOP: &str = "pickup_key open_door close_door drop_key pickup_box";
+
+#[test]
+fn infer_warehouse_table() {
+    let dir = TempDir::new().unwrap();
+    let prefs = data("warehouse_prefs.jsonl");
+    let (code, out, err) = tp2p(
+        &["infer", prefs.to_str().unwrap(), "--top", "3"],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{err}");
+    let out = out.replace(prefs.to_str().unwrap(), "warehouse_prefs.jsonl");
+    insta::assert_snapshot!("infer_warehouse", out);
+}
+
+#[test]
+fn infer_json_is_complete_and_honest() {
+    let prefs = data("warehouse_prefs.jsonl");
+    let v = json(&["infer", "--json", prefs.to_str().unwrap()]);
+    let sigma: Vec<&str> = v["sigma_max"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_str().unwrap())
+        .collect();
+    assert_eq!(sigma.join(" "), WAREHOUSE_TOP);
+    assert_eq!(v["n_judgments"], 26);
+    assert_eq!(v["n_ties"], 2);
+    assert_eq!(v["words"].as_array().unwrap().len(), 13);
+    let p = v["summary"]["top"]["p_best"].as_f64().unwrap();
+    assert!(p > 0.0 && p < 1.0, "{p}");
+    assert_eq!(v["identifiability"]["mle_exists"], false);
+    // Scores are centred.
+    let scores = v["fit"]["scores"].as_array().unwrap();
+    let sum: f64 = scores.iter().map(|s| s.as_f64().unwrap()).sum();
+    assert!(sum.abs() < 1e-9);
+    let warnings = v["warnings"].as_array().unwrap();
+    assert!(
+        warnings.iter().any(|w| w
+            .as_str()
+            .unwrap()
+            .contains("no finite maximum-likelihood estimate")),
+        "{warnings:?}"
+    );
+}
+
+#[test]
+fn csv_and_jsonl_give_the_same_ranking() {
+    let a = json(&[
+        "infer",
+        "--json",
+        data("warehouse_prefs.jsonl").to_str().unwrap(),
+    ]);
+    let b = json(&[
+        "infer",
+        "--json",
+        data("warehouse_prefs.csv").to_str().unwrap(),
+    ]);
+    assert_eq!(a["fit"]["scores"], b["fit"]["scores"]);
+    assert_eq!(a["sigma_max"], b["sigma_max"]);
+}
+
+#[test]
+fn mm_and_map_agree_on_the_top_word() {
+    let prefs = data("warehouse_prefs.jsonl");
+    let mm = json(&["infer", "--json", "--method", "mm", prefs.to_str().unwrap()]);
+    assert_eq!(mm["fit"]["method"], "mm");
+    assert_eq!(
+        mm["sigma_max"],
+        json(&["infer", "--json", prefs.to_str().unwrap()])["sigma_max"]
+    );
+}
+
+#[test]
+fn bad_datasets_and_parameters() {
+    let dir = TempDir::new().unwrap();
+    let d = dir.path();
+    fs::write(
+        d.join("undefeated.jsonl"),
+        "{\"preferred\": [\"a\"], \"rejected\": [\"b\"]}\n{\"preferred\": [\"a\"], \"rejected\": [\"c\"]}\n",
+    )
+    .unwrap();
+    fs::write(
+        d.join("bad_line.jsonl"),
+        "{\"preferred\": [\"a\"], \"rejected\": [\"b\"]}\n{\"preferred\": [\"a\"], \"rejected\": 3}\n",
+    )
+    .unwrap();
+    fs::write(
+        d.join("empty_wins.jsonl"),
+        "{\"preferred\": [], \"rejected\": [\"crash\"]}\n{\"preferred\": [], \"rejected\": [\"crash\", \"burn\"]}\n",
+    )
+    .unwrap();
+    let cases: &[(&[&str], i32, &str)] = &[
+        (
+            &["infer", "undefeated.jsonl", "--alpha", "0"],
+            2,
+            "error: undefeated.jsonl: the maximum-likelihood estimate does not exist (alpha = 0): items never losing: [#0 (a)]",
+        ),
+        (&["infer", "bad_line.jsonl"], 2, "error: bad_line.jsonl:2:"),
+        (&["infer", "undefeated.jsonl", "--alpha", "-1"], 2, "alpha"),
+        (&["infer", "undefeated.jsonl", "--alpha", "nan"], 2, "alpha"),
+        (&["infer", "missing.jsonl"], 2, "missing.jsonl"),
+        (
+            &["compile", "empty_wins.jsonl", "-o", "x.wfa"],
+            2,
+            "error: empty_wins.jsonl: the top-ranked behaviour is the empty word",
+        ),
+        (
+            &["compile", "undefeated.jsonl", "--alpha", "0", "-o", "x.wfa"],
+            2,
+            "does not exist",
+        ),
+    ];
+    for (args, want, msg) in cases {
+        let (code, out, err) = tp2p(args, d);
+        assert_eq!(code, *want, "{args:?}: {err}");
+        assert!(err.contains(msg), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(out.is_empty(), "{args:?}: {out}");
+    }
+    assert!(!d.join("x.wfa").exists(), "a failed compile wrote a file");
+
+    // --skip-invalid reports the skipped line and goes on.
+    let (code, out, err) = tp2p(&["infer", "bad_line.jsonl", "--skip-invalid"], d);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.starts_with("skipped bad_line.jsonl:2:"), "{err}");
+    assert!(out.contains("1 invalid line(s) were skipped"), "{out}");
+}
+
+#[test]
+fn compile_prefs_round_trip_through_the_monitor() {
+    let dir = TempDir::new().unwrap();
+    let prefs = data("warehouse_prefs.jsonl");
+    let (code, out, err) = tp2p(
+        &["compile", prefs.to_str().unwrap(), "-o", "warehouse.wfa"],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("wrote warehouse.wfa"), "{out}");
+    assert!(
+        err.contains(&format!(
+            "sigma_max from {}: {WAREHOUSE_TOP}",
+            prefs.display()
+        )),
+        "{err}"
+    );
+    let bytes = fs::read(dir.path().join("warehouse.wfa")).unwrap();
+    // Firmware capacity: the default TaskFile loads it.
+    let task: TaskFile = TaskFile::load(&bytes).unwrap();
+    let names: Vec<&str> = task
+        .wfa()
+        .sigma_max()
+        .iter()
+        .map(|&e| task.name(e).unwrap())
+        .collect();
+    assert_eq!(names.join(" "), WAREHOUSE_TOP);
+    // Off-task events of the dataset are in the vocabulary, so the monitor can name them.
+    for distractor in ["pickup_ball", "toggle_door", "drop_box"] {
+        assert!(task.event(distractor).is_some(), "{distractor}");
+    }
+    let mut m = task.monitor();
+    let ev = |n: &str| task.event(n).unwrap();
+    m.run(&[ev("pickup_key"), ev("pickup_ball"), ev("open_door")])
+        .unwrap();
+    assert_eq!(m.progress(), 2);
+    assert_eq!(m.score(), 1.25 * 0.75 * 1.25);
+    assert!(m.step(Event::new(task.wfa().n_events())).is_err());
+}
+
+/// The round trip: compile from a dataset → monitor load → the paper's Example 2 values.
+#[test]
+fn paper_example2_from_preferences() {
+    let dir = TempDir::new().unwrap();
+    let prefs = data("paper_example2.jsonl");
+    let (code, _, err) = tp2p(
+        &["compile", prefs.to_str().unwrap(), "-o", "ex2.wfa"],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{err}");
+    let bytes = fs::read(dir.path().join("ex2.wfa")).unwrap();
+    let task: TaskFile = TaskFile::load(&bytes).unwrap();
+    let (b, d) = (
+        task.event("pickup_box").unwrap(),
+        task.event("open_door").unwrap(),
+    );
+    assert_eq!(task.wfa().sigma_max(), &[b, d]);
+    assert_eq!(task.wfa().score(&[b, d]).unwrap(), 1.5625);
+    assert_eq!(task.wfa().score(&[b, b, d]).unwrap(), 1.171875);
+    let v = json(&[
+        "score",
+        "--json",
+        dir.path().join("ex2.wfa").to_str().unwrap(),
+        "pickup_box",
+        "pickup_box",
+        "open_door",
+    ]);
+    assert_eq!(v["score"], 1.171875);
+    assert_eq!(v["progress"], 2);
+    assert_eq!(v["done"], true);
+}
+
+#[test]
+fn extra_events_join_the_vocabulary() {
+    let dir = TempDir::new().unwrap();
+    let d = dir.path();
+    let (code, _, err) = tp2p(
+        &[
+            "compile",
+            "--sequence",
+            "a,b",
+            "--events",
+            "c, d,a",
+            "-o",
+            "t.wfa",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{err}");
+    let v = json(&["inspect", "--json", d.join("t.wfa").to_str().unwrap()]);
+    assert_eq!(v["vocabulary"], serde_json::json!(["a", "b", "c", "d"]));
+    let v = json(&[
+        "score",
+        "--json",
+        d.join("t.wfa").to_str().unwrap(),
+        "a",
+        "d",
+        "b",
+    ]);
+    assert_eq!(v["score"], 1.171875);
+    let (code, _, err) = tp2p(
+        &[
+            "compile",
+            "--sequence",
+            "a",
+            "--events",
+            "c,,d",
+            "-o",
+            "u.wfa",
+        ],
+        d,
+    );
+    assert_eq!(code, 2);
+    assert_eq!(err, "error: event name 2 of the --events list is empty\n");
+    assert!(!d.join("u.wfa").exists());
+}

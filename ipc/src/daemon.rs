@@ -1,0 +1,266 @@
+//! The monitor daemon's logic (`tp2p monitor`): step the accepting monitor of Def. 4.3 on every
+//! event of `tp2p/<task>/events`, count gaps and unknown ids, and build the progress to publish
+//! with the shaping term of Def. 4.7 (or the potential-based rule). The transport loop, signals
+//! and messages belong to the command; this is the part tests drive directly.
+//!
+//! Restarts: the daemon holds an exclusive lock on `<root-path>/tp2p-<task>.monitor` (the
+//! iceoryx2 config's `root-path`, [`Marker`]) and writes its pid there; a clean exit empties the
+//! file. A daemon that finds the file non-empty knows its predecessor died without shutting
+//! down and sets [`flags::RESTARTED`] on all its progress. The lock also refuses a second daemon
+//! for the same task.
+
+use std::collections::HashMap;
+use std::fs::{File, TryLockError};
+use std::io::{Read, Seek, Write};
+use std::path::{Path, PathBuf};
+
+use tp2p_monitor::{Monitor, RewardShaper, StepKind};
+
+use crate::{Event, Progress, Task, flags};
+
+/// Why the daemon's lock file could not be taken.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DaemonError {
+    /// Another daemon runs for this task.
+    #[error("another tp2p monitor (pid {pid}) is running for task {task:?} (lock {})", path.display())]
+    AlreadyRunning {
+        /// The task.
+        task: String,
+        /// What the lock file says.
+        pid: String,
+        /// The lock file.
+        path: PathBuf,
+    },
+    /// The restart marker could not be used.
+    #[error("cannot use the monitor lock file {}", path.display())]
+    Lock {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// What the daemon counted; printed on stderr when it stops.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MonitorStats {
+    /// Events received.
+    pub events: u64,
+    /// Progress samples published.
+    pub published: u64,
+    /// Gaps in event seq (each one or more lost events).
+    pub gaps: u64,
+    /// Events lost in those gaps.
+    pub lost: u64,
+    /// Events whose id is outside the vocabulary (or ε): counted, not stepped.
+    pub unknown: u64,
+    /// Whether this instance found a crashed predecessor.
+    pub restarted: bool,
+}
+
+/// The lock and restart marker of one task's daemon.
+pub struct Marker {
+    file: File,
+    path: PathBuf,
+}
+
+impl Marker {
+    /// Locks the marker; `Ok((marker, previous instance crashed))`.
+    ///
+    /// # Errors
+    /// [`DaemonError::AlreadyRunning`] while another daemon holds it, [`DaemonError::Lock`]
+    /// if the file cannot be used.
+    pub fn acquire(dir: &Path, task: &Task) -> Result<(Self, bool), DaemonError> {
+        let path = dir.join(format!("tp2p-{task}.monitor"));
+        let lock_err = |source| DaemonError::Lock {
+            path: path.clone(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(lock_err)?;
+        let mut file = File::options()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(lock_err)?;
+        let mut before = String::new();
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(TryLockError::WouldBlock) => {
+                let _ = file.read_to_string(&mut before);
+                return Err(DaemonError::AlreadyRunning {
+                    task: task.to_string(),
+                    pid: before.trim().to_owned(),
+                    path,
+                });
+            }
+            Err(TryLockError::Error(e)) => return Err(lock_err(e)),
+        }
+        file.read_to_string(&mut before).map_err(lock_err)?;
+        let crashed = !before.trim().is_empty();
+        file.set_len(0).map_err(lock_err)?;
+        file.rewind().map_err(lock_err)?;
+        writeln!(file, "{}", std::process::id()).map_err(lock_err)?;
+        file.sync_all().map_err(lock_err)?;
+        Ok((Self { file, path }, crashed))
+    }
+
+    /// A clean exit: empty the marker (the lock goes with the file handle).
+    ///
+    /// # Errors
+    /// [`DaemonError::Lock`] if the file cannot be emptied.
+    pub fn release(self) -> Result<(), DaemonError> {
+        self.file.set_len(0).map_err(|source| DaemonError::Lock {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
+
+/// The daemon's per-event logic, separate from the transport so it can be tested directly.
+pub struct Daemon<const L: usize> {
+    monitor: Monitor<L>,
+    shaper: RewardShaper,
+    next_seq: HashMap<u128, u64>,
+    gap_pending: bool,
+    restarted: bool,
+    progress_seq: u64,
+    /// What happened so far.
+    pub stats: MonitorStats,
+}
+
+/// What [`Daemon::handle`] made of one event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Outcome {
+    /// Publish this progress.
+    Progress(Progress),
+    /// The id is outside the vocabulary: counted, nothing published.
+    Unknown,
+}
+
+impl<const L: usize> Daemon<L> {
+    /// A daemon stepping `monitor` (usually at progress 0); `restarted` flags all its progress.
+    pub fn new(monitor: Monitor<L>, shaper: RewardShaper, restarted: bool) -> Self {
+        Self {
+            monitor,
+            shaper,
+            next_seq: HashMap::new(),
+            gap_pending: false,
+            restarted,
+            progress_seq: 0,
+            stats: MonitorStats {
+                restarted,
+                ..MonitorStats::default()
+            },
+        }
+    }
+
+    /// Steps the monitor on `event` from `publisher`. Returns the lost-event count of a gap
+    /// in that publisher's seq (0 if none) and the outcome.
+    pub fn handle(&mut self, event: &Event, publisher: u128) -> (u64, Outcome) {
+        self.stats.events += 1;
+        // A publisher first seen mid-stream lost its first events to us too.
+        let expected = self.next_seq.get(&publisher).copied().unwrap_or(0);
+        let lost = event.seq.saturating_sub(expected);
+        if lost > 0 {
+            self.stats.gaps += 1;
+            self.stats.lost += lost;
+            self.gap_pending = true;
+        }
+        self.next_seq.insert(publisher, event.seq.saturating_add(1));
+        let e = tp2p_monitor::Event::new(event.event);
+        // Ids past the vocabulary (and ε, which is never sent) are not steps of this task.
+        // The monitor refuses ids past the vocabulary itself; ε it would accept as a no-op.
+        let Some(step) = self
+            .monitor
+            .step(e)
+            .ok()
+            .filter(|s| s.kind != StepKind::Epsilon)
+        else {
+            self.stats.unknown += 1;
+            return (lost, Outcome::Unknown);
+        };
+        let n = self.monitor.len();
+        let reward = self.shaper.reward(0.0, &step, n, false).shaping;
+        let mut f = 0;
+        if self.monitor.is_done() {
+            f |= flags::DONE;
+        }
+        if step.kind == StepKind::Deviated {
+            f |= flags::DEVIATED;
+        }
+        if self.gap_pending {
+            f |= flags::GAP;
+        }
+        if self.restarted {
+            f |= flags::RESTARTED;
+        }
+        self.gap_pending = false;
+        let p = Progress {
+            seq: self.progress_seq,
+            event_seq: event.seq,
+            stamp_ns: event.stamp_ns,
+            log_score: self.monitor.log_score(),
+            reward,
+            event: event.event,
+            progress: self.monitor.progress(),
+            length: n,
+            flags: f,
+        };
+        self.progress_seq += 1;
+        self.stats.published += 1;
+        (lost, Outcome::Progress(p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper_monitor() -> Monitor<4> {
+        // Example 2 over {pickup_box, open_door, pickup_ball}.
+        let sigma = [tp2p_monitor::Event::new(0), tp2p_monitor::Event::new(1)];
+        tp2p_monitor::AcceptingWfa::<4>::new(&sigma, 3, tp2p_monitor::Params::paper())
+            .unwrap()
+            .monitor()
+    }
+
+    #[test]
+    fn daemon_steps_flags_and_counts() {
+        let mut d = Daemon::new(paper_monitor(), RewardShaper::paper(1.0, 0.5).unwrap(), false);
+        let ev = |seq, id| Event::new(seq, 7, id);
+        let (_, o) = d.handle(&ev(0, 0), 1);
+        let Outcome::Progress(p) = o else { panic!() };
+        assert_eq!((p.progress, p.length, p.flags, p.reward), (1, 2, 0, 1.0));
+        assert!((p.log_score - 1.25f64.ln()).abs() < 1e-12);
+        // seq 1 and 2 lost; id 9 is outside the vocabulary of 3.
+        let (lost, o) = d.handle(&ev(3, 9), 1);
+        assert_eq!((lost, o), (2, Outcome::Unknown));
+        let (_, o) = d.handle(&ev(4, 0), 1);
+        let Outcome::Progress(p) = o else { panic!() };
+        assert_eq!(p.flags, flags::DEVIATED | flags::GAP);
+        assert_eq!((p.seq, p.event_seq, p.reward), (1, 4, -0.5));
+        let (_, o) = d.handle(&ev(0, 1), 2);
+        let Outcome::Progress(p) = o else { panic!() };
+        assert_eq!(p.flags, flags::DONE);
+        assert!((p.score() - 1.171875).abs() < 1e-12);
+        assert_eq!(
+            d.stats,
+            MonitorStats {
+                events: 4,
+                published: 3,
+                gaps: 1,
+                lost: 2,
+                unknown: 1,
+                restarted: false
+            }
+        );
+        // ε is never sent; if it arrives it is not a step of the task either.
+        let (lost, o) = d.handle(&ev(5, u16::MAX), 1);
+        assert_eq!((lost, o), (0, Outcome::Unknown));
+        assert_eq!((d.stats.unknown, d.stats.published), (2, 3));
+    }
+}
