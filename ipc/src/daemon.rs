@@ -230,7 +230,11 @@ mod tests {
 
     #[test]
     fn daemon_steps_flags_and_counts() {
-        let mut d = Daemon::new(paper_monitor(), RewardShaper::paper(1.0, 0.5).unwrap(), false);
+        let mut d = Daemon::new(
+            paper_monitor(),
+            RewardShaper::paper(1.0, 0.5).unwrap(),
+            false,
+        );
         let ev = |seq, id| Event::new(seq, 7, id);
         let (_, o) = d.handle(&ev(0, 0), 1);
         let Outcome::Progress(p) = o else { panic!() };

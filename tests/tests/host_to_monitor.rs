@@ -3,8 +3,8 @@
 
 #![allow(clippy::float_cmp)] // exact binary fractions
 
-use tp2p_task::compile;
 use tp2p_monitor::{DenseWfa, Params, TaskFile};
+use tp2p_task::compile;
 
 #[test]
 fn host_output_is_the_golden_file() {

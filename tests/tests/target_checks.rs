@@ -6,8 +6,8 @@
 mod target_checks;
 
 use target_checks::{CHECKS, HOST_EXTRA, HOST_PROGRESS, HOST_SEQUENCE, HOST_STATIONARY, Inputs};
-use tp2p_task::compile;
 use tp2p_monitor::Params;
+use tp2p_task::compile;
 
 #[test]
 fn the_on_target_checks_pass_on_the_host() {
@@ -16,10 +16,7 @@ fn the_on_target_checks_pass_on_the_host() {
     let names: Vec<String> = HOST_SEQUENCE.iter().map(|s| (*s).to_owned()).collect();
     let extra: Vec<String> = HOST_EXTRA.iter().map(|s| (*s).to_owned()).collect();
     let params = Params::new(HOST_PROGRESS, HOST_STATIONARY).unwrap();
-    let host = compile(&names, &extra, params)
-        .unwrap()
-        .to_bytes()
-        .unwrap();
+    let host = compile(&names, &extra, params).unwrap().to_bytes().unwrap();
     let inputs = Inputs {
         golden: &golden,
         host: &host,

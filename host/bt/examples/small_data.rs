@@ -7,8 +7,8 @@
 //! Model: `n` behaviours with true log-strengths θ ~ N(0, 1); each judgment compares two distinct
 //! behaviours drawn uniformly and is answered by the BT model. Seeded, so runs repeat exactly.
 
-use rand_chacha::ChaCha8Rng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use tp2p_bt::{Comparison, FitParams, SummaryOptions, check_identifiability, infer};
 

@@ -16,7 +16,7 @@ use super::Comparison;
 /// Structure of the comparison data relevant to identifiability (see the module docs).
 ///
 /// Only valid comparisons (both items in range, distinct, weight finite and > 0) are used; the
-/// others are counted in `ignored_comparisons` ([`crate::bt::fit`] rejects them with an error).
+/// others are counted in `ignored_comparisons` ([`crate::fit`] rejects them with an error).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct Identifiability {
     /// Number of items.
@@ -52,7 +52,7 @@ impl Identifiability {
         self.mle_exists && self.unjudged.is_empty()
     }
 
-    /// One-line human-readable diagnosis, used in [`crate::bt::FitError::NoMle`].
+    /// One-line human-readable diagnosis, used in [`crate::FitError::NoMle`].
     pub fn explain(&self) -> String {
         self.explain_with(|i| i.to_string())
     }

@@ -95,8 +95,10 @@ pub enum Method {
     /// `choix.mm_pairwise`: MM fixed point, α = pseudo-count added to wins and denominators.
     #[cfg_attr(
         feature = "clap",
-        value(help = "The paper's fixed point (Zermelo/Hunter MM) with choix.mm_pairwise's \
-                      pseudo-count prior of strength alpha")
+        value(
+            help = "The paper's fixed point (Zermelo/Hunter MM) with choix.mm_pairwise's \
+                      pseudo-count prior of strength alpha"
+        )
     )]
     Mm,
     /// `choix.opt_pairwise`: minimiser of `α·Σθ² − log L(θ)` (Gaussian prior, variance `1/(2α)`).

@@ -290,7 +290,11 @@ fn top_warnings(summary: &Summary, label: &dyn Fn(usize) -> Labelled) -> Vec<War
     }
     if let Some(s) = summary.sensitivity.as_ref().filter(|s| s.sigma_max_flips) {
         out.push(Warning::PriorFlips {
-            moves: s.points.iter().map(|pt| (pt.alpha, label(pt.argmax))).collect(),
+            moves: s
+                .points
+                .iter()
+                .map(|pt| (pt.alpha, label(pt.argmax)))
+                .collect(),
         });
     }
     out

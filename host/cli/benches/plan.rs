@@ -5,10 +5,10 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use tp2p_host::pipeline::{self, PipelineConfig};
+use tp2p_monitor::{AcceptingWfa, Event, Params};
 use tp2p_plan::warehouse::WarehouseSystem;
 use tp2p_plan::{EventMap, Objective, PlanConfig, PlanOutcome, TransitionSystem, plan};
 use tp2p_warehouse::{TRUE_TASK, Warehouse};
-use tp2p_monitor::{AcceptingWfa, Event, Params};
 
 fn task(names: &[&str], word: &[&str]) -> (AcceptingWfa<16>, EventMap) {
     let id = |w: &str| {

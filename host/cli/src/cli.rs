@@ -16,9 +16,9 @@ use tp2p_plan::{Objective, PlanConfig};
 use tp2p_prefs::Format;
 use tp2p_warehouse::LayoutChoice;
 
+use crate::pipeline::PAPER_JUDGMENTS;
 use crate::pipeline::human::Preset;
 use crate::pipeline::rollouts::RolloutConfig;
-use crate::pipeline::PAPER_JUDGMENTS;
 use crate::{commands, demo, ipc_cmd, plan_cmd};
 
 /// TP2P: turn human preferences between robot behaviours into a task monitor.

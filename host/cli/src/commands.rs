@@ -154,7 +154,10 @@ fn compile_from_prefs(
         .p_best
         .map_or_else(String::new, |p| format!(" (P(best) = {p:.2})"));
     let word = word_text(&ranking.sigma_max);
-    line(err, &format_args!("sigma_max from {}: {word}{p_best}", dataset.source()))?;
+    line(
+        err,
+        &format_args!("sigma_max from {}: {word}{p_best}", dataset.source()),
+    )?;
     for w in &ranking.warnings {
         line(err, &format_args!("warning: {}", render::warning(w)))?;
     }
@@ -210,7 +213,11 @@ pub(crate) fn compile(
 /// `tp2p inspect`.
 pub(crate) fn inspect(a: &InspectArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let loaded = read_task(&a.task)?;
-    emit(out, a.json, &loaded.task.summary(Some(&a.task), loaded.size))
+    emit(
+        out,
+        a.json,
+        &loaded.task.summary(Some(&a.task), loaded.size),
+    )
 }
 
 /// `tp2p score`.

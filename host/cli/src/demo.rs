@@ -164,7 +164,12 @@ pub struct DemoRun {
     pub svg_note: Option<String>,
 }
 
-fn summarise(r: &RunResult, layout: LayoutChoice, human: SimulatedHuman, files: DemoFiles) -> DemoRun {
+fn summarise(
+    r: &RunResult,
+    layout: LayoutChoice,
+    human: SimulatedHuman,
+    files: DemoFiles,
+) -> DemoRun {
     let mut words: Vec<&[String]> = r.rollouts.iter().map(|x| x.word.as_slice()).collect();
     words.sort();
     words.dedup();
@@ -213,7 +218,8 @@ fn write_files(dir: &Path, r: &RunResult) -> anyhow::Result<(DemoFiles, Option<S
     write_atomic(&dir.join("rollouts.jsonl"), &buf, &[])?;
     let mut prefs = Vec::new();
     if let Some(d) = &r.judgments.dataset {
-        d.write_jsonl(&mut prefs).context("cannot encode the judgments")?;
+        d.write_jsonl(&mut prefs)
+            .context("cannot encode the judgments")?;
     }
     write_atomic(&dir.join("prefs.jsonl"), &prefs, &[])?;
     let mut files = DemoFiles {

@@ -134,9 +134,7 @@ pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
 /// The exit code for `e`: the first error in its chain that the libraries or the CLI know
 /// decides; anything else is a runtime failure.
 pub fn exit_code(e: &anyhow::Error) -> Exit {
-    e.chain()
-        .find_map(library_exit)
-        .unwrap_or(Exit::Failure)
+    e.chain().find_map(library_exit).unwrap_or(Exit::Failure)
 }
 
 #[cfg(test)]

@@ -129,11 +129,11 @@ fn task_name(name: &str) -> anyhow::Result<Task> {
 }
 
 fn shaper(args: &MonitorArgs) -> anyhow::Result<RewardShaper> {
-    Ok(match args.shaping {
+    match args.shaping {
         ShapingMode::Paper => RewardShaper::paper(args.r_p, args.r_c),
         ShapingMode::Potential => RewardShaper::potential(args.gamma, args.scale),
     }
-    .context("invalid reward shaping")?)
+    .context("invalid reward shaping")
 }
 
 /// `tp2p monitor`: runs until SIGINT or SIGTERM, then prints its counts on stderr.
@@ -278,9 +278,7 @@ pub(crate) fn emit(
     let ids = resolve(&loaded.task, &args.events)?;
     let node = Node::new(&format!("tp2p-emit-{task}"))?;
     let mut publisher = node.event_publisher(&task)?;
-    let progress = node
-        .progress_subscriber(&task, Wait::Blocking)
-        ?;
+    let progress = node.progress_subscriber(&task, Wait::Blocking)?;
     // Skip the history (an earlier event's progress).
     while progress.try_recv()?.is_some() {}
     let monitor_up = publisher.subscribers() > 0;
@@ -467,9 +465,7 @@ pub(crate) fn watch(
     let task_file = loaded.as_ref().map(|l| &l.task);
     let task = task_name(&args.task)?;
     let node = Node::new(&format!("tp2p-watch-{task}"))?;
-    let sub = node
-        .progress_subscriber(&task, Wait::Blocking)
-        ?;
+    let sub = node.progress_subscriber(&task, Wait::Blocking)?;
     let tty = !args.json && std::io::stdout().is_terminal();
     writeln!(
         err,
@@ -514,4 +510,3 @@ pub(crate) fn watch(
     }
     Ok(())
 }
-

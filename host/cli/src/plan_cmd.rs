@@ -247,8 +247,9 @@ impl PlanReport {
     /// Fills in the plan `p` of `system`.
     fn found<T: Names>(&mut self, system: &T, p: &Plan<T::State, T::Action>) {
         self.status = PlanStatus::Found;
-        let text =
-            |x: Option<&(T::State, u16)>| x.map_or_else(|| "?".to_owned(), |x| system.state_text(&x.0));
+        let text = |x: Option<&(T::State, u16)>| {
+            x.map_or_else(|| "?".to_owned(), |x| system.state_text(&x.0))
+        };
         self.steps = p
             .steps
             .iter()

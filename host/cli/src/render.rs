@@ -171,7 +171,12 @@ impl fmt::Display for Example2Table<'_> {
             t.n_states,
             t.file_size
         )?;
-        let words: Vec<String> = self.0.behaviours.iter().map(|b| word_text(&b.events)).collect();
+        let words: Vec<String> = self
+            .0
+            .behaviours
+            .iter()
+            .map(|b| word_text(&b.events))
+            .collect();
         let w = words
             .iter()
             .map(|s| s.chars().count())

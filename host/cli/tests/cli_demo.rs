@@ -6,8 +6,8 @@ use std::path::Path;
 
 use assert_cmd::Command;
 use tempfile::TempDir;
-use tp2p_warehouse::record::read_jsonl;
 use tp2p_monitor::TaskFile;
+use tp2p_warehouse::record::read_jsonl;
 
 fn tp2p(dir: &Path, args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_tp2p"))

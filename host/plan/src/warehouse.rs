@@ -159,8 +159,8 @@ pub fn describe(s: &PlanState) -> String {
 mod tests {
     use super::*;
     use crate::{EventMap, Objective, PlanConfig, PlanOutcome, plan};
-    use tp2p_warehouse::TRUE_TASK;
     use tp2p_monitor::{AcceptingWfa, Event, Params};
+    use tp2p_warehouse::TRUE_TASK;
 
     fn task(system: &WarehouseSystem<'_>, word: &[&str]) -> (AcceptingWfa<16>, EventMap) {
         let names = system.events();
@@ -222,9 +222,7 @@ mod tests {
             }
             for a in Action::PAPER {
                 let t = env.step(&s, a);
-                let e = env
-                    .label(&s, a, &t.state)
-                    .map(tp2p_warehouse::Event::name);
+                let e = env.label(&s, a, &t.state).map(tp2p_warehouse::Event::name);
                 let k2 = match e {
                     Some(name) if observed.contains(&name) => {
                         if word[k] == name {

@@ -132,7 +132,9 @@ pub fn compile(
     let events = sigma_max
         .iter()
         .map(|name| {
-            let id = index.get(name.as_str()).and_then(|&i| u16::try_from(i).ok());
+            let id = index
+                .get(name.as_str())
+                .and_then(|&i| u16::try_from(i).ok());
             id.map(Event::new)
                 .ok_or_else(|| too_large(ListKind::Vocabulary, found))
         })

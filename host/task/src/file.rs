@@ -128,6 +128,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8], inputs: &[&Path]) -> Result<(), W
             "the output path has no file name",
         )));
     }
+    // atomic-write-file 0.3 leaves its temporary file behind when the final rename fails, and
+    // the usual cause is a directory in the way: refuse that before writing anything.
+    if path.is_dir() {
+        return Err(write_err(io::Error::new(
+            io::ErrorKind::IsADirectory,
+            "the output path is a directory",
+        )));
+    }
     let mut file = AtomicWriteFile::options().open(path).map_err(write_err)?;
     file.write_all(bytes).map_err(write_err)?;
     // Dropping an uncommitted file removes the temporary file.

@@ -12,8 +12,8 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use rand_chacha::ChaCha8Rng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use tp2p_warehouse::{Action, Warehouse};
 
 fn run(steps: u64, seed: u64, observe: bool) -> (f64, u64) {

@@ -140,13 +140,11 @@ pub fn read_jsonl(input: impl BufRead) -> Result<Vec<Rollout>, ReadRolloutsError
         if line.trim().is_empty() {
             continue;
         }
-        let r: Rollout =
-            serde_json::from_str(&line).map_err(|e| ReadRolloutsError::Invalid {
-                line: i + 1,
-                message: e.to_string(),
-            })?;
+        let r: Rollout = serde_json::from_str(&line).map_err(|e| ReadRolloutsError::Invalid {
+            line: i + 1,
+            message: e.to_string(),
+        })?;
         out.push(r);
     }
     Ok(out)
 }
-

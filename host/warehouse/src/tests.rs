@@ -3,8 +3,8 @@
 
 use std::collections::{HashMap, VecDeque};
 
-use rand_chacha::ChaCha8Rng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use super::*;
 

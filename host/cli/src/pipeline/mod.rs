@@ -13,8 +13,8 @@ pub mod rollouts;
 use std::collections::HashMap;
 
 use rand::SeedableRng;
+use rand::rngs::StdRng as ChaCha8Rng;
 use rand::seq::IndexedRandom;
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use tp2p_bt::{FitParams, Ranking, SummaryOptions};
 use tp2p_monitor::Params;
@@ -215,7 +215,11 @@ fn ask(
                 continue;
             }
         };
-        *(if tie { &mut out.ties } else { &mut out.preferred }) += 1;
+        *(if tie {
+            &mut out.ties
+        } else {
+            &mut out.preferred
+        }) += 1;
         let id = format!("q{}:r{}-r{}", q + 1, a.id, b.id);
         data.push(&NewJudgment {
             preferred,

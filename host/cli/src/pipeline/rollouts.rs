@@ -151,10 +151,18 @@ impl Pilot<'_> {
     fn next(&mut self, s: &State, noise: f64, rng: &mut impl Rng) -> Option<Action> {
         if rng.random_bool(noise.clamp(0.0, 1.0)) {
             self.queue.clear(); // replan after the slip
-            return Some(Action::PAPER.choose(rng).copied().unwrap_or(Action::Forward));
+            return Some(
+                Action::PAPER
+                    .choose(rng)
+                    .copied()
+                    .unwrap_or(Action::Forward),
+            );
         }
         if self.queue.is_empty() {
-            let k = self.monitor.as_ref().map_or(0, |m| usize::from(m.progress()));
+            let k = self
+                .monitor
+                .as_ref()
+                .map_or(0, |m| usize::from(m.progress()));
             if k >= self.intended.len() || self.stuck {
                 return None;
             }
