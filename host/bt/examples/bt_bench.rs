@@ -6,28 +6,30 @@
 
 use std::time::Instant;
 
-use anyhow::{Context, bail};
 use tp2p_bt::{Comparison, FitParams, Method, fit};
 
-fn main() -> anyhow::Result<()> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     if args.len() < 5 {
-        bail!("usage: bt_bench FILE METHOD ALPHA TOL [REPEAT]");
+        return Err("usage: bt_bench FILE METHOD ALPHA TOL [REPEAT]".into());
     }
     let path = &args[1];
     let method: Method = args[2].parse()?;
-    let alpha: f64 = args[3].parse().context("ALPHA")?;
-    let tol: f64 = args[4].parse().context("TOL")?;
-    let repeat: usize = args.get(5).map_or(Ok(1), |s| s.parse()).context("REPEAT")?;
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
+    let alpha: f64 = args[3].parse().map_err(|e| format!("ALPHA: {e}"))?;
+    let tol: f64 = args[4].parse().map_err(|e| format!("TOL: {e}"))?;
+    let repeat: usize = args
+        .get(5)
+        .map_or(Ok(1), |s| s.parse())
+        .map_err(|e| format!("REPEAT: {e}"))?;
+    let text = std::fs::read_to_string(path).map_err(|e| format!("reading {path}: {e}"))?;
     let mut lines = text.lines().enumerate();
     let n_items: usize = lines
         .next()
-        .context("empty file")?
+        .ok_or("empty file")?
         .1
         .trim()
         .parse()
-        .context("line 1: n_items")?;
+        .map_err(|e| format!("line 1: n_items: {e}"))?;
     let mut comparisons = Vec::new();
     for (no, line) in lines {
         let mut it = line.split_whitespace();
@@ -35,8 +37,8 @@ fn main() -> anyhow::Result<()> {
             continue;
         };
         comparisons.push(Comparison {
-            winner: w.parse().with_context(|| format!("line {}", no + 1))?,
-            loser: l.parse().with_context(|| format!("line {}", no + 1))?,
+            winner: w.parse().map_err(|e| format!("line {}: {e}", no + 1))?,
+            loser: l.parse().map_err(|e| format!("line {}: {e}", no + 1))?,
             weight: 1.0,
         });
     }
@@ -49,7 +51,7 @@ fn main() -> anyhow::Result<()> {
         best = best.min(start.elapsed().as_secs_f64());
         result = Some(f);
     }
-    let f = result.context("no run")?;
+    let f = result.ok_or("no run")?;
     println!(
         "{}",
         serde_json::json!({

@@ -13,11 +13,11 @@ use rand_distr::{Distribution, StandardNormal};
 use tp2p_bt::{Comparison, FitParams, SummaryOptions, check_identifiability, infer};
 
 #[allow(clippy::print_stdout)]
-fn main() -> anyhow::Result<()> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let datasets: usize = std::env::args()
         .nth(1)
         .map_or(Ok(1000), |s| s.parse())
-        .map_err(|e| anyhow::anyhow!("DATASETS: {e}"))?;
+        .map_err(|e| format!("DATASETS: {e}"))?;
     let params = FitParams::default();
     let options = SummaryOptions {
         draws: 2000,

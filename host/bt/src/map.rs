@@ -153,6 +153,76 @@ impl Cg {
     }
 }
 
+/// Per item, the total weight of its comparisons: the scale of the round-off in its gradient.
+fn weight_scale(agg: &Aggregated) -> Vec<f64> {
+    agg.wins
+        .iter()
+        .zip(&agg.losses)
+        .map(|(w, l)| w + l)
+        .collect()
+}
+
+/// At the optimum to working precision, the gradient is round-off in sums of `O(weight)`
+/// terms; a Newton step from there would only amplify that noise.
+fn at_noise_floor(grad: &[f64], weight_scale: &[f64], theta: &[f64], alpha: f64) -> bool {
+    grad.iter()
+        .zip(weight_scale)
+        .zip(theta)
+        .all(|((gi, s), t)| gi.abs() <= 64.0 * f64::EPSILON * (s + 2.0 * alpha * t.abs() + 1.0))
+}
+
+/// Inexact Newton direction `dir ≈ −H⁻¹ g` (relative residual `min(0.5, √‖g‖)`, as scipy),
+/// projected onto `Σθ = 0` when α = 0; returns the slope `g·dir`.
+fn newton_direction(
+    cg: &mut Cg,
+    agg: &Aggregated,
+    alpha: f64,
+    curv: &[f64],
+    grad: &[f64],
+    dir: &mut [f64],
+) -> f64 {
+    let gnorm = dot(grad, grad).sqrt();
+    let eta = gnorm.sqrt().min(0.5);
+    cg.solve(agg, alpha, curv, grad, eta, dir);
+    if alpha == 0.0 {
+        centre(dir);
+    }
+    dot(grad, dir)
+}
+
+/// Backtracking Armijo search along `dir` from `theta` (objective `f`, slope `g·dir`); the
+/// small absolute slack absorbs round-off in F near the optimum. Leaves the accepted point in
+/// `trial` and returns its step length and objective, or `None` after 60 halvings.
+fn line_search(
+    agg: &Aggregated,
+    alpha: f64,
+    theta: &[f64],
+    dir: &[f64],
+    f: f64,
+    slope: f64,
+    trial: &mut [f64],
+) -> Option<(f64, f64)> {
+    let slack = 1e-13 * (1.0 + f.abs());
+    let mut t = 1.0;
+    for _ in 0..60 {
+        for ((x, th), di) in trial.iter_mut().zip(theta).zip(dir) {
+            *x = th + t * di;
+        }
+        let f_new = objective(agg, alpha, trial);
+        if f_new.is_finite() && f_new <= f + 1e-4 * t * slope + slack {
+            return Some((t, f_new));
+        }
+        t *= 0.5;
+    }
+    None
+}
+
+/// Centres `theta` (the reported scores) and packs the outcome.
+fn finish(mut theta: Vec<f64>, iterations: usize, termination: Termination, delta: f64) -> Outcome {
+    centre(&mut theta);
+    (theta, iterations, termination, delta)
+}
+
 /// Runs Newton-CG from θ = 0.
 pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitError> {
     let n = agg.n_items;
@@ -166,61 +236,34 @@ pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitEr
     let mut f = objective(agg, alpha, &theta);
     let mut iterations = 0;
     let mut last_delta = 0.0;
-    let weight_scale: Vec<f64> = agg
-        .wins
-        .iter()
-        .zip(&agg.losses)
-        .map(|(w, l)| w + l)
-        .collect();
+    let weight_scale = weight_scale(agg);
     loop {
         gradient(agg, alpha, &theta, &mut grad, &mut curv);
         if alpha == 0.0 {
             // Σg = 0 exactly in theory; remove round-off so that `H d = −g` stays consistent.
             centre(&mut grad);
         }
-        // At the optimum to working precision, the gradient is round-off in sums of `O(weight)`
-        // terms; a Newton step from there would only amplify that noise.
-        let at_noise_floor = grad
-            .iter()
-            .zip(&weight_scale)
-            .zip(&theta)
-            .all(|((gi, s), t)| {
-                gi.abs() <= 64.0 * f64::EPSILON * (s + 2.0 * alpha * t.abs() + 1.0)
-            });
-        if at_noise_floor {
-            centre(&mut theta);
-            return Ok((theta, iterations, Termination::Converged, last_delta));
+        if at_noise_floor(&grad, &weight_scale, &theta, alpha) {
+            return Ok(finish(
+                theta,
+                iterations,
+                Termination::Converged,
+                last_delta,
+            ));
         }
-        let gnorm = dot(&grad, &grad).sqrt();
-        let eta = gnorm.sqrt().min(0.5);
-        cg.solve(agg, alpha, &curv, &grad, eta, &mut dir);
-        if alpha == 0.0 {
-            centre(&mut dir);
-        }
-        let slope = dot(&grad, &dir);
+        let slope = newton_direction(&mut cg, agg, alpha, &curv, &grad, &mut dir);
         if slope.is_nan() || slope >= 0.0 {
             // No descent direction left at working precision: θ is a minimiser.
-            centre(&mut theta);
-            return Ok((theta, iterations, Termination::Converged, last_delta));
+            return Ok(finish(
+                theta,
+                iterations,
+                Termination::Converged,
+                last_delta,
+            ));
         }
-        // Backtracking Armijo; the small absolute slack absorbs round-off in F near the optimum.
-        let slack = 1e-13 * (1.0 + f.abs());
-        let mut t = 1.0;
-        let mut f_new = f;
-        let mut accepted = false;
-        for _ in 0..60 {
-            for ((x, th), di) in trial.iter_mut().zip(&theta).zip(&dir) {
-                *x = th + t * di;
-            }
-            f_new = objective(agg, alpha, &trial);
-            if f_new.is_finite() && f_new <= f + 1e-4 * t * slope + slack {
-                accepted = true;
-                break;
-            }
-            t *= 0.5;
-        }
+        let accepted = line_search(agg, alpha, &theta, &dir, f, slope, &mut trial);
         iterations += 1;
-        if !accepted {
+        let Some((t, f_new)) = accepted else {
             // F cannot be decreased along a descent direction at working precision.
             if theta.iter().any(|x| !x.is_finite()) {
                 return Err(FitError::NonFinite {
@@ -228,20 +271,22 @@ pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitEr
                     iteration: iterations,
                 });
             }
-            centre(&mut theta);
-            return Ok((theta, iterations, Termination::Converged, last_delta));
-        }
+            return Ok(finish(
+                theta,
+                iterations,
+                Termination::Converged,
+                last_delta,
+            ));
+        };
         let delta = t * dir.iter().map(|x| x.abs()).sum::<f64>() / n as f64;
         std::mem::swap(&mut theta, &mut trial);
         f = f_new;
         last_delta = delta;
         if delta <= params.tol {
-            centre(&mut theta);
-            return Ok((theta, iterations, Termination::Converged, delta));
+            return Ok(finish(theta, iterations, Termination::Converged, delta));
         }
         if iterations >= params.max_iter {
-            centre(&mut theta);
-            return Ok((theta, iterations, Termination::MaxIterations, delta));
+            return Ok(finish(theta, iterations, Termination::MaxIterations, delta));
         }
     }
 }

@@ -353,6 +353,112 @@ fn p_best(
     Ok((hits as f64 / options.draws as f64, n_cand))
 }
 
+/// 1-based position of each item in `order` (the ranking), indexed by item.
+fn ranks(order: &[usize], n_items: usize) -> Vec<usize> {
+    let mut rank = vec![0; n_items];
+    for (pos, &i) in order.iter().enumerate() {
+        rank[i] = pos + 1;
+    }
+    rank
+}
+
+/// The Laplace covariance, or why it is unavailable (too many items for the dense
+/// factorisation, or an information matrix that is not positive definite).
+fn covariance_or_reason(
+    agg: &Aggregated,
+    fit: &Fit,
+    options: &SummaryOptions,
+) -> (Option<DMatrix<f64>>, Option<String>) {
+    let n_items = agg.n_items;
+    if n_items > options.dense_limit {
+        (
+            None,
+            Some(format!(
+                "n_items = {n_items} exceeds the dense covariance limit {}",
+                options.dense_limit
+            )),
+        )
+    } else {
+        match laplace_covariance(agg, fit) {
+            Ok(s) => (Some(s), None),
+            Err(reason) => (None, Some(reason)),
+        }
+    }
+}
+
+/// Standard error of item `i`'s score: the square root of its variance in `sigma`, if any.
+fn standard_error(sigma: Option<&DMatrix<f64>>, i: usize) -> Option<f64> {
+    sigma.map(|s| s[(i, i)].max(0.0).sqrt())
+}
+
+/// One [`ItemSummary`] per item, in item order: rank, score, standard error, wins and losses.
+fn item_summaries(
+    agg: &Aggregated,
+    scores: &[f64],
+    rank: &[usize],
+    sigma: Option<&DMatrix<f64>>,
+) -> Vec<ItemSummary> {
+    (0..agg.n_items)
+        .map(|i| ItemSummary {
+            item: i,
+            rank: rank[i],
+            score: scores[i],
+            se: standard_error(sigma, i),
+            wins: agg.wins[i],
+            losses: agg.losses[i],
+        })
+        .collect()
+}
+
+/// The top item's line: ties, P(best), runner-up and margin. A failing P(best) records its
+/// reason in `unavailable` unless an earlier reason is already there.
+fn top_summary(
+    scores: &[f64],
+    order: &[usize],
+    sigma: Option<&DMatrix<f64>>,
+    options: &SummaryOptions,
+    unavailable: &mut Option<String>,
+) -> TopSummary {
+    let top = order.first().copied().unwrap_or(0);
+    let runner_up = order.get(1).copied();
+    let (p, candidates) = match sigma {
+        Some(s) => match p_best(scores, s, top, options) {
+            Ok((p, k)) => (Some(p), k),
+            Err(reason) => {
+                unavailable.get_or_insert(reason);
+                (None, 0)
+            }
+        },
+        None => (None, 0),
+    };
+    let margin_se = match (sigma, runner_up) {
+        (Some(s), Some(r)) => Some(
+            (s[(top, top)] + s[(r, r)] - 2.0 * s[(top, r)])
+                .max(0.0)
+                .sqrt(),
+        ),
+        _ => None,
+    };
+    let top_key = tie_key(scores[top]);
+    TopSummary {
+        item: top,
+        score: scores[top],
+        se: standard_error(sigma, top),
+        tied_with: order
+            .iter()
+            .copied()
+            .filter(|&i| i != top && tie_key(scores[i]).total_cmp(&top_key).is_eq())
+            .collect(),
+        p_best: p,
+        p_best_draws: if p.is_some() { options.draws } else { 0 },
+        p_best_seed: options.seed,
+        p_best_candidates: candidates,
+        runner_up,
+        margin: runner_up.map(|r| scores[top] - scores[r]),
+        margin_se,
+    }
+}
+
 /// Summarises `fit` (obtained from `comparisons` with `params`): ranking, standard errors,
 /// wins/losses, the top item's P(best) and margin, and optionally the α-sensitivity check.
 ///
@@ -374,75 +480,10 @@ pub fn summarize(
     }
     let scores = &fit.scores;
     let order = ranking(scores);
-    let mut rank = vec![0; n_items];
-    for (pos, &i) in order.iter().enumerate() {
-        rank[i] = pos + 1;
-    }
-    let top = order.first().copied().unwrap_or(0);
-    let runner_up = order.get(1).copied();
-
-    let (sigma, mut unavailable) = if n_items > options.dense_limit {
-        (
-            None,
-            Some(format!(
-                "n_items = {n_items} exceeds the dense covariance limit {}",
-                options.dense_limit
-            )),
-        )
-    } else {
-        match laplace_covariance(&agg, fit) {
-            Ok(s) => (Some(s), None),
-            Err(reason) => (None, Some(reason)),
-        }
-    };
-    let se = |i: usize| sigma.as_ref().map(|s| s[(i, i)].max(0.0).sqrt());
-    let items = (0..n_items)
-        .map(|i| ItemSummary {
-            item: i,
-            rank: rank[i],
-            score: scores[i],
-            se: se(i),
-            wins: agg.wins[i],
-            losses: agg.losses[i],
-        })
-        .collect();
-
-    let (p, candidates) = match &sigma {
-        Some(s) => match p_best(scores, s, top, options) {
-            Ok((p, k)) => (Some(p), k),
-            Err(reason) => {
-                unavailable.get_or_insert(reason);
-                (None, 0)
-            }
-        },
-        None => (None, 0),
-    };
-    let margin_se = match (&sigma, runner_up) {
-        (Some(s), Some(r)) => Some(
-            (s[(top, top)] + s[(r, r)] - 2.0 * s[(top, r)])
-                .max(0.0)
-                .sqrt(),
-        ),
-        _ => None,
-    };
-    let top_key = tie_key(scores[top]);
-    let top_summary = TopSummary {
-        item: top,
-        score: scores[top],
-        se: se(top),
-        tied_with: order
-            .iter()
-            .copied()
-            .filter(|&i| i != top && tie_key(scores[i]).total_cmp(&top_key).is_eq())
-            .collect(),
-        p_best: p,
-        p_best_draws: if p.is_some() { options.draws } else { 0 },
-        p_best_seed: options.seed,
-        p_best_candidates: candidates,
-        runner_up,
-        margin: runner_up.map(|r| scores[top] - scores[r]),
-        margin_se,
-    };
+    let rank = ranks(&order, n_items);
+    let (sigma, mut unavailable) = covariance_or_reason(&agg, fit, options);
+    let items = item_summaries(&agg, scores, &rank, sigma.as_ref());
+    let top = top_summary(scores, &order, sigma.as_ref(), options, &mut unavailable);
     let sensitivity = if options.sensitivity {
         Some(alpha_sensitivity(n_items, comparisons, params, fit)?)
     } else {
@@ -455,7 +496,7 @@ pub fn summarize(
         termination: fit.termination,
         items,
         ranking: order,
-        top: top_summary,
+        top,
         uncertainty_unavailable: unavailable,
         sensitivity,
     })

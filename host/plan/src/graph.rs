@@ -16,6 +16,7 @@
 //! `L`; absent or `null` is ε) and an optional `reward` (`R`, default 0). At most one edge per
 //! `(from, action)`. Unknown fields are errors. The full description is `docs/plan.md`.
 
+use std::collections::HashMap;
 use std::fmt::{self, Write as _};
 use std::path::Path;
 
@@ -136,109 +137,14 @@ impl GraphSystem {
     }
 
     /// Parses and validates a system from JSON text; `file` names it in errors.
-    #[allow(clippy::too_many_lines)] // one check after another, each with its own message
     ///
     /// # Errors
     /// [`SystemError`] naming the field and what was expected.
     pub fn parse(text: &str, file: &str) -> Result<Self, SystemError> {
-        let err = |field: String, message: String| SystemError {
-            file: file.to_owned(),
-            field,
-            position: None,
-            message,
-        };
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let raw: RawSystem = serde_path_to_error::deserialize(de).map_err(|e| {
-            let inner = e.inner();
-            let position = (inner.line() > 0).then(|| (inner.line(), inner.column()));
-            // serde_json appends " at line L column C"; the position is reported separately.
-            let message = inner.to_string();
-            let message = message
-                .rfind(" at line ")
-                .map_or(message.as_str(), |i| &message[..i])
-                .to_owned();
-            SystemError {
-                file: file.to_owned(),
-                field: e.path().to_string(),
-                position,
-                message,
-            }
-        })?;
-        if raw.states.is_empty() {
-            return Err(err("states".into(), "expected at least one state".into()));
-        }
-        let mut index = std::collections::HashMap::new();
-        for (i, s) in raw.states.iter().enumerate() {
-            if let Some(why) = bad_name(s) {
-                return Err(err(format!("states[{i}]"), format!("a state name {why}")));
-            }
-            if let Some(j) = index.insert(s.as_str(), i) {
-                return Err(err(
-                    format!("states[{i}]"),
-                    format!("duplicate state {s:?} (also states[{j}])"),
-                ));
-            }
-        }
-        let known = || shorten(&raw.states);
-        let lookup = |name: &str, field: String| {
-            index.get(name).copied().ok_or_else(|| {
-                err(
-                    field,
-                    format!("unknown state {name:?}; expected one of {}", known()),
-                )
-            })
-        };
-        let initial = lookup(&raw.initial, "initial".into())?;
-        let mut events: Vec<String> = Vec::new();
-        let mut edges = Vec::with_capacity(raw.edges.len());
-        let mut out = vec![Vec::new(); raw.states.len()];
-        let mut seen: std::collections::HashMap<(usize, &str), usize> =
-            std::collections::HashMap::new();
-        for (i, e) in raw.edges.iter().enumerate() {
-            let from = lookup(&e.from, format!("edges[{i}].from"))?;
-            let to = lookup(&e.to, format!("edges[{i}].to"))?;
-            if let Some(why) = bad_name(&e.action) {
-                return Err(err(
-                    format!("edges[{i}].action"),
-                    format!("an action name {why}"),
-                ));
-            }
-            if let Some(j) = seen.insert((from, e.action.as_str()), i) {
-                return Err(err(
-                    format!("edges[{i}]"),
-                    format!(
-                        "state {:?} already has action {:?} (edges[{j}]); the system must be \
-                         deterministic: one edge per (from, action)",
-                        e.from, e.action
-                    ),
-                ));
-            }
-            let event = match &e.event {
-                None => None,
-                Some(name) => {
-                    if let Some(why) = bad_name(name) {
-                        return Err(err(
-                            format!("edges[{i}].event"),
-                            format!("an event name {why} (omit it or use null for ε)"),
-                        ));
-                    }
-                    Some(events.iter().position(|x| x == name).unwrap_or_else(|| {
-                        events.push(name.clone());
-                        events.len() - 1
-                    }))
-                }
-            };
-            if let Some(list) = out.get_mut(from) {
-                list.push(i);
-            }
-            edges.push(Edge {
-                from,
-                action: e.action.clone(),
-                to,
-                event,
-                reward: e.reward,
-            });
-        }
+        let raw = deserialize(text, file)?;
+        let check = Check::states(file, &raw.states)?;
+        let initial = check.state(&raw.initial, "initial".into())?;
+        let Transitions { events, edges, out } = check.edges(&raw.edges)?;
         Ok(Self {
             states: raw.states,
             initial,
@@ -277,6 +183,151 @@ impl GraphSystem {
     /// when it is positive.
     pub fn max_reward(&self) -> Option<f64> {
         self.edges.iter().map(|e| e.reward).reduce(f64::max)
+    }
+}
+
+/// Parses the JSON shape, naming the field and position where serde stopped.
+fn deserialize(text: &str, file: &str) -> Result<RawSystem, SystemError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let inner = e.inner();
+        let position = (inner.line() > 0).then(|| (inner.line(), inner.column()));
+        // serde_json appends " at line L column C"; the position is reported separately.
+        let message = inner.to_string();
+        let message = message
+            .rfind(" at line ")
+            .map_or(message.as_str(), |i| &message[..i])
+            .to_owned();
+        SystemError {
+            file: file.to_owned(),
+            field: e.path().to_string(),
+            position,
+            message,
+        }
+    })
+}
+
+/// Checks a parsed file after serde: its states are indexed, so edges can name them.
+struct Check<'a> {
+    file: &'a str,
+    states: &'a [String],
+    /// State name to index.
+    index: HashMap<&'a str, usize>,
+}
+
+/// The edges of a checked file, with the event table and each state's outgoing edges.
+struct Transitions {
+    events: Vec<String>,
+    edges: Vec<Edge>,
+    out: Vec<Vec<usize>>,
+}
+
+impl<'a> Check<'a> {
+    /// Indexes the states, refusing an empty list, a bad name or a duplicate (in that order).
+    fn states(file: &'a str, states: &'a [String]) -> Result<Self, SystemError> {
+        let check = |index| Self {
+            file,
+            states,
+            index,
+        };
+        if states.is_empty() {
+            return Err(
+                check(HashMap::new()).err("states".into(), "expected at least one state".into())
+            );
+        }
+        let mut index = HashMap::new();
+        for (i, s) in states.iter().enumerate() {
+            if let Some(why) = bad_name(s) {
+                return Err(check(index).err(format!("states[{i}]"), format!("a state name {why}")));
+            }
+            if let Some(j) = index.insert(s.as_str(), i) {
+                return Err(check(index).err(
+                    format!("states[{i}]"),
+                    format!("duplicate state {s:?} (also states[{j}])"),
+                ));
+            }
+        }
+        Ok(check(index))
+    }
+
+    /// The error for `field`; found after parsing, so without a position.
+    fn err(&self, field: String, message: String) -> SystemError {
+        SystemError {
+            file: self.file.to_owned(),
+            field,
+            position: None,
+            message,
+        }
+    }
+
+    /// The index of state `name`, given in `field`.
+    fn state(&self, name: &str, field: String) -> Result<usize, SystemError> {
+        self.index.get(name).copied().ok_or_else(|| {
+            self.err(
+                field,
+                format!(
+                    "unknown state {name:?}; expected one of {}",
+                    shorten(self.states)
+                ),
+            )
+        })
+    }
+
+    /// Checks the edges in file order: endpoints, action name, determinism, event name.
+    fn edges(&self, raw: &[RawEdge]) -> Result<Transitions, SystemError> {
+        let mut events: Vec<String> = Vec::new();
+        let mut edges = Vec::with_capacity(raw.len());
+        let mut out = vec![Vec::new(); self.states.len()];
+        let mut seen: HashMap<(usize, &str), usize> = HashMap::new();
+        for (i, e) in raw.iter().enumerate() {
+            let from = self.state(&e.from, format!("edges[{i}].from"))?;
+            let to = self.state(&e.to, format!("edges[{i}].to"))?;
+            if let Some(why) = bad_name(&e.action) {
+                return Err(self.err(
+                    format!("edges[{i}].action"),
+                    format!("an action name {why}"),
+                ));
+            }
+            if let Some(j) = seen.insert((from, e.action.as_str()), i) {
+                return Err(self.err(
+                    format!("edges[{i}]"),
+                    format!(
+                        "state {:?} already has action {:?} (edges[{j}]); the system must be \
+                         deterministic: one edge per (from, action)",
+                        e.from, e.action
+                    ),
+                ));
+            }
+            let event = match &e.event {
+                None => None,
+                Some(name) => Some(self.event(&mut events, i, name)?),
+            };
+            if let Some(list) = out.get_mut(from) {
+                list.push(i);
+            }
+            edges.push(Edge {
+                from,
+                action: e.action.clone(),
+                to,
+                event,
+                reward: e.reward,
+            });
+        }
+        Ok(Transitions { events, edges, out })
+    }
+
+    /// The index of event `name` of edge `i`, added to `events` on first use.
+    fn event(&self, events: &mut Vec<String>, i: usize, name: &str) -> Result<usize, SystemError> {
+        if let Some(why) = bad_name(name) {
+            return Err(self.err(
+                format!("edges[{i}].event"),
+                format!("an event name {why} (omit it or use null for ε)"),
+            ));
+        }
+        Ok(events.iter().position(|x| x == name).unwrap_or_else(|| {
+            events.push(name.to_owned());
+            events.len() - 1
+        }))
     }
 }
 

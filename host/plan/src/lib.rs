@@ -57,15 +57,13 @@
 //! part the search visits.
 
 pub mod graph;
+mod search;
 pub mod warehouse;
 
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
-use std::collections::hash_map::{Entry, HashMap};
 use std::hash::Hash;
 
 use serde::Serialize;
-use tp2p_monitor::{AcceptingWfa, Event, MonitorState, StepKind};
+use tp2p_monitor::{AcceptingWfa, Event, StepKind};
 
 /// A deterministic transition system with labels and rewards (the robot of Def. 4.5).
 pub trait TransitionSystem {
@@ -295,72 +293,12 @@ pub fn product_next<const L: usize>(
     }
 }
 
-/// Lexicographic search key: (score cost, reward cost, steps); see the module docs.
-#[derive(Debug, Clone, Copy)]
-struct Key {
-    score: f64,
-    cost: f64,
-    steps: u32,
-}
-
-impl Key {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.score
-            .total_cmp(&other.score)
-            .then(self.cost.total_cmp(&other.cost))
-            .then(self.steps.cmp(&other.steps))
-    }
-}
-
-/// A heap entry: either reaching product node `node` or stopping there (`stop`).
-#[derive(Debug, Clone, Copy)]
-struct Queued {
-    key: Key,
-    /// Insertion order: equal keys pop first-in first-out, so action order breaks ties.
-    seq: u64,
-    node: usize,
-    deviations: u64,
-    stop: bool,
-}
-
-impl PartialEq for Queued {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-impl Eq for Queued {}
-impl PartialOrd for Queued {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Queued {
-    // Reversed: BinaryHeap is a max-heap.
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .key
-            .cmp(&self.key)
-            .then(other.seq.cmp(&self.seq))
-            .then(other.stop.cmp(&self.stop))
-    }
-}
-
-struct Node<S, A> {
-    state: S,
-    k: u16,
-    /// Best known key and how it was reached.
-    best: Option<Key>,
-    parent: Option<(usize, PlanStep<A>)>,
-    settled: bool,
-}
-
 /// Finds an optimal plan on the product of `system` with `wfa` (see the [module docs](self)).
 ///
 /// # Errors
 /// [`PlanError::Budget`] when the search needs more than `config.max_expanded` product
 /// states, [`PlanError::RewardAboveStepCost`] / [`PlanError::NonFiniteReward`] /
 /// [`PlanError::StepCost`] for rewards the objective cannot price.
-#[allow(clippy::too_many_lines)]
 pub fn plan<T: TransitionSystem, const L: usize>(
     system: &T,
     wfa: &AcceptingWfa<L>,
@@ -370,210 +308,7 @@ pub fn plan<T: TransitionSystem, const L: usize>(
     if !config.step_cost.is_finite() {
         return Err(PlanError::StepCost(config.step_cost));
     }
-    let soft = config.objective == Objective::Soft;
-    let n = wfa.len();
-    let ln_p = wfa.params().ln_progress();
-    let neg_ln_c = -wfa.params().ln_stationary();
-    let score_at = |k: u16, m: u64, stop: bool| {
-        let running = m as f64 * neg_ln_c;
-        if stop {
-            f64::from(n - k) * ln_p + running
-        } else {
-            running
-        }
-    };
-
-    let mut nodes: Vec<Node<T::State, T::Action>> = Vec::new();
-    let mut index: HashMap<(T::State, u16), usize> = HashMap::new();
-    let mut heap = BinaryHeap::new();
-    let mut seq = 0u64;
-    let mut push = |heap: &mut BinaryHeap<Queued>, key, node, deviations, stop| {
-        heap.push(Queued {
-            key,
-            seq,
-            node,
-            deviations,
-            stop,
-        });
-        seq += 1;
-    };
-
-    let start = Key {
-        score: 0.0,
-        cost: 0.0,
-        steps: 0,
-    };
-    nodes.push(Node {
-        state: system.initial(),
-        k: 0,
-        best: Some(start),
-        parent: None,
-        settled: false,
-    });
-    index.insert((system.initial(), 0), 0);
-    push(&mut heap, start, 0, 0, false);
-
-    let mut expanded = 0usize;
-    let mut actions = Vec::new();
-    while let Some(entry) = heap.pop() {
-        let Some(node) = nodes.get(entry.node) else {
-            continue;
-        };
-        if entry.stop {
-            return Ok(PlanOutcome::Found(build_plan(
-                &nodes,
-                entry.node,
-                entry.deviations,
-                config,
-                wfa,
-                expanded,
-            )));
-        }
-        if node.settled {
-            continue;
-        }
-        let k = node.k;
-        let state = node.state.clone();
-        if let Some(n) = nodes.get_mut(entry.node) {
-            n.settled = true;
-        }
-        // Stopping here: the exact objective only at progress n (and m = 0, by pruning).
-        if soft || k == n {
-            let key = Key {
-                score: score_at(k, entry.deviations, true),
-                ..entry.key
-            };
-            push(&mut heap, key, entry.node, entry.deviations, true);
-        }
-        if k == n && !soft {
-            // The first arrival at progress n ends the run; going on only adds cost.
-            continue;
-        }
-        expanded += 1;
-        if expanded > config.max_expanded {
-            return Err(PlanError::Budget {
-                expanded: expanded - 1,
-                limit: config.max_expanded,
-            });
-        }
-        actions.clear();
-        system.actions(&state, &mut actions);
-        for &a in &actions {
-            let next = system.transition(&state, a);
-            let label = system.label(&state, a, &next);
-            let reward = system.reward(&state, a, &next);
-            if !reward.is_finite() {
-                return Err(PlanError::NonFiniteReward(reward));
-            }
-            if reward > config.step_cost {
-                return Err(PlanError::RewardAboveStepCost {
-                    reward,
-                    step_cost: config.step_cost,
-                });
-            }
-            let (k2, kind) = product_next(wfa, events, k, label);
-            if kind == StepKind::Deviated && !soft {
-                continue;
-            }
-            let m2 = entry.deviations + u64::from(kind == StepKind::Deviated);
-            let key = Key {
-                score: score_at(k2, m2, false),
-                cost: entry.key.cost + (config.step_cost - reward),
-                steps: entry.key.steps.saturating_add(1),
-            };
-            let step = PlanStep {
-                action: a,
-                event: label,
-                kind,
-                progress: k2,
-                reward,
-            };
-            let id = match index.entry((next, k2)) {
-                Entry::Occupied(o) => *o.get(),
-                Entry::Vacant(v) => {
-                    let id = nodes.len();
-                    nodes.push(Node {
-                        state: v.key().0.clone(),
-                        k: k2,
-                        best: None,
-                        parent: None,
-                        settled: false,
-                    });
-                    v.insert(id);
-                    id
-                }
-            };
-            let Some(target) = nodes.get_mut(id) else {
-                continue;
-            };
-            if target.settled {
-                continue;
-            }
-            if target
-                .best
-                .is_some_and(|b| b.cmp(&key) != Ordering::Greater)
-            {
-                continue;
-            }
-            target.best = Some(key);
-            target.parent = Some((entry.node, step));
-            push(&mut heap, key, id, m2, false);
-        }
-    }
-    Ok(PlanOutcome::Unreachable { expanded })
-}
-
-fn build_plan<S: Clone, A: Copy, const L: usize>(
-    nodes: &[Node<S, A>],
-    end: usize,
-    deviations: u64,
-    config: &PlanConfig,
-    wfa: &AcceptingWfa<L>,
-    expanded: usize,
-) -> Plan<S, A> {
-    let mut steps = Vec::new();
-    let mut states = Vec::new();
-    let mut at = end;
-    while let Some(node) = nodes.get(at) {
-        states.push((node.state.clone(), node.k));
-        match &node.parent {
-            Some((p, step)) => {
-                steps.push(step.clone());
-                at = *p;
-            }
-            None => break,
-        }
-    }
-    steps.reverse();
-    states.reverse();
-    let progress = states.last().map_or(0, |s| s.1);
-    let total_reward = steps.iter().fold(0.0, |acc, s| acc + s.reward);
-    let cost = steps
-        .iter()
-        .fold(0.0, |acc, s| acc + (config.step_cost - s.reward));
-    // The monitor is the one place scores are computed from (k, m).
-    let mut monitor = wfa.monitor();
-    let state = MonitorState {
-        progress,
-        deviations,
-    };
-    let (log_score, score) = match monitor.set_state(state) {
-        Ok(()) => (monitor.log_score(), monitor.score()),
-        Err(_) => (f64::NAN, f64::NAN),
-    };
-    Plan {
-        objective: config.objective,
-        states,
-        steps,
-        total_reward,
-        cost,
-        progress,
-        n: wfa.len(),
-        deviations,
-        log_score,
-        score,
-        expanded,
-    }
+    search::run(system, wfa, events, config)
 }
 
 #[cfg(test)]

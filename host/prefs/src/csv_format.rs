@@ -93,8 +93,25 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
         .flexible(true)
         .from_reader(body);
     let mut rec = csv::ByteRecord::new();
+    if !next_record(&mut rdr, &mut rec, &pos, b)? {
+        return Ok(());
+    }
+    let columns = read_header(&rec, &pos, b)?;
+    while next_record(&mut rdr, &mut rec, &pos, b)? {
+        read_record(&rec, &columns, &pos, b)?;
+    }
+    Ok(())
+}
 
-    let next = |rdr: &mut csv::Reader<&[u8]>, rec: &mut csv::ByteRecord, b: &Builder| loop {
+/// Reads the next non-blank record into `rec`; `false` at the end of the input. A malformed
+/// record is fatal, reported at the position the csv crate gives.
+fn next_record(
+    rdr: &mut csv::Reader<&[u8]>,
+    rec: &mut csv::ByteRecord,
+    pos: &Positions<'_>,
+    b: &Builder,
+) -> Result<bool, DatasetError> {
+    loop {
         match rdr.read_byte_record(rec) {
             Ok(false) => return Ok(false),
             Ok(true) if blank(rec) => {}
@@ -114,13 +131,17 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
                 ));
             }
         }
-    };
-
-    // Header.
-    if !next(&mut rdr, &mut rec, b)? {
-        return Ok(());
     }
-    let (hline, hstart) = record_start(&rec, body);
+}
+
+/// The columns named by the header record `rec`. Unknown, duplicate or non-UTF-8 names are
+/// fatal at the offending name, then a missing required column at the header's start.
+fn read_header(
+    rec: &csv::ByteRecord,
+    pos: &Positions<'_>,
+    b: &Builder,
+) -> Result<Vec<Field>, DatasetError> {
+    let (hline, hstart) = record_start(rec, pos.body);
     let mut columns: Vec<Field> = Vec::with_capacity(rec.len());
     for (i, raw) in rec.iter().enumerate() {
         let (line, col) = pos.line_col(hline, hstart, pos.field_start(hstart, i));
@@ -145,47 +166,52 @@ pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), Data
         if !columns.contains(&required) {
             return Err(b.fatal(
                 hline,
-                1 + bom * usize::from(hline == 1),
+                1 + pos.bom * usize::from(hline == 1),
                 Problem::MissingColumn {
                     column: required.name(),
                 },
             ));
         }
     }
+    Ok(columns)
+}
 
-    // Records.
-    while next(&mut rdr, &mut rec, b)? {
-        let (line, start) = record_start(&rec, body);
-        let at = |field: usize| pos.line_col(line, start, pos.field_start(start, field));
-        if rec.len() != columns.len() {
-            let (l, c) = at(columns.len().min(rec.len()));
-            b.reject(
-                l,
-                c,
-                Problem::FieldCount {
-                    expected: columns.len(),
-                    found: rec.len(),
-                },
-            )?;
-            continue;
-        }
-        match parse_record(&rec, &columns) {
-            Ok(row) => b.add(Parsed {
-                line,
-                preferred: &row.preferred,
-                rejected: &row.rejected,
-                tie: row.tie,
-                annotator: row.annotator,
-                time_s: row.time_s,
-                id: row.id,
-            })?,
-            Err((field, problem)) => {
-                let (l, c) = at(field);
-                b.reject(l, c, problem)?;
-            }
+/// Adds the judgment of data record `rec` to `b`, or hands `b` the problem (a wrong field
+/// count, or a bad field) at its line and column, for `b` to skip or make fatal.
+fn read_record(
+    rec: &csv::ByteRecord,
+    columns: &[Field],
+    pos: &Positions<'_>,
+    b: &mut Builder,
+) -> Result<(), DatasetError> {
+    let (line, start) = record_start(rec, pos.body);
+    let at = |field: usize| pos.line_col(line, start, pos.field_start(start, field));
+    if rec.len() != columns.len() {
+        let (l, c) = at(columns.len().min(rec.len()));
+        return b.reject(
+            l,
+            c,
+            Problem::FieldCount {
+                expected: columns.len(),
+                found: rec.len(),
+            },
+        );
+    }
+    match parse_record(rec, columns) {
+        Ok(row) => b.add(Parsed {
+            line,
+            preferred: &row.preferred,
+            rejected: &row.rejected,
+            tie: row.tie,
+            annotator: row.annotator,
+            time_s: row.time_s,
+            id: row.id,
+        }),
+        Err((field, problem)) => {
+            let (l, c) = at(field);
+            b.reject(l, c, problem)
         }
     }
-    Ok(())
 }
 
 /// One record's fields, events borrowing from the record.

@@ -11,7 +11,6 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use anyhow::{Context, bail};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tp2p_warehouse::{Action, Warehouse};
@@ -43,14 +42,17 @@ fn run(steps: u64, seed: u64, observe: bool) -> (f64, u64) {
     (steps as f64 / t0.elapsed().as_secs_f64(), episodes)
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     if args.len() < 3 {
-        bail!("usage: warehouse_speed STEPS SEED [REPEAT]");
+        return Err("usage: warehouse_speed STEPS SEED [REPEAT]".into());
     }
-    let steps: u64 = args[1].parse().context("STEPS")?;
-    let seed: u64 = args[2].parse().context("SEED")?;
-    let repeat: usize = args.get(3).map_or(Ok(3), |s| s.parse()).context("REPEAT")?;
+    let steps: u64 = args[1].parse().map_err(|e| format!("STEPS: {e}"))?;
+    let seed: u64 = args[2].parse().map_err(|e| format!("SEED: {e}"))?;
+    let repeat: usize = args
+        .get(3)
+        .map_or(Ok(3), |s| s.parse())
+        .map_err(|e| format!("REPEAT: {e}"))?;
     let best = |observe| {
         (0..repeat.max(1))
             .map(|_| run(steps, seed, observe))

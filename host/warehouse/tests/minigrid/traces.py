@@ -3,7 +3,7 @@
 Each output line (JSON) is one episode: the configuration, the seed, the layout Minigrid drew
 for `env.reset(seed=seed)`, the reset observation, the actions, and after every action the
 observation (147 image bytes as hex + direction), reward (and its IEEE-754 bits), terminated,
-truncated and the ground-truth stage. `host/tests/warehouse_minigrid.rs` replays the actions in
+truncated and the ground-truth stage. `host/warehouse/tests/warehouse_minigrid.rs` replays the actions in
 the Rust environment and compares every field step by step.
 
 Trace kinds: `rule:*` scripted situations that exercise one Minigrid rule each (locked door
