@@ -225,29 +225,26 @@ struct Transitions {
 impl<'a> Check<'a> {
     /// Indexes the states, refusing an empty list, a bad name or a duplicate (in that order).
     fn states(file: &'a str, states: &'a [String]) -> Result<Self, SystemError> {
-        let check = |index| Self {
+        let mut check = Self {
             file,
             states,
-            index,
+            index: HashMap::new(),
         };
         if states.is_empty() {
-            return Err(
-                check(HashMap::new()).err("states".into(), "expected at least one state".into())
-            );
+            return Err(check.err("states".into(), "expected at least one state".into()));
         }
-        let mut index = HashMap::new();
         for (i, s) in states.iter().enumerate() {
             if let Some(why) = bad_name(s) {
-                return Err(check(index).err(format!("states[{i}]"), format!("a state name {why}")));
+                return Err(check.err(format!("states[{i}]"), format!("a state name {why}")));
             }
-            if let Some(j) = index.insert(s.as_str(), i) {
-                return Err(check(index).err(
+            if let Some(j) = check.index.insert(s.as_str(), i) {
+                return Err(check.err(
                     format!("states[{i}]"),
                     format!("duplicate state {s:?} (also states[{j}])"),
                 ));
             }
         }
-        Ok(check(index))
+        Ok(check)
     }
 
     /// The error for `field`; found after parsing, so without a position.
