@@ -28,11 +28,21 @@ const CLI_ONLY: &[&str] = &["clap", "indicatif", "ctrlc", "anyhow"];
 
 fn metadata() -> serde_json::Value {
     let out = Command::new(env!("CARGO"))
-        .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--offline",
+        ])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("cargo metadata runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("cargo metadata prints JSON")
 }
 
@@ -78,10 +88,22 @@ fn no_dependency_points_back_up() {
             }
         }
     }
-    assert!(wrong.is_empty(), "dependencies against the flow: {wrong:#?}");
+    assert!(
+        wrong.is_empty(),
+        "dependencies against the flow: {wrong:#?}"
+    );
     // The libraries really are separate crates (the restructuring's point).
-    for lib in ["tp2p-prefs", "tp2p-bt", "tp2p-task", "tp2p-warehouse", "tp2p-plan"] {
-        assert!(packages.contains_key(lib), "{lib} missing from the workspace");
+    for lib in [
+        "tp2p-prefs",
+        "tp2p-bt",
+        "tp2p-task",
+        "tp2p-warehouse",
+        "tp2p-plan",
+    ] {
+        assert!(
+            packages.contains_key(lib),
+            "{lib} missing from the workspace"
+        );
     }
 }
 

@@ -24,7 +24,7 @@
 
 use nalgebra::DMatrix;
 use rand::SeedableRng;
-use rand::rngs::StdRng as ChaCha8Rng;
+use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 

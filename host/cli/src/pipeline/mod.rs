@@ -13,8 +13,8 @@ pub mod rollouts;
 use std::collections::HashMap;
 
 use rand::SeedableRng;
-use rand::rngs::StdRng as ChaCha8Rng;
 use rand::seq::IndexedRandom;
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use tp2p_bt::{FitParams, Ranking, SummaryOptions};
 use tp2p_monitor::Params;
