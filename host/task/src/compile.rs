@@ -70,6 +70,26 @@ pub enum EncodeError {
     RoundTrip,
 }
 
+/// Firmware monitors with the default capacity ([`FIRMWARE_CAPACITY`]) will refuse this task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CapacityWarning {
+    /// Vocabulary size.
+    pub events: usize,
+    /// Length of `sigma_max`.
+    pub sigma_len: usize,
+}
+
+impl fmt::Display for CapacityWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "the task has {} events and a sigma_max of length {}; firmware monitors with the \
+             default capacity ({FIRMWARE_CAPACITY}) will refuse it",
+            self.events, self.sigma_len
+        )
+    }
+}
+
 /// A compiled task: the vocabulary (`vocabulary()[i]` names event `i`) and the accepting WFA of
 /// `sigma_max`. Owned, so it outlives the bytes it was loaded from.
 #[derive(Debug, Clone, PartialEq)]
@@ -244,16 +264,11 @@ impl Compiled {
     }
 
     /// A warning when firmware with the default capacity would refuse the task.
-    pub fn capacity_warning(&self) -> Option<String> {
-        if self.fits_capacity(FIRMWARE_CAPACITY) {
-            return None;
-        }
-        Some(format!(
-            "the task has {} events and a sigma_max of length {}; firmware monitors with the \
-             default capacity ({FIRMWARE_CAPACITY}) will refuse it",
-            self.vocabulary.len(),
-            self.len()
-        ))
+    pub fn capacity_warning(&self) -> Option<CapacityWarning> {
+        (!self.fits_capacity(FIRMWARE_CAPACITY)).then(|| CapacityWarning {
+            events: self.vocabulary.len(),
+            sigma_len: self.len(),
+        })
     }
 }
 
@@ -298,7 +313,12 @@ mod tests {
         let extra: Vec<String> = (0..70).map(|i| format!("e{i}")).collect();
         let t = compile(&names(&["a"]), &extra, Params::paper()).unwrap();
         assert!(!t.fits_capacity(FIRMWARE_CAPACITY));
-        assert!(t.capacity_warning().unwrap().contains("71 events"));
+        assert!(
+            t.capacity_warning()
+                .unwrap()
+                .to_string()
+                .contains("71 events")
+        );
         // Firmware's default TaskFile refuses it, as the warning says.
         let bytes = t.to_bytes().unwrap();
         assert_eq!(
