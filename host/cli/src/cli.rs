@@ -6,11 +6,13 @@
 #![allow(clippy::doc_markdown)]
 
 use std::io::Write;
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::str::FromStr;
 
 use clap::{Args, Parser, Subcommand};
 use tp2p_bt::{FitParams, Method};
+use tp2p_label::Strategy;
 use tp2p_monitor::Params;
 use tp2p_plan::{Objective, PlanConfig};
 use tp2p_prefs::Format;
@@ -19,7 +21,7 @@ use tp2p_warehouse::LayoutChoice;
 use crate::pipeline::PAPER_JUDGMENTS;
 use crate::pipeline::human::Preset;
 use crate::pipeline::rollouts::RolloutConfig;
-use crate::{commands, demo, ipc_cmd, plan_cmd};
+use crate::{commands, demo, ipc_cmd, label_cmd, plan_cmd};
 
 /// TP2P: turn human preferences between robot behaviours into a task monitor.
 ///
@@ -55,6 +57,12 @@ pub enum Command {
     Emit(ipc_cmd::EmitArgs),
     /// Show a running monitor's progress live.
     Watch(ipc_cmd::WatchArgs),
+    /// A person judges pairs of rollouts in a browser (default) or this terminal (--tty), or a
+    /// simulated human does (--simulate); answers go to a preference dataset.
+    Label(LabelArgs),
+    /// Compare the pair-selection strategies with simulated humans (accuracy of sigma_max vs
+    /// budget).
+    LabelStudy(LabelStudyArgs),
 }
 
 /// How to read a preference dataset.
@@ -246,6 +254,89 @@ pub struct DemoArgs {
     pub json: bool,
 }
 
+/// `tp2p label ROLLOUTS --out PREFS`.
+#[derive(Debug, Clone, Args)]
+pub struct LabelArgs {
+    /// The candidate behaviours (tp2p-rollout/1, e.g. tp2p demo's rollouts.jsonl).
+    #[arg(value_name = "ROLLOUTS")]
+    pub rollouts: PathBuf,
+    /// The answer file (preference dataset, JSON Lines); resumed if it exists.
+    #[arg(long, value_name = "PREFS")]
+    pub out: PathBuf,
+    /// Pair selection.
+    #[arg(long, value_enum, default_value_t = Strategy::Auto)]
+    pub strategy: Strategy,
+    /// Questions at most.
+    #[arg(long, value_name = "N", default_value_t = 15)]
+    pub budget: usize,
+    /// auto stops when the sigma_max candidate's P(best) reaches this.
+    #[arg(long, value_name = "P", default_value_t = 0.9)]
+    pub stop_at: f64,
+    /// Seed of pair choice and sides (and of the simulated answers).
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Who answers (written with every answer; the page can change it).
+    #[arg(long, value_name = "NAME", default_value = "person")]
+    pub annotator: String,
+    /// Listen on this address instead of 127.0.0.1 (prints a warning).
+    #[arg(long, value_name = "ADDR")]
+    pub listen: Option<SocketAddr>,
+    /// Port on 127.0.0.1 (0: a free one).
+    #[arg(long, default_value_t = 0)]
+    pub port: u16,
+    /// Seconds a question stays reserved for the tab that got it.
+    #[arg(long, value_name = "S", default_value_t = 120.0)]
+    pub lease_s: f64,
+    /// Label in this terminal instead of a browser.
+    #[arg(long, conflicts_with = "simulate")]
+    pub tty: bool,
+    /// Answer with a simulated human (the demo's presets) through the same session code.
+    #[arg(long, value_enum, value_name = "PRESET")]
+    pub simulate: Option<Preset>,
+}
+
+/// `tp2p label-study`.
+#[derive(Debug, Clone, Args)]
+pub struct LabelStudyArgs {
+    /// Warehouse layouts (trials), from seed 0.
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    pub seeds: u64,
+    /// Synthetic problems per size.
+    #[arg(long, value_name = "N", default_value_t = 500)]
+    pub synthetic: u64,
+    /// Synthetic sizes (words).
+    #[arg(long, value_delimiter = ',', default_value = "8,20")]
+    pub sizes: Vec<usize>,
+    /// Simulated humans on the warehouse.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_enum,
+        default_value = "oracle,mistake,noisy"
+    )]
+    pub humans: Vec<Preset>,
+    /// Strategies.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_enum,
+        default_value = "random,top2,infogain,thompson,auto"
+    )]
+    pub strategies: Vec<Strategy>,
+    /// Budgets reported.
+    #[arg(long, value_delimiter = ',', default_value = "3,5,8,10,15,20,30")]
+    pub budgets: Vec<usize>,
+    /// The P(best) threshold of auto.
+    #[arg(long, value_name = "P", default_value_t = 0.9)]
+    pub stop_at: f64,
+    /// Write the plot here (SVG).
+    #[arg(long, value_name = "FILE.svg")]
+    pub svg: Option<PathBuf>,
+    /// Print the rows as JSON instead of the Markdown table.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// `tp2p plan --warehouse fixed|SEED`: the built-in layout or one drawn from a seed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct WarehouseArg {
@@ -290,6 +381,8 @@ impl Cli {
             Command::Monitor(a) => ipc_cmd::monitor(a, err),
             Command::Emit(a) => ipc_cmd::emit(a, out, err),
             Command::Watch(a) => ipc_cmd::watch(a, out, err),
+            Command::Label(a) => label_cmd::label(a, out, err),
+            Command::LabelStudy(a) => label_cmd::study(a, out, err),
         }
     }
 }

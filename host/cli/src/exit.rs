@@ -9,6 +9,10 @@ use std::io;
 
 use tp2p_bt::{FitError, RankError};
 use tp2p_ipc::IpcError;
+use tp2p_label::rollouts::RolloutsError;
+use tp2p_label::server::ServerError;
+use tp2p_label::session::SessionError;
+use tp2p_label::store::StoreError;
 use tp2p_plan::PlanError;
 use tp2p_plan::graph::{ReadSystemError, SystemError};
 use tp2p_prefs::DatasetError;
@@ -71,9 +75,48 @@ fn fit_exit(e: &FitError) -> Exit {
     }
 }
 
+/// The answer file: unreadable or a line that is no record is the input's fault.
+fn store_exit(e: &StoreError) -> Exit {
+    match e {
+        StoreError::Io { source, .. } => io_exit(source),
+        StoreError::Line { .. } => Exit::BadInput,
+    }
+}
+
+fn session_exit(e: &SessionError) -> Exit {
+    match e {
+        SessionError::Store(s) => store_exit(s),
+        SessionError::Resume { .. } => Exit::BadInput,
+        SessionError::UnknownLease(_) => Exit::Failure,
+    }
+}
+
+/// The exit code of an error of `tp2p-label` (`tp2p label`), if it is one.
+fn label_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
+    if let Some(e) = e.downcast_ref::<RolloutsError>() {
+        return Some(match e {
+            RolloutsError::Io { source, .. } => io_exit(source),
+            _ => Exit::BadInput,
+        });
+    }
+    if let Some(e) = e.downcast_ref::<StoreError>() {
+        return Some(store_exit(e));
+    }
+    if let Some(e) = e.downcast_ref::<SessionError>() {
+        return Some(session_exit(e));
+    }
+    e.downcast_ref::<ServerError>().map(|e| match e {
+        ServerError::Session(s) => session_exit(s),
+        _ => Exit::Failure,
+    })
+}
+
 /// The exit code of one error of the libraries, if it is one of theirs.
 fn library_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     let input = |bad: bool| if bad { Exit::BadInput } else { Exit::Failure };
+    if let Some(x) = label_exit(e) {
+        return Some(x);
+    }
     if let Some(e) = e.downcast_ref::<DatasetError>() {
         return Some(match e {
             DatasetError::Io { source, .. } => io_exit(source),

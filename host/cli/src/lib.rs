@@ -2,7 +2,8 @@
 //!
 //! Argument parsing ([`cli`]), output, exit codes ([`exit`]), progress bars and signals, over
 //! the library crates: `tp2p-prefs` → `tp2p-bt` → `tp2p-task` → `tp2p-monitor` →
-//! `tp2p-plan` / `tp2p-ipc`. Also the demo pipeline ([`pipeline`]: candidate rollouts, a
+//! `tp2p-plan` / `tp2p-ipc`, and `tp2p-label` (`tp2p label`, `tp2p label-study`, with the
+//! terminal UI of `--tty`). Also the demo pipeline ([`pipeline`]: candidate rollouts, a
 //! simulated human, Algorithm 1 end to end) that `tp2p demo` runs.
 //!
 //! ```
@@ -19,6 +20,9 @@ pub mod commands;
 pub mod demo;
 pub mod exit;
 pub mod ipc_cmd;
+mod label_cmd;
+mod label_study;
+mod label_tty;
 pub mod pipeline;
 pub mod plan_cmd;
 mod render;

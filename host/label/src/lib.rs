@@ -1,4 +1,4 @@
-//! `tp2p-label`: a person judges pairs of behaviours (Alg. 1 line 2 of the paper: "a person
+//! `tp2p-label` (the library behind `tp2p label`): a person judges pairs of behaviours (Alg. 1 line 2 of the paper: "a person
 //! compares pairs of behaviours"), the answers are never lost, and the next pair is the most
 //! useful one for finding `sigma_max`, the top word of the Bradley–Terry ranking (Sec. 4.1).
 //!

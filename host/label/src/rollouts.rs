@@ -6,7 +6,7 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
-use tp2p_host::pipeline::rollouts::{ROLLOUT_FORMAT, Rollout};
+use tp2p_warehouse::record::{ROLLOUT_FORMAT, Rollout};
 
 /// One candidate behaviour.
 #[derive(Debug, Clone, PartialEq)]

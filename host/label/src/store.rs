@@ -1,4 +1,4 @@
-//! The durable answer file: the preference dataset (`tp2p_host::prefs` JSON Lines, what
+//! The durable answer file: the preference dataset (`tp2p_prefs` JSON Lines, what
 //! `tp2p infer` reads), appended one line per answer and fsynced before the answer is
 //! acknowledged. Undo appends a retraction record `{"retract": "<id>"}`, which every dataset
 //! reader honours; an acknowledged line is never changed.

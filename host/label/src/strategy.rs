@@ -29,7 +29,7 @@ pub const POOL: usize = 200;
 
 /// A pair-selection strategy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Strategy {
     /// Uniform among pairs of distinct words, each pair once before any repeats.

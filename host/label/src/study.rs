@@ -6,7 +6,7 @@
 //! at the budget, its state after `b` questions is what a session with budget `b` would end
 //! with (for `auto`, the stop rule may end it earlier: then the answers used are fewer).
 //! Every answer goes through [`Session`] and the in-memory [`Store`], and `sigma_max` is
-//! refitted from the written lines with `tp2p_host`'s dataset reader and Bradley–Terry fit.
+//! refitted from the written lines with `tp2p_prefs`' dataset reader and `tp2p_bt`'s fit.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -15,8 +15,8 @@ use plotters::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use tp2p_host::bt::{FitParams, fit};
-use tp2p_host::prefs::{Dataset, Format, ReadOptions};
+use tp2p_bt::{FitParams, comparisons, fit};
+use tp2p_prefs::{Dataset, Format, ReadOptions};
 
 use crate::rollouts::Behaviour;
 use crate::session::{Answerer, Session, SessionConfig, Verdict};
@@ -45,7 +45,7 @@ pub struct TrialResult {
 /// first item on ties); `None` without judgments.
 pub fn sigma_max(jsonl: &[u8]) -> Option<Vec<String>> {
     let d = Dataset::read(jsonl, "answers", Format::Jsonl, &ReadOptions::default()).ok()?;
-    let f = fit(d.items().len(), &d.comparisons(), &FitParams::default()).ok()?;
+    let f = fit(d.items().len(), &comparisons(&d), &FitParams::default()).ok()?;
     let mut best = 0;
     for (i, s) in f.scores.iter().enumerate() {
         if *s > f.scores.get(best).copied().unwrap_or(f64::NEG_INFINITY) + 1e-9 {

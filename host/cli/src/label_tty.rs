@@ -1,4 +1,4 @@
-//! `--tty`: the labelling page in a terminal (for a robot reached over SSH): both rollouts
+//! `tp2p label --tty`: the labelling page in a terminal (for a robot reached over SSH): both rollouts
 //! side by side as text grids on one clock, the words under them, answers by key. The session
 //! and the answer file are the same as the page's.
 
@@ -8,10 +8,10 @@ use std::time::{Duration, Instant};
 use crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use crossterm::terminal::{self, ClearType};
 use crossterm::{cursor, execute, queue, style};
-use tp2p_host::pipeline::rollouts::{Rollout, View};
-use tp2p_host::warehouse::{Dir, DoorState, Place, Pos};
 use tp2p_label::rollouts::RolloutSet;
 use tp2p_label::{Question, Session, Status, Stop, Verdict};
+use tp2p_warehouse::record::{Rollout, View};
+use tp2p_warehouse::{Dir, DoorState, Place, Pos};
 
 /// The grid of `view` as text, one string per row: `#` wall, `L`/`D`/`/` locked, closed and
 /// open door, `k` key, `b` box, `>v<^` the agent.

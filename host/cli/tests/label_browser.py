@@ -3,7 +3,7 @@
 the standard library): answers by click and by key, undoes, reloads, and checks the answer file
 line by line; also checks that requests without the token or with a foreign Host header get 403.
 
-Usage: browser.py TP2P_LABEL_BINARY [--screenshot PNG]
+Usage: label_browser.py TP2P_BINARY [--screenshot PNG]   (runs `TP2P_BINARY label ...`)
 Needs `chromium` and `chromedriver` (Debian: chromium, chromium-driver) on PATH.
 """
 
@@ -22,7 +22,7 @@ import urllib.error
 import urllib.request
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-ROLLOUTS = os.path.join(HERE, "fixtures", "rollouts.jsonl")
+ROLLOUTS = os.path.join(HERE, "fixtures", "label", "rollouts.jsonl")
 ARROW_LEFT, ARROW_RIGHT, ARROW_DOWN = "\ue012", "\ue014", "\ue015"
 
 

@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_tp2p-label");
+const BIN: &str = env!("CARGO_BIN_EXE_tp2p");
 
 fn tmux(args: &[&str]) -> String {
     let o = Command::new("tmux").args(args).output().expect("tmux runs");
@@ -54,7 +54,7 @@ fn the_terminal_ui_answers_undoes_and_quits() {
     }
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("prefs.jsonl");
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/rollouts.jsonl");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/label/rollouts.jsonl");
     let name = format!("tp2p-label-test-{}", std::process::id());
     let cmd = format!(
         "{BIN} label {} --out {} --tty --strategy random --budget 5 --annotator tty-test; sleep 30",

@@ -1,4 +1,4 @@
-//! The `tp2p-label` binary: bad rollout files, simulated sessions and resume, and a kill -9
+//! `tp2p label`: bad rollout files, simulated sessions and resume, and a kill -9
 //! loop against the page server (nothing acknowledged is lost or duplicated).
 
 use std::io::{Read, Write};
@@ -9,12 +9,12 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tp2p_host::prefs::{Dataset, Format, ReadOptions};
+use tp2p_prefs::{Dataset, Format, ReadOptions};
 
-const BIN: &str = env!("CARGO_BIN_EXE_tp2p-label");
+const BIN: &str = env!("CARGO_BIN_EXE_tp2p");
 
 fn fixture() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/rollouts.jsonl")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/label/rollouts.jsonl")
 }
 
 fn label(args: &[&str]) -> std::process::Output {

@@ -1,0 +1,214 @@
+//! `tp2p label` and `tp2p label-study`: the command-line side of `tp2p-label` (issue #12). A
+//! person answers in a browser (the page server), in this terminal (`--tty`) or a simulated
+//! human of `tp2p demo` answers (`--simulate`), all through the same [`Session`]; the answers
+//! are the dataset Algorithm 1 line 2 asks for. Exit codes as everywhere (`crate::exit`).
+
+use std::io::Write;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context as _;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use tp2p_label::rollouts::RolloutSet;
+use tp2p_label::server::{Event, Server, new_token};
+use tp2p_label::session::{Answerer, run as run_session};
+use tp2p_label::store::Store;
+use tp2p_label::{Session, SessionConfig, Status, Stop, Verdict};
+use tp2p_warehouse::record::Rollout;
+
+use crate::cli::{LabelArgs, LabelStudyArgs};
+use crate::commands::line;
+use crate::exit::{Output, Usage};
+use crate::pipeline::human::{Answer, SimulatedHuman};
+use crate::{label_study, label_tty};
+
+/// The simulated human of `tp2p demo`, answering about rollouts by id.
+pub(crate) struct Simulated<'a> {
+    pub(crate) human: SimulatedHuman,
+    pub(crate) rollouts: &'a [Rollout],
+    pub(crate) rng: ChaCha8Rng,
+}
+
+impl Answerer for Simulated<'_> {
+    fn annotator(&self) -> String {
+        format!("simulated-{}", self.human.preset.name())
+    }
+
+    fn answer(&mut self, left: usize, right: usize) -> Verdict {
+        let find = |id: usize| self.rollouts.iter().find(|r| r.id == id);
+        let (Some(a), Some(b)) = (find(left), find(right)) else {
+            return Verdict::Skip;
+        };
+        match self.human.answer(a, b, &mut self.rng) {
+            Answer::First => Verdict::Left,
+            Answer::Second => Verdict::Right,
+            Answer::Tie => Verdict::Equal,
+            Answer::Skip => Verdict::Skip,
+        }
+    }
+}
+
+/// The answers' stream of `seed`: stream 2 shares no draws with the session's choices
+/// (stream 0) or the study's rollouts (stream 1).
+pub(crate) fn answer_rng(seed: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(2);
+    rng
+}
+
+/// One line saying where the session stands.
+fn summary(s: &Status) -> String {
+    let word = if s.leader.is_empty() {
+        "(empty)".to_owned()
+    } else {
+        s.leader.join(" ")
+    };
+    let stop = match s.stop {
+        Some(Stop::Confident) => "; stop rule met",
+        Some(Stop::Budget) => "; budget spent",
+        None => "",
+    };
+    format!(
+        "{} answers, {} skipped, of {}; sigma_max candidate: {word} (P(best) {:.2}){stop}",
+        s.answered, s.skipped, s.budget, s.p_best
+    )
+}
+
+/// Writes one line to `w` and flushes it (the URL and progress lines are read while the
+/// server runs, so they cannot wait in a buffer).
+fn live(w: &mut dyn Write, text: &str) -> anyhow::Result<()> {
+    writeln!(w, "{text}")
+        .and_then(|()| w.flush())
+        .map_err(Output)?;
+    Ok(())
+}
+
+fn open_session(a: &LabelArgs, err: &mut dyn Write) -> anyhow::Result<(RolloutSet, Session)> {
+    let set = RolloutSet::read(&a.rollouts)?;
+    let opened = Store::open(&a.out)?;
+    let torn = opened.torn;
+    let resumed = opened.records.len();
+    let config = SessionConfig {
+        strategy: a.strategy,
+        budget: a.budget,
+        stop_at: a.stop_at,
+        seed: a.seed,
+        lease_s: a.lease_s,
+        // The page prefetches one pair beyond the shown one; a single answerer needs none.
+        prefetch: if a.simulate.is_some() || a.tty { 1 } else { 2 },
+    };
+    let session = Session::new(&set.behaviours, opened, config)?;
+    if let Some(t) = torn {
+        line(
+            err,
+            &format_args!(
+                "warning: {}:{}: a torn last line ({} bytes, an answer being written when the labeller stopped) was cut off",
+                a.out.display(),
+                t.line,
+                t.bytes
+            ),
+        )?;
+    }
+    if resumed > 0 {
+        let s = summary(&session.status());
+        line(err, &format_args!("resuming {}: {s}", a.out.display()))?;
+    }
+    Ok((set, session))
+}
+
+/// `tp2p label ROLLOUTS --out PREFS`.
+pub(crate) fn label(a: &LabelArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    if !(a.stop_at > 0.0 && a.stop_at <= 1.0) {
+        return Err(Usage(format!("--stop-at must be in (0, 1], got {}", a.stop_at)).into());
+    }
+    let (set, mut session) = open_session(a, err)?;
+    if let Some(preset) = a.simulate {
+        let mut who = Simulated {
+            human: SimulatedHuman::preset(preset),
+            rollouts: &set.rollouts,
+            rng: answer_rng(a.seed),
+        };
+        let status = run_session(&mut session, &mut who)?;
+        line(out, &summary(&status))?;
+        return line(out, &format_args!("answers in {}", a.out.display()));
+    }
+    if a.tty {
+        let status = label_tty::run(&mut session, &set, &a.annotator)?;
+        return line(out, &summary(&status));
+    }
+    serve(a, set, session, out, err)
+}
+
+fn serve(
+    a: &LabelArgs,
+    set: RolloutSet,
+    session: Session,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let addr = a
+        .listen
+        .unwrap_or_else(|| SocketAddr::from(([127, 0, 0, 1], a.port)));
+    if !addr.ip().is_loopback() {
+        live(
+            err,
+            &format!(
+                "warning: listening on {addr}: anyone who can reach this address and has the token can answer; the token travels unencrypted"
+            ),
+        )?;
+    }
+    let mut server = Server::bind(addr, new_token()?, a.annotator.clone(), session, set)?;
+    live(out, &format!("label at {}", server.url()))?;
+    live(
+        out,
+        &format!(
+            "answers go to {} (Ctrl-C to stop; every answer is already on disk)",
+            a.out.display()
+        ),
+    )?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let mut told = false;
+    // The server's loop cannot return an error: the first failed write is kept and returned.
+    let mut failed: Option<anyhow::Error> = None;
+    server.serve(&stop, |e| {
+        let (what, s) = match e {
+            Event::Answered(s) => ("answer", s),
+            Event::Skipped(s) => ("skip", s),
+            Event::Undone(s) => ("undo", s),
+            Event::Refused(why) => {
+                // A closed stderr must not stop the labelling.
+                let _ = live(err, &format!("refused a request: {why}"));
+                return;
+            }
+        };
+        let mut text = format!("{what}: {}", summary(s));
+        if s.stop.is_some() && !told {
+            text.push_str("\nthe stop rule is met; Ctrl-C to finish");
+            told = true;
+        }
+        if let Err(e) = live(out, &text)
+            && failed.is_none()
+        {
+            failed = Some(e);
+            stop.store(true, Ordering::Relaxed);
+        }
+    });
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    live(out, &summary(&server.session().status()))
+}
+
+/// `tp2p label-study`.
+pub(crate) fn study(
+    a: &LabelStudyArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> anyhow::Result<()> {
+    label_study::run(a, out, err)
+}
