@@ -1,6 +1,8 @@
-//! `tp2p-label` (the library behind `tp2p label`): a person judges pairs of behaviours (Alg. 1 line 2 of the paper: "a person
-//! compares pairs of behaviours"), the answers are never lost, and the next pair is the most
-//! useful one for finding `sigma_max`, the top word of the Bradley–Terry ranking (Sec. 4.1).
+//! `tp2p-label`, the library behind `tp2p label`: a person judges pairs of behaviours (Alg. 1
+//! line 2 of the paper: "a person compares pairs of behaviours"), the answers are never lost,
+//! and the next pair is the most useful one for finding `sigma_max`, the top word of the
+//! Bradley–Terry ranking (Sec. 4.1). The command line, the terminal UI and the simulated human
+//! of `tp2p demo` live in the CLI crate (`tp2p-host`); they answer through [`Answerer`].
 //!
 //! - [`rollouts`]: the candidate behaviours, read from a `tp2p-rollout/1` file;
 //! - [`posterior`]: a Gaussian posterior over the words' strengths, updated per answer;
