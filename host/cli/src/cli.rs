@@ -57,11 +57,12 @@ pub enum Command {
     Emit(ipc_cmd::EmitArgs),
     /// Show a running monitor's progress live.
     Watch(ipc_cmd::WatchArgs),
-    /// A person judges pairs of rollouts in a browser (default) or this terminal (--tty), or a
-    /// simulated human does (--simulate); answers go to a preference dataset.
+    /// Judge pairs of rollouts in a browser, a terminal (--tty) or simulated (--simulate).
+    ///
+    /// Each answer is a line of the preference dataset --out, synced before the next pair;
+    /// undo appends a retraction; a restart resumes.
     Label(LabelArgs),
-    /// Compare the pair-selection strategies with simulated humans (accuracy of sigma_max vs
-    /// budget).
+    /// Compare the pair-selection strategies of label with simulated humans.
     LabelStudy(LabelStudyArgs),
 }
 

@@ -92,6 +92,35 @@ fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
     }
 }
 
+#[test]
+fn a_missing_rollouts_file_and_a_bad_stop_at_are_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("prefs.jsonl");
+    let o = label(&[
+        dir.path().join("none.jsonl").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--simulate",
+        "oracle",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("none.jsonl"), "{err}");
+    let o = label(&[
+        fixture().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--simulate",
+        "oracle",
+        "--stop-at",
+        "0",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--stop-at must be in (0, 1]"), "{err}");
+    assert!(!out.exists());
+}
+
 fn read_dataset(path: &Path) -> Dataset {
     Dataset::read_path(
         path,
