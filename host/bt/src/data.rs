@@ -86,14 +86,31 @@ pub(crate) fn aggregate(
     })
 }
 
-/// `log σ(x) = −softplus(−x)`, stable for large |x|.
-pub(crate) fn log_sigmoid(x: f64) -> f64 {
-    -softplus(-x)
+/// `ln(1 + x)` for `x ≥ 0`, to a few ulps, by Goldberg's (1991, Thm. 4) `x · ln(u) / (u − 1)`
+/// with `u = 1 ⊕ x`: one `ln`, several times cheaper than libm's `log1p` on the fit's hot path.
+pub(crate) fn ln_1p(x: f64) -> f64 {
+    let u = 1.0 + x;
+    if u == 1.0 { x } else { x * u.ln() / (u - 1.0) }
 }
 
-/// `log(1 + e^x)`, stable for large |x|.
-pub(crate) fn softplus(x: f64) -> f64 {
-    x.max(0.0) + (-x.abs()).exp().ln_1p()
+/// Per pair with `d = θ_i − θ_j`: `e = exp(−|d|)` and `ln(1 + e)`, from which
+/// `log σ(d) = −(max(−d, 0) + ln(1 + e))`, `log σ(−d) = −(max(d, 0) + ln(1 + e))` and `σ(d)`
+/// follow without overflow.
+pub(crate) fn logistic_parts(d: f64) -> (f64, f64) {
+    let e = (-d.abs()).exp();
+    (e, ln_1p(e))
+}
+
+/// `w_ij log σ(d) + w_ji log σ(−d)` from [`logistic_parts`] (a zero weight adds nothing).
+pub(crate) fn pair_log_likelihood(p: &Pair, d: f64, log1p: f64) -> f64 {
+    let mut v = 0.0;
+    if p.wij > 0.0 {
+        v -= p.wij * ((-d).max(0.0) + log1p);
+    }
+    if p.wji > 0.0 {
+        v -= p.wji * (d.max(0.0) + log1p);
+    }
+    v
 }
 
 /// `σ(x) = 1 / (1 + e^−x)`, stable for large |x|.
@@ -113,14 +130,7 @@ impl Aggregated {
             .iter()
             .map(|p| {
                 let d = theta[p.i] - theta[p.j];
-                let mut v = 0.0;
-                if p.wij > 0.0 {
-                    v += p.wij * log_sigmoid(d);
-                }
-                if p.wji > 0.0 {
-                    v += p.wji * log_sigmoid(-d);
-                }
-                v
+                pair_log_likelihood(p, d, logistic_parts(d).1)
             })
             .sum()
     }

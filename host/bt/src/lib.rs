@@ -56,6 +56,7 @@
 
 mod data;
 mod identifiability;
+mod laplace;
 mod map;
 mod mm;
 mod report;
@@ -342,6 +343,17 @@ pub fn fit(
 ) -> Result<Fit, FitError> {
     params.check()?;
     let agg = data::aggregate(n_items, comparisons)?;
+    fit_aggregated(&agg, comparisons, params, None)
+}
+
+/// [`fit`] on already aggregated comparisons, from `start` (a nearby fit's scores) or θ = 0.
+pub(crate) fn fit_aggregated(
+    agg: &data::Aggregated,
+    comparisons: &[Comparison],
+    params: &FitParams,
+    start: Option<&[f64]>,
+) -> Result<Fit, FitError> {
+    let n_items = agg.n_items;
     if params.alpha == 0.0 && n_items > 1 {
         let ident = check_identifiability(n_items, comparisons);
         if !ident.has_mle() {
@@ -351,12 +363,13 @@ pub fn fit(
             });
         }
     }
+    let start = start.map_or_else(|| vec![0.0; n_items], <[f64]>::to_vec);
     let (scores, iterations, termination, final_delta) = if n_items == 1 {
         (vec![0.0], 0, Termination::Converged, 0.0)
     } else {
         match params.method {
-            Method::Mm => mm::run(&agg, params)?,
-            Method::Map => map::run(&agg, params)?,
+            Method::Mm => mm::run(agg, params, start)?,
+            Method::Map => map::run(agg, params, start)?,
         }
     };
     let log_likelihood = agg.log_likelihood(&scores);

@@ -14,24 +14,29 @@
 //! level of its sum (`64ε·(weight of the item's comparisons + 1)`), where a further step would
 //! only amplify noise; `final_delta` is then the last step actually taken.
 
-use super::data::{Aggregated, centre, sigmoid};
+use super::data::{Aggregated, centre, logistic_parts, pair_log_likelihood};
 use super::{FitError, FitParams, Method, Termination};
 
 /// Outcome: scores, Newton steps, termination, final mean absolute change.
 pub(crate) type Outcome = (Vec<f64>, usize, Termination, f64);
 
-/// `F(θ)` (negative penalised log-likelihood).
-fn objective(agg: &Aggregated, alpha: f64, theta: &[f64]) -> f64 {
-    alpha * theta.iter().map(|t| t * t).sum::<f64>() - agg.log_likelihood(theta)
-}
-
-/// Gradient of `F` into `g` and pair curvatures `c_ij` into `curv`.
-fn gradient(agg: &Aggregated, alpha: f64, theta: &[f64], g: &mut [f64], curv: &mut [f64]) {
+/// `F(θ)`, with its gradient into `g` and the pair curvatures `c_ij` into `curv`, in one sweep
+/// (one `exp` and one `ln` per pair, see [`logistic_parts`]).
+fn evaluate(agg: &Aggregated, alpha: f64, theta: &[f64], g: &mut [f64], curv: &mut [f64]) -> f64 {
     for (gi, &t) in g.iter_mut().zip(theta) {
         *gi = 2.0 * alpha * t;
     }
+    let mut log_lik = 0.0;
     for (p, c) in agg.pairs.iter().zip(curv.iter_mut()) {
-        let prob = sigmoid(theta[p.i] - theta[p.j]);
+        let d = theta[p.i] - theta[p.j];
+        let (e, log1p) = logistic_parts(d);
+        log_lik += pair_log_likelihood(p, d, log1p);
+        // σ(d), as `sigmoid` computes it.
+        let prob = if d >= 0.0 {
+            1.0 / (1.0 + e)
+        } else {
+            e / (1.0 + e)
+        };
         let total = p.wij + p.wji;
         // d/dθ_i of −[w_ij log p + w_ji log(1 − p)] = total·p − w_ij.
         let gi = total * prob - p.wij;
@@ -39,6 +44,7 @@ fn gradient(agg: &Aggregated, alpha: f64, theta: &[f64], g: &mut [f64], curv: &m
         g[p.j] -= gi;
         *c = total * prob * (1.0 - prob);
     }
+    alpha * theta.iter().map(|t| t * t).sum::<f64>() - log_lik
 }
 
 /// `out = H v`.
@@ -190,27 +196,48 @@ fn newton_direction(
     dot(grad, dir)
 }
 
-/// Backtracking Armijo search along `dir` from `theta` (objective `f`, slope `g·dir`); the
-/// small absolute slack absorbs round-off in F near the optimum. Leaves the accepted point in
-/// `trial` and returns its step length and objective, or `None` after 60 halvings.
+/// Point, objective, gradient and pair curvatures of one Newton iterate.
+struct Iterate {
+    theta: Vec<f64>,
+    f: f64,
+    grad: Vec<f64>,
+    curv: Vec<f64>,
+}
+
+impl Iterate {
+    fn new(agg: &Aggregated, alpha: f64, theta: Vec<f64>) -> Self {
+        let mut it = Self {
+            f: 0.0,
+            grad: vec![0.0; theta.len()],
+            curv: vec![0.0; agg.pairs.len()],
+            theta,
+        };
+        it.f = evaluate(agg, alpha, &it.theta, &mut it.grad, &mut it.curv);
+        it
+    }
+}
+
+/// Backtracking Armijo search along `dir` from `at` (slope `g·dir`); the small absolute slack
+/// absorbs round-off in F near the optimum. Leaves the accepted point, with its gradient, in
+/// `trial` and returns its step length, or `None` after 60 halvings.
 fn line_search(
     agg: &Aggregated,
     alpha: f64,
-    theta: &[f64],
+    at: &Iterate,
     dir: &[f64],
-    f: f64,
     slope: f64,
-    trial: &mut [f64],
-) -> Option<(f64, f64)> {
+    trial: &mut Iterate,
+) -> Option<f64> {
+    let f = at.f;
     let slack = 1e-13 * (1.0 + f.abs());
     let mut t = 1.0;
     for _ in 0..60 {
-        for ((x, th), di) in trial.iter_mut().zip(theta).zip(dir) {
+        for ((x, th), di) in trial.theta.iter_mut().zip(&at.theta).zip(dir) {
             *x = th + t * di;
         }
-        let f_new = objective(agg, alpha, trial);
-        if f_new.is_finite() && f_new <= f + 1e-4 * t * slope + slack {
-            return Some((t, f_new));
+        trial.f = evaluate(agg, alpha, &trial.theta, &mut trial.grad, &mut trial.curv);
+        if trial.f.is_finite() && trial.f <= f + 1e-4 * t * slope + slack {
+            return Some(t);
         }
         t *= 0.5;
     }
@@ -223,70 +250,75 @@ fn finish(mut theta: Vec<f64>, iterations: usize, termination: Termination, delt
     (theta, iterations, termination, delta)
 }
 
-/// Runs Newton-CG from θ = 0.
-pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitError> {
+/// Runs Newton-CG from `start` (θ = 0 for a fit from scratch; a nearby fit's scores to
+/// warm-start the α-sensitivity refits).
+pub(crate) fn run(
+    agg: &Aggregated,
+    params: &FitParams,
+    start: Vec<f64>,
+) -> Result<Outcome, FitError> {
     let n = agg.n_items;
     let alpha = params.alpha;
-    let mut theta = vec![0.0; n];
-    let mut trial = vec![0.0; n];
-    let mut grad = vec![0.0; n];
+    let mut at = Iterate::new(agg, alpha, start);
+    let mut trial = Iterate::new(agg, alpha, vec![0.0; n]);
     let mut dir = vec![0.0; n];
-    let mut curv = vec![0.0; agg.pairs.len()];
     let mut cg = Cg::new(n, alpha == 0.0);
-    let mut f = objective(agg, alpha, &theta);
     let mut iterations = 0;
     let mut last_delta = 0.0;
     let weight_scale = weight_scale(agg);
     loop {
-        gradient(agg, alpha, &theta, &mut grad, &mut curv);
         if alpha == 0.0 {
             // Σg = 0 exactly in theory; remove round-off so that `H d = −g` stays consistent.
-            centre(&mut grad);
+            centre(&mut at.grad);
         }
-        if at_noise_floor(&grad, &weight_scale, &theta, alpha) {
+        if at_noise_floor(&at.grad, &weight_scale, &at.theta, alpha) {
             return Ok(finish(
-                theta,
+                at.theta,
                 iterations,
                 Termination::Converged,
                 last_delta,
             ));
         }
-        let slope = newton_direction(&mut cg, agg, alpha, &curv, &grad, &mut dir);
+        let slope = newton_direction(&mut cg, agg, alpha, &at.curv, &at.grad, &mut dir);
         if slope.is_nan() || slope >= 0.0 {
             // No descent direction left at working precision: θ is a minimiser.
             return Ok(finish(
-                theta,
+                at.theta,
                 iterations,
                 Termination::Converged,
                 last_delta,
             ));
         }
-        let accepted = line_search(agg, alpha, &theta, &dir, f, slope, &mut trial);
+        let accepted = line_search(agg, alpha, &at, &dir, slope, &mut trial);
         iterations += 1;
-        let Some((t, f_new)) = accepted else {
+        let Some(t) = accepted else {
             // F cannot be decreased along a descent direction at working precision.
-            if theta.iter().any(|x| !x.is_finite()) {
+            if at.theta.iter().any(|x| !x.is_finite()) {
                 return Err(FitError::NonFinite {
                     method: Method::Map,
                     iteration: iterations,
                 });
             }
             return Ok(finish(
-                theta,
+                at.theta,
                 iterations,
                 Termination::Converged,
                 last_delta,
             ));
         };
         let delta = t * dir.iter().map(|x| x.abs()).sum::<f64>() / n as f64;
-        std::mem::swap(&mut theta, &mut trial);
-        f = f_new;
+        std::mem::swap(&mut at, &mut trial);
         last_delta = delta;
         if delta <= params.tol {
-            return Ok(finish(theta, iterations, Termination::Converged, delta));
+            return Ok(finish(at.theta, iterations, Termination::Converged, delta));
         }
         if iterations >= params.max_iter {
-            return Ok(finish(theta, iterations, Termination::MaxIterations, delta));
+            return Ok(finish(
+                at.theta,
+                iterations,
+                Termination::MaxIterations,
+                delta,
+            ));
         }
     }
 }

@@ -70,7 +70,12 @@ fn norm2(x: impl Iterator<Item = f64>) -> f64 {
 }
 
 /// Runs accelerated MM from θ = 0.
-pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitError> {
+/// Runs MM/SQUAREM from `start` (θ = 0 for a fit from scratch).
+pub(crate) fn run(
+    agg: &Aggregated,
+    params: &FitParams,
+    start: Vec<f64>,
+) -> Result<Outcome, FitError> {
     let n = agg.n_items;
     let tol = params.tol;
     let max_iter = params.max_iter;
@@ -92,7 +97,7 @@ pub(crate) fn run(agg: &Aggregated, params: &FitParams) -> Result<Outcome, FitEr
         }
     };
 
-    let mut theta = vec![0.0; n];
+    let mut theta = start;
     let mut f1 = vec![0.0; n];
     let mut f2 = vec![0.0; n];
     let mut cand = vec![0.0; n];

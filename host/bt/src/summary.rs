@@ -28,10 +28,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
-use super::data::{Aggregated, aggregate, sigmoid};
+use super::data::{Aggregated, aggregate};
+use super::laplace::{Dense, Information, Sparse};
 use super::{
     Comparison, Fit, FitError, FitParams, Identifiability, Method, Termination,
-    check_identifiability, fit,
+    check_identifiability, fit_aggregated,
 };
 
 /// Grid of scores on which near-equal scores are treated as tied.
@@ -203,12 +204,31 @@ pub fn alpha_grid(alpha: f64) -> Vec<f64> {
 }
 
 /// Refits with `params` over [`alpha_grid`]`(params.alpha)` and compares arg-maxes with `base`
-/// (the fit at `params`, reused for the grid point equal to `params.alpha`).
+/// (the fit at `params`, reused for the grid point equal to `params.alpha`). Each refit starts
+/// from `base`'s scores, which are close to its optimum.
 ///
 /// # Errors
 /// Whatever [`fit`] returns for a grid point.
 pub fn alpha_sensitivity(
     n_items: usize,
+    comparisons: &[Comparison],
+    params: &FitParams,
+    base: &Fit,
+) -> Result<Sensitivity, FitError> {
+    params.check()?;
+    let agg = aggregate(n_items, comparisons)?;
+    if base.scores.len() != n_items {
+        return Err(FitError::ScoresLength {
+            n_items,
+            scores: base.scores.len(),
+        });
+    }
+    sensitivity_aggregated(&agg, comparisons, params, base)
+}
+
+/// [`alpha_sensitivity`] on aggregated comparisons.
+fn sensitivity_aggregated(
+    agg: &Aggregated,
     comparisons: &[Comparison],
     params: &FitParams,
     base: &Fit,
@@ -220,7 +240,9 @@ pub fn alpha_sensitivity(
         let f = if alpha.to_bits() == params.alpha.to_bits() {
             base
         } else {
-            refit = fit(n_items, comparisons, &FitParams { alpha, ..*params })?;
+            let at = FitParams { alpha, ..*params };
+            at.check()?;
+            refit = fit_aggregated(agg, comparisons, &at, Some(&base.scores))?;
             &refit
         };
         let argmax = ranking(&f.scores).first().copied().unwrap_or(0);
@@ -244,113 +266,167 @@ pub fn alpha_sensitivity(
     })
 }
 
-/// Centred Laplace covariance `P H⁻¹ P` (or `H⁺` for α = 0), see the module docs.
-fn laplace_covariance(agg: &Aggregated, fit: &Fit) -> Result<DMatrix<f64>, String> {
-    let n = agg.n_items;
-    let theta = &fit.scores;
-    let mut h = DMatrix::<f64>::zeros(n, n);
-    for p in &agg.pairs {
-        let prob = sigmoid(theta[p.i] - theta[p.j]);
-        let c = (p.wij + p.wji) * prob * (1.0 - prob);
-        h[(p.i, p.i)] += c;
-        h[(p.j, p.j)] += c;
-        h[(p.i, p.j)] -= c;
-        h[(p.j, p.i)] -= c;
-    }
-    let alpha = fit.alpha;
-    if alpha > 0.0 {
-        match fit.method {
-            Method::Map => {
-                for i in 0..n {
-                    h[(i, i)] += 2.0 * alpha;
-                }
-            }
-            Method::Mm => {
-                let max = theta.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                let e: Vec<f64> = theta.iter().map(|t| (t - max).exp()).collect();
-                let sum: f64 = e.iter().sum();
-                for (i, ei) in e.iter().enumerate() {
-                    h[(i, i)] += alpha * n as f64 * ei / sum;
-                }
-            }
+/// The Laplace posterior, dense (standard errors for every item) or sparse (P(best) only).
+enum Posterior<'a> {
+    Dense(Dense),
+    Sparse(Sparse<'a>),
+}
+
+impl Posterior<'_> {
+    /// Standard error of item `i`'s centred score (dense path only).
+    fn se(&self, i: usize) -> Option<f64> {
+        match self {
+            Self::Dense(d) => Some(d.variance(i).max(0.0).sqrt()),
+            Self::Sparse(_) => None,
         }
-    } else {
-        h.add_scalar_mut(1.0 / n as f64);
     }
-    let Some(chol) = h.cholesky() else {
-        return Err(
-            "the information matrix is not positive definite at the fit (scores \
-                    are not identified; use alpha > 0)"
-                .to_owned(),
-        );
-    };
-    let k = chol.inverse();
-    let row_mean: Vec<f64> = (0..n).map(|i| k.row(i).sum() / n as f64).collect();
-    let total_mean = row_mean.iter().sum::<f64>() / n as f64;
-    Ok(DMatrix::from_fn(n, n, |i, j| {
-        k[(i, j)] - row_mean[i] - row_mean[j] + total_mean
-    }))
+
+    /// `var(θ_i − θ_top)` for every `i`: exact (dense) or an upper bound (sparse).
+    fn screening_variances(&self, top: usize) -> Result<Vec<f64>, String> {
+        match self {
+            Self::Dense(d) => Ok(d.diff_variances(top)),
+            Self::Sparse(s) => s
+                .diff_variance_bounds(top)
+                .ok_or_else(not_positive_definite),
+        }
+    }
+
+    /// Covariance of `θ_c − θ_top` over `cands`.
+    fn diff_covariance(&self, cands: &[usize], top: usize) -> Result<DMatrix<f64>, String> {
+        match self {
+            Self::Dense(d) => Ok(d.diff_covariance(cands, top)),
+            Self::Sparse(s) => s
+                .diff_covariance(cands, top)
+                .ok_or_else(not_positive_definite),
+        }
+    }
+}
+
+fn not_positive_definite() -> String {
+    "the information matrix is not positive definite at the fit (scores are not identified; \
+     use alpha > 0)"
+        .to_owned()
+}
+
+/// z-score of `θ_top − θ_i` given its variance (∞ for a sure gap, 0 for a sure tie).
+fn z_score(gap: f64, var: f64) -> f64 {
+    let sd = var.max(0.0).sqrt();
+    if sd > 0.0 {
+        gap / sd
+    } else if gap > 0.0 {
+        f64::INFINITY
+    } else {
+        0.0
+    }
+}
+
+/// Competitors of `top` with z-score below [`Z_CUTOFF`], closest first, at most
+/// [`MAX_CANDIDATES`].
+fn candidates(scores: &[f64], var_d: &[f64], top: usize) -> Vec<usize> {
+    let mut cands: Vec<(f64, usize)> = (0..scores.len())
+        .filter(|&i| i != top)
+        .map(|i| (z_score(scores[top] - scores[i], var_d[i]), i))
+        .filter(|(z, _)| *z < Z_CUTOFF)
+        .collect();
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    cands.truncate(MAX_CANDIDATES);
+    cands.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Candidates and the covariance of their differences to `top`. On the sparse path they were
+/// screened with variance bounds; the exact variances screen and order them again.
+fn candidate_block(
+    scores: &[f64],
+    posterior: &Posterior<'_>,
+    top: usize,
+) -> Result<(Vec<usize>, DMatrix<f64>), String> {
+    let var_d = posterior.screening_variances(top)?;
+    let idx = candidates(scores, &var_d, top);
+    let cov = posterior.diff_covariance(&idx, top)?;
+    if matches!(posterior, Posterior::Dense(_)) {
+        return Ok((idx, cov));
+    }
+    let mut exact: Vec<(f64, usize)> = (0..idx.len())
+        .map(|a| (z_score(scores[top] - scores[idx[a]], cov[(a, a)]), a))
+        .filter(|(z, _)| *z < Z_CUTOFF)
+        .collect();
+    exact.sort_by(|x, y| x.0.total_cmp(&y.0).then(idx[x.1].cmp(&idx[y.1])));
+    let keep: Vec<usize> = exact.into_iter().map(|(_, a)| a).collect();
+    let sub = DMatrix::from_fn(keep.len(), keep.len(), |a, b| cov[(keep[a], keep[b])]);
+    Ok((keep.into_iter().map(|a| idx[a]).collect(), sub))
 }
 
 /// Monte Carlo P(top has the largest θ) under `N(θ̂, Σ)`; returns (p, candidates).
 fn p_best(
     scores: &[f64],
-    sigma: &DMatrix<f64>,
+    posterior: &Posterior<'_>,
     top: usize,
     options: &SummaryOptions,
 ) -> Result<(f64, usize), String> {
-    let var_d = |i: usize| sigma[(i, i)] + sigma[(top, top)] - 2.0 * sigma[(i, top)];
-    let mut cands: Vec<(f64, usize)> = (0..scores.len())
-        .filter(|&i| i != top)
-        .map(|i| {
-            let sd = var_d(i).max(0.0).sqrt();
-            let gap = scores[top] - scores[i];
-            let z = if sd > 0.0 {
-                gap / sd
-            } else if gap > 0.0 {
-                f64::INFINITY
-            } else {
-                0.0
-            };
-            (z, i)
-        })
-        .filter(|(z, _)| *z < Z_CUTOFF)
-        .collect();
-    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    cands.truncate(MAX_CANDIDATES);
-    let n_cand = cands.len();
+    let (idx, cov) = candidate_block(scores, posterior, top)?;
+    let n_cand = idx.len();
     if n_cand == 0 || options.draws == 0 {
         return Ok((1.0, n_cand));
     }
-    let idx: Vec<usize> = cands.iter().map(|cand| cand.1).collect();
     let mu: Vec<f64> = idx.iter().map(|&i| scores[i] - scores[top]).collect();
-    let cov = DMatrix::from_fn(n_cand, n_cand, |a, b| {
-        let (i, j) = (idx[a], idx[b]);
-        sigma[(i, j)] - sigma[(i, top)] - sigma[(j, top)] + sigma[(top, top)]
-    });
     let Some(chol) = cov.cholesky() else {
         return Err("the covariance of score differences is singular".to_owned());
     };
-    let l = chol.l();
+    let hits = count_best(&mu, &packed_rows(&chol.l()), options);
+    Ok((hits as f64 / options.draws as f64, n_cand))
+}
+
+/// The lower triangle of `l`, row after row (row `a` holds `a + 1` entries), so that each
+/// draw's `d_a = μ_a + Σ_b L_ab z_b` reads contiguous memory.
+fn packed_rows(l: &DMatrix<f64>) -> Vec<f64> {
+    let n = l.nrows();
+    let mut out = Vec::with_capacity(n * (n + 1) / 2);
+    for a in 0..n {
+        out.extend((0..=a).map(|b| l[(a, b)]));
+    }
+    out
+}
+
+/// `Σ_b x_b y_b` with four accumulators: the sequential sum is bound by add latency.
+fn dot4(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let tail: f64 = xc
+        .remainder()
+        .iter()
+        .zip(yc.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in xc.zip(yc) {
+        for k in 0..4 {
+            acc[k] += a[k] * b[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Draws `z ~ N(0, I)` (all `n` coordinates per draw, in order) and counts the draws where
+/// every `d_a = μ_a + (L z)_a` is negative, stopping each draw at its first `d_a ≥ 0`.
+fn count_best(mu: &[f64], rows: &[f64], options: &SummaryOptions) -> usize {
+    let n = mu.len();
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let mut z = vec![0.0; n_cand];
+    let mut z = vec![0.0; n];
     let mut hits = 0usize;
     for _ in 0..options.draws {
         for zi in &mut z {
             *zi = StandardNormal.sample(&mut rng);
         }
-        let best = (0..n_cand).all(|a| {
-            let mut d = mu[a];
-            for (b, zb) in z.iter().enumerate().take(a + 1) {
-                d += l[(a, b)] * zb;
-            }
-            d < 0.0
+        let mut start = 0;
+        let best = mu.iter().enumerate().all(|(a, m)| {
+            let row = &rows[start..=start + a];
+            start += a + 1;
+            m + dot4(row, &z[..=a]) < 0.0
         });
         if best {
             hits += 1;
         }
     }
-    Ok((hits as f64 / options.draws as f64, n_cand))
+    hits
 }
 
 /// 1-based position of each item in `order` (the ranking), indexed by item.
@@ -362,33 +438,36 @@ fn ranks(order: &[usize], n_items: usize) -> Vec<usize> {
     rank
 }
 
-/// The Laplace covariance, or why it is unavailable (too many items for the dense
-/// factorisation, or an information matrix that is not positive definite).
-fn covariance_or_reason(
-    agg: &Aggregated,
+/// The Laplace posterior, and why parts of it are unavailable: standard errors above
+/// [`SummaryOptions::dense_limit`] items (P(best) and the margin then come from the sparse
+/// path), or everything when the information matrix is not positive definite.
+fn posterior_or_reason<'a>(
+    agg: &'a Aggregated,
     fit: &Fit,
     options: &SummaryOptions,
-) -> (Option<DMatrix<f64>>, Option<String>) {
+) -> (Option<Posterior<'a>>, Option<String>) {
     let n_items = agg.n_items;
+    let info = Information::new(agg, fit);
     if n_items > options.dense_limit {
         (
-            None,
+            Some(Posterior::Sparse(Sparse::new(info))),
             Some(format!(
-                "n_items = {n_items} exceeds the dense covariance limit {}",
+                "n_items = {n_items} exceeds the dense covariance limit {}: no standard errors \
+                 (P(best) and the margin use sparse solves)",
                 options.dense_limit
             )),
         )
     } else {
-        match laplace_covariance(agg, fit) {
-            Ok(s) => (Some(s), None),
-            Err(reason) => (None, Some(reason)),
+        match Dense::new(&info) {
+            Some(d) => (Some(Posterior::Dense(d)), None),
+            None => (None, Some(not_positive_definite())),
         }
     }
 }
 
-/// Standard error of item `i`'s score: the square root of its variance in `sigma`, if any.
-fn standard_error(sigma: Option<&DMatrix<f64>>, i: usize) -> Option<f64> {
-    sigma.map(|s| s[(i, i)].max(0.0).sqrt())
+/// Standard error of item `i`'s score, if the posterior gives one.
+fn standard_error(posterior: Option<&Posterior<'_>>, i: usize) -> Option<f64> {
+    posterior.and_then(|p| p.se(i))
 }
 
 /// One [`ItemSummary`] per item, in item order: rank, score, standard error, wins and losses.
@@ -396,18 +475,27 @@ fn item_summaries(
     agg: &Aggregated,
     scores: &[f64],
     rank: &[usize],
-    sigma: Option<&DMatrix<f64>>,
+    posterior: Option<&Posterior<'_>>,
 ) -> Vec<ItemSummary> {
     (0..agg.n_items)
         .map(|i| ItemSummary {
             item: i,
             rank: rank[i],
             score: scores[i],
-            se: standard_error(sigma, i),
+            se: standard_error(posterior, i),
             wins: agg.wins[i],
             losses: agg.losses[i],
         })
         .collect()
+}
+
+/// Standard error of `θ_top − θ_r`.
+fn margin_se(posterior: &Posterior<'_>, top: usize, r: usize) -> Option<f64> {
+    let var = match posterior {
+        Posterior::Dense(d) => d.diff_variances(top)[r],
+        Posterior::Sparse(s) => s.diff_covariance(&[r], top)?[(0, 0)],
+    };
+    Some(var.max(0.0).sqrt())
 }
 
 /// The top item's line: ties, P(best), runner-up and margin. A failing P(best) records its
@@ -415,13 +503,13 @@ fn item_summaries(
 fn top_summary(
     scores: &[f64],
     order: &[usize],
-    sigma: Option<&DMatrix<f64>>,
+    posterior: Option<&Posterior<'_>>,
     options: &SummaryOptions,
     unavailable: &mut Option<String>,
 ) -> TopSummary {
     let top = order.first().copied().unwrap_or(0);
     let runner_up = order.get(1).copied();
-    let (p, candidates) = match sigma {
+    let (p, candidates) = match posterior {
         Some(s) => match p_best(scores, s, top, options) {
             Ok((p, k)) => (Some(p), k),
             Err(reason) => {
@@ -431,19 +519,15 @@ fn top_summary(
         },
         None => (None, 0),
     };
-    let margin_se = match (sigma, runner_up) {
-        (Some(s), Some(r)) => Some(
-            (s[(top, top)] + s[(r, r)] - 2.0 * s[(top, r)])
-                .max(0.0)
-                .sqrt(),
-        ),
+    let margin_se = match (posterior, runner_up) {
+        (Some(s), Some(r)) => margin_se(s, top, r),
         _ => None,
     };
     let top_key = tie_key(scores[top]);
     TopSummary {
         item: top,
         score: scores[top],
-        se: standard_error(sigma, top),
+        se: standard_error(posterior, top),
         tied_with: order
             .iter()
             .copied()
@@ -472,23 +556,47 @@ pub fn summarize(
     options: &SummaryOptions,
 ) -> Result<Summary, FitError> {
     let agg = aggregate(n_items, comparisons)?;
+    summarize_aggregated(&agg, comparisons, params, fit, options)
+}
+
+/// [`summarize`] on aggregated comparisons. The α-sensitivity refits run on a second thread
+/// while this one computes the posterior (they share nothing but read-only inputs).
+fn summarize_aggregated(
+    agg: &Aggregated,
+    comparisons: &[Comparison],
+    params: &FitParams,
+    fit: &Fit,
+    options: &SummaryOptions,
+) -> Result<Summary, FitError> {
+    let n_items = agg.n_items;
     if fit.scores.len() != n_items {
         return Err(FitError::ScoresLength {
             n_items,
             scores: fit.scores.len(),
         });
     }
+    if options.sensitivity {
+        params.check()?;
+    }
     let scores = &fit.scores;
     let order = ranking(scores);
     let rank = ranks(&order, n_items);
-    let (sigma, mut unavailable) = covariance_or_reason(&agg, fit, options);
-    let items = item_summaries(&agg, scores, &rank, sigma.as_ref());
-    let top = top_summary(scores, &order, sigma.as_ref(), options, &mut unavailable);
-    let sensitivity = if options.sensitivity {
-        Some(alpha_sensitivity(n_items, comparisons, params, fit)?)
-    } else {
-        None
-    };
+    let (items, top, unavailable, sensitivity) = std::thread::scope(|scope| {
+        let refits = options
+            .sensitivity
+            .then(|| scope.spawn(|| sensitivity_aggregated(agg, comparisons, params, fit)));
+        let (posterior, mut unavailable) = posterior_or_reason(agg, fit, options);
+        let items = item_summaries(agg, scores, &rank, posterior.as_ref());
+        let top = top_summary(
+            scores,
+            &order,
+            posterior.as_ref(),
+            options,
+            &mut unavailable,
+        );
+        let sensitivity = refits.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+        (items, top, unavailable, sensitivity)
+    });
     Ok(Summary {
         method: fit.method,
         alpha: fit.alpha,
@@ -498,7 +606,7 @@ pub fn summarize(
         ranking: order,
         top,
         uncertainty_unavailable: unavailable,
-        sensitivity,
+        sensitivity: sensitivity.transpose()?,
     })
 }
 
@@ -512,9 +620,11 @@ pub fn infer(
     params: &FitParams,
     options: &SummaryOptions,
 ) -> Result<Inference, FitError> {
+    params.check()?;
+    let agg = aggregate(n_items, comparisons)?;
     let identifiability = check_identifiability(n_items, comparisons);
-    let fitted = fit(n_items, comparisons, params)?;
-    let summary = summarize(n_items, comparisons, params, &fitted, options)?;
+    let fitted = fit_aggregated(&agg, comparisons, params, None)?;
+    let summary = summarize_aggregated(&agg, comparisons, params, &fitted, options)?;
     Ok(Inference {
         identifiability,
         fit: fitted,

@@ -388,7 +388,7 @@ fn sensitivity_flags_prior_driven_sigma_max() {
 }
 
 #[test]
-fn dense_limit_reports_reason() {
+fn dense_limit_drops_only_standard_errors() {
     let data = [c(0, 1), c(1, 2), c(2, 0), c(0, 2)];
     let p = FitParams::default();
     let f = fit(3, &data, &p).unwrap();
@@ -397,10 +397,20 @@ fn dense_limit_reports_reason() {
         sensitivity: false,
         ..SummaryOptions::default()
     };
+    let dense = SummaryOptions {
+        sensitivity: false,
+        ..SummaryOptions::default()
+    };
     let s = summarize(3, &data, &p, &f, &opts).unwrap();
+    let d = summarize(3, &data, &p, &f, &dense).unwrap();
     assert!(s.items.iter().all(|i| i.se.is_none()));
-    assert!(s.top.p_best.is_none());
+    assert!(s.top.se.is_none());
     assert!(s.uncertainty_unavailable.unwrap().contains("exceeds"));
+    assert!(d.uncertainty_unavailable.is_none());
+    // P(best) and the margin come from sparse solves: the same numbers as the dense path.
+    assert_eq!(s.top.p_best_candidates, d.top.p_best_candidates);
+    assert!((s.top.p_best.unwrap() - d.top.p_best.unwrap()).abs() < 1e-12);
+    assert!((s.top.margin_se.unwrap() - d.top.margin_se.unwrap()).abs() < 1e-9);
     assert!(s.sensitivity.is_none());
     assert_eq!(
         summarize(4, &data, &p, &f, &opts),

@@ -1,0 +1,335 @@
+//! The Laplace posterior `N(θ̂, Σ)` of a fit (see [`crate::summarize`]), computed without ever
+//! inverting the information matrix `H` densely.
+//!
+//! Dense path (`n ≤ dense_limit`): one blocked Cholesky `H = L Lᵀ` and one blocked triangular
+//! inverse `W = L⁻¹`, both with their `O(n³)` work in `matrixmultiply`'s GEMM (nalgebra's own
+//! `cholesky().inverse()` runs column by column at a tenth of that speed; nalgebra has no blocked
+//! factorisation, hence the hand-written blocking). Then `K = H⁻¹ = WᵀW`: `K_ii = ‖W e_i‖²`,
+//! `K_ij = (W e_i)·(W e_j)`, and the centring of `Σ = P K P` needs only `K 1 = Wᵀ(W 1)`.
+//! Covariances of score differences `θ_a − θ_b` are the same under `K` and `Σ` (`P` only adds
+//! multiples of `1`), so P(best) reads them from `W` directly.
+//!
+//! Sparse path (`n > dense_limit`): no standard errors; the covariance of the differences
+//! `θ_c − θ_top` needed by P(best) and the margin comes from conjugate-gradient solves
+//! `H x = e_c − e_top` with `H v` computed over the compared pairs (`O(#pairs)` memory).
+
+use nalgebra::{DMatrix, DVector};
+
+use super::data::{Aggregated, sigmoid};
+use super::{Fit, Method};
+
+/// Block size of the dense factorisations (GEMM panels).
+const BLOCK: usize = 96;
+/// Relative residual at which the sparse path's CG solves stop.
+const CG_TOL: f64 = 1e-10;
+
+/// The prior's curvature on the diagonal of `H` and the likelihood curvature `c_ij` per pair.
+pub(crate) struct Information<'a> {
+    agg: &'a Aggregated,
+    /// `c_ij = (w_ij + w_ji) p (1 − p)`, in `agg.pairs` order.
+    curv: Vec<f64>,
+    /// Prior part of `diag(H)`: `2α` (map), `α n w_i / Σw` (mm), 0 (α = 0).
+    prior: Vec<f64>,
+    /// α = 0: `H` is singular along `1`; use `H + 11ᵀ/n`, whose inverse minus `11ᵀ/n` is `H⁺`.
+    rank_one: bool,
+}
+
+impl<'a> Information<'a> {
+    /// The observed information of `fit`'s objective at its scores (module docs of `summary`).
+    pub(crate) fn new(agg: &'a Aggregated, fit: &Fit) -> Self {
+        let n = agg.n_items;
+        let theta = &fit.scores;
+        let curv = agg
+            .pairs
+            .iter()
+            .map(|p| {
+                let prob = sigmoid(theta[p.i] - theta[p.j]);
+                (p.wij + p.wji) * prob * (1.0 - prob)
+            })
+            .collect();
+        let alpha = fit.alpha;
+        let prior = if alpha <= 0.0 {
+            vec![0.0; n]
+        } else if fit.method == Method::Map {
+            vec![2.0 * alpha; n]
+        } else {
+            let max = theta.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let e: Vec<f64> = theta.iter().map(|t| (t - max).exp()).collect();
+            let sum: f64 = e.iter().sum();
+            e.iter().map(|ei| alpha * n as f64 * ei / sum).collect()
+        };
+        Self {
+            agg,
+            curv,
+            prior,
+            rank_one: alpha <= 0.0,
+        }
+    }
+
+    /// Dense `H` (plus `11ᵀ/n` when α = 0).
+    fn dense(&self) -> DMatrix<f64> {
+        let n = self.agg.n_items;
+        let mut h = DMatrix::<f64>::from_diagonal(&DVector::from_column_slice(&self.prior));
+        for (p, &c) in self.agg.pairs.iter().zip(&self.curv) {
+            h[(p.i, p.i)] += c;
+            h[(p.j, p.j)] += c;
+            h[(p.i, p.j)] -= c;
+            h[(p.j, p.i)] -= c;
+        }
+        if self.rank_one {
+            h.add_scalar_mut(1.0 / n as f64);
+        }
+        h
+    }
+
+    /// `diag(H)` (plus `1/n` when α = 0).
+    fn diagonal(&self) -> Vec<f64> {
+        let n = self.agg.n_items;
+        let mut d = self.prior.clone();
+        for (p, &c) in self.agg.pairs.iter().zip(&self.curv) {
+            d[p.i] += c;
+            d[p.j] += c;
+        }
+        if self.rank_one {
+            d.iter_mut().for_each(|x| *x += 1.0 / n as f64);
+        }
+        d
+    }
+
+    /// `out = H v` (plus `11ᵀv/n` when α = 0), one sweep over the pairs.
+    fn apply(&self, v: &[f64], out: &mut [f64]) {
+        for ((o, &x), &d) in out.iter_mut().zip(v).zip(&self.prior) {
+            *o = d * x;
+        }
+        for (p, &c) in self.agg.pairs.iter().zip(&self.curv) {
+            let d = c * (v[p.i] - v[p.j]);
+            out[p.i] += d;
+            out[p.j] -= d;
+        }
+        if self.rank_one {
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            out.iter_mut().for_each(|o| *o += mean);
+        }
+    }
+}
+
+/// Lower Cholesky factor of the SPD matrix `a` (consumed; its upper triangle is zeroed), blocked
+/// so that the trailing updates are GEMMs; `None` if `a` is not positive definite.
+fn cholesky_blocked(mut a: DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = a.nrows();
+    let mut k = 0;
+    while k < n {
+        let kb = BLOCK.min(n - k);
+        let l11 = a.view((k, k), (kb, kb)).clone_owned().cholesky()?.unpack();
+        a.view_mut((k, k), (kb, kb)).copy_from(&l11);
+        let m = n - k - kb;
+        if m > 0 {
+            // Panel: L21 = A21 L11⁻ᵀ.
+            let inv_t = inverse_lower(&l11)?.transpose();
+            let mut p = DMatrix::<f64>::zeros(m, kb);
+            p.gemm(1.0, &a.view((k + kb, k), (m, kb)), &inv_t, 0.0);
+            a.view_mut((k + kb, k), (m, kb)).copy_from(&p);
+            // Trailing update A22 −= L21 L21ᵀ, lower block columns only.
+            let pt = p.transpose();
+            let mut j = 0;
+            while j < m {
+                let jb = BLOCK.min(m - j);
+                a.view_mut((k + kb + j, k + kb + j), (m - j, jb)).gemm(
+                    -1.0,
+                    &p.view((j, 0), (m - j, kb)),
+                    &pt.view((0, j), (kb, jb)),
+                    1.0,
+                );
+                j += jb;
+            }
+        }
+        k += kb;
+    }
+    a.fill_upper_triangle(0.0, 1);
+    Some(a)
+}
+
+/// Inverse of a small lower-triangular block (unblocked).
+fn inverse_lower(l: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    l.solve_lower_triangular(&DMatrix::identity(l.nrows(), l.nrows()))
+}
+
+/// `L⁻¹` of a lower-triangular `l` with non-zero diagonal, by block rows:
+/// `W_ij = −W_ii Σ_{j ≤ k < i} L_ik W_kj`, each sum one GEMM.
+fn inverse_lower_blocked(l: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = l.nrows();
+    let mut w = DMatrix::<f64>::zeros(n, n);
+    let starts: Vec<usize> = (0..n).step_by(BLOCK).collect();
+    for (bi, &i0) in starts.iter().enumerate() {
+        let ib = BLOCK.min(n - i0);
+        let w_ii = inverse_lower(&l.view((i0, i0), (ib, ib)).clone_owned())?;
+        for &j0 in &starts[..bi] {
+            let jb = BLOCK.min(n - j0);
+            let mut t = DMatrix::<f64>::zeros(ib, jb);
+            t.gemm(
+                1.0,
+                &l.view((i0, j0), (ib, i0 - j0)),
+                &w.view((j0, j0), (i0 - j0, jb)),
+                0.0,
+            );
+            w.view_mut((i0, j0), (ib, jb)).gemm(-1.0, &w_ii, &t, 0.0);
+        }
+        w.view_mut((i0, i0), (ib, ib)).copy_from(&w_ii);
+    }
+    Some(w)
+}
+
+/// Dense posterior: `W = L⁻¹` and the centring terms of `Σ = P WᵀW P`.
+pub(crate) struct Dense {
+    w: DMatrix<f64>,
+    /// `(K 1)_i / n`.
+    row_mean: Vec<f64>,
+    /// `1ᵀ K 1 / n²`.
+    total_mean: f64,
+}
+
+impl Dense {
+    /// Factorises `info`; `None` if `H` is not positive definite.
+    pub(crate) fn new(info: &Information<'_>) -> Option<Self> {
+        let l = cholesky_blocked(info.dense())?;
+        let w = inverse_lower_blocked(&l)?;
+        drop(l);
+        let n = w.nrows();
+        let k1 = w.tr_mul(&(&w * DVector::from_element(n, 1.0)));
+        let row_mean: Vec<f64> = k1.iter().map(|x| x / n as f64).collect();
+        let total_mean = row_mean.iter().sum::<f64>() / n as f64;
+        Some(Self {
+            w,
+            row_mean,
+            total_mean,
+        })
+    }
+
+    /// `Σ_ii`, the centred variance of item `i`'s score.
+    pub(crate) fn variance(&self, i: usize) -> f64 {
+        self.w.column(i).norm_squared() - 2.0 * self.row_mean[i] + self.total_mean
+    }
+
+    /// `var(θ_i − θ_top)` for every item `i` (0 for `top`).
+    pub(crate) fn diff_variances(&self, top: usize) -> Vec<f64> {
+        let wt = self.w.column(top);
+        let k_t = self.w.tr_mul(&wt);
+        let k_tt = wt.norm_squared();
+        (0..self.w.ncols())
+            .map(|i| self.w.column(i).norm_squared() + k_tt - 2.0 * k_t[i])
+            .collect()
+    }
+
+    /// Covariance matrix of `θ_c − θ_top` over `cands`.
+    pub(crate) fn diff_covariance(&self, cands: &[usize], top: usize) -> DMatrix<f64> {
+        let wt = self.w.column(top);
+        let g = DMatrix::from_fn(self.w.nrows(), cands.len(), |r, a| {
+            self.w[(r, cands[a])] - wt[r]
+        });
+        // `gᵀ g` through GEMM (`tr_mul` is a loop of dot products).
+        g.transpose() * g
+    }
+}
+
+/// Sparse posterior: `H` applied over the pairs, CG solves for the columns P(best) needs.
+pub(crate) struct Sparse<'a> {
+    info: Information<'a>,
+    diag: Vec<f64>,
+}
+
+impl<'a> Sparse<'a> {
+    /// Wraps `info` (nothing is factorised).
+    pub(crate) fn new(info: Information<'a>) -> Self {
+        let diag = info
+            .diagonal()
+            .into_iter()
+            .map(|d| if d > 0.0 { d } else { 1.0 })
+            .collect();
+        Self { info, diag }
+    }
+
+    /// Solves `H x = b` by Jacobi-preconditioned CG to relative residual [`CG_TOL`].
+    fn solve(&self, b: &[f64]) -> Option<Vec<f64>> {
+        let n = b.len();
+        let mut x = vec![0.0; n];
+        let mut r = b.to_vec();
+        let r0 = dot(&r, &r).sqrt();
+        if r0 == 0.0 {
+            return Some(x);
+        }
+        let mut z: Vec<f64> = r.iter().zip(&self.diag).map(|(r, d)| r / d).collect();
+        let mut p = z.clone();
+        let mut hp = vec![0.0; n];
+        let mut rz = dot(&r, &z);
+        for _ in 0..(10 * n + 100) {
+            self.info.apply(&p, &mut hp);
+            let php = dot(&p, &hp);
+            if !(php > 0.0) {
+                return None;
+            }
+            let step = rz / php;
+            x.iter_mut().zip(&p).for_each(|(x, p)| *x += step * p);
+            r.iter_mut().zip(&hp).for_each(|(r, h)| *r -= step * h);
+            if dot(&r, &r).sqrt() <= CG_TOL * r0 {
+                return Some(x);
+            }
+            z.iter_mut()
+                .zip(&r)
+                .zip(&self.diag)
+                .for_each(|((z, r), d)| *z = r / d);
+            let rz_new = dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
+        }
+        Some(x)
+    }
+
+    /// Upper bounds of `var(θ_i − θ_top)` for screening: exact `K e_top` from one solve, and
+    /// `K_ii ≤ 1/λ_min(H) ≤ 1/min(prior)` (for α = 0, where the prior is 0, the conditional
+    /// variance `1/H_ii` stands in: an estimate, not a bound).
+    pub(crate) fn diff_variance_bounds(&self, top: usize) -> Option<Vec<f64>> {
+        let n = self.diag.len();
+        let mut e = vec![0.0; n];
+        e[top] = 1.0;
+        let k_t = self.solve(&e)?;
+        let lambda = self
+            .info
+            .prior
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        Some(
+            (0..n)
+                .map(|i| {
+                    let k_ii = if lambda > 0.0 {
+                        1.0 / lambda
+                    } else {
+                        1.0 / self.diag[i]
+                    };
+                    k_ii + k_t[top] - 2.0 * k_t[i]
+                })
+                .collect(),
+        )
+    }
+
+    /// Covariance matrix of `θ_c − θ_top` over `cands`: one CG solve per candidate.
+    pub(crate) fn diff_covariance(&self, cands: &[usize], top: usize) -> Option<DMatrix<f64>> {
+        let n = self.diag.len();
+        let mut cols = Vec::with_capacity(cands.len());
+        for &c in cands {
+            let mut b = vec![0.0; n];
+            b[c] += 1.0;
+            b[top] -= 1.0;
+            cols.push(self.solve(&b)?);
+        }
+        Some(DMatrix::from_fn(cands.len(), cands.len(), |a, b| {
+            let (x, y) = (&cols[a], &cols[b]);
+            0.5 * ((x[cands[b]] - x[top]) + (y[cands[a]] - y[top]))
+        }))
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
