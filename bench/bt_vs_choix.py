@@ -8,10 +8,17 @@ the Rust fit through the release example `bt_bench` (which times only `fit`, bes
 and prints a table of times, the ratio choix/Rust and the largest score difference.
 
     .venv/bin/python bench/bt_vs_choix.py [--alpha 0.5] [--seed 0] [--skip-slow] [--repeat 3]
+    .venv/bin/python bench/bt_vs_choix.py --infer [--items 1000] [--comparisons 100000] [--repeat 3]
 
 --skip-slow skips choix's ilsr_pairwise and opt_pairwise at 10,000 items / 1,000,000 comparisons
 (both build dense 10,000 x 10,000 matrices and take many minutes); mm_pairwise (pure-Python loop,
 about a second per iteration there) still runs.
+
+--infer times the whole `tp2p infer DATASET` command instead (release binary, a fresh process:
+reading the JSONL dataset, identifiability, the fit at the CLI's default tol, standard errors,
+P(best) from 10,000 draws, the alpha-sensitivity refits, printing the table) against choix's
+opt_pairwise fit alone on the same judgments, and prints the ratio. Each side: best wall time
+of --repeat runs, run alternately so both see the same machine load.
 """
 
 import argparse
@@ -64,13 +71,64 @@ def timed(fun):
     return time.perf_counter() - start, centred(res)
 
 
+def write_dataset(path, data):
+    """One JSONL judgment per comparison; behaviour i is the one-event word `e<i>`."""
+    with open(path, "w") as f:
+        f.writelines(json.dumps({"preferred": [f"e{w}"], "rejected": [f"e{l}"]}) + "\n" for w, l in data)
+
+
+def infer_scores(binary, path, n):
+    """Centred scores of `tp2p infer --json`, by item index of the generator (word e<i>)."""
+    doc = json.loads(subprocess.run([binary, "infer", path, "--json"], check=True,
+                                    capture_output=True, text=True).stdout)
+    scores = np.zeros(n)
+    for word, score in zip(doc["words"], doc["fit"]["scores"]):
+        scores[int(word[0][1:])] = score
+    return centred(scores), doc["summary"]["top"]
+
+
+def infer_mode(args):
+    binary = args.tp2p or os.path.join(ROOT, "target", "release", "tp2p")
+    if not args.tp2p:
+        subprocess.run(["cargo", "build", "--release", "-q", "-p", "tp2p-host"], check=True, cwd=ROOT)
+    n, m, a = args.items, args.comparisons, args.alpha
+    data = make_data(n, m, args.seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, f"prefs_{n}_{m}.jsonl")
+        write_dataset(path, data)
+        ours, top = infer_scores(binary, path, n)
+        t_rust, t_choix, theirs = [], [], None
+        for _ in range(max(1, args.repeat)):
+            start = time.perf_counter()
+            subprocess.run([binary, "infer", path], check=True, stdout=subprocess.DEVNULL)
+            t_rust.append(time.perf_counter() - start)
+            dt, theirs = timed(lambda: choix.opt_pairwise(n, data, alpha=a, tol=OPT_TOL))
+            t_choix.append(dt)
+            print(f"tp2p infer {t_rust[-1]:.3f} s, choix opt_pairwise {dt:.2f} s", file=sys.stderr, flush=True)
+    rust_s, choix_s = min(t_rust), min(t_choix)
+    print(f"{n} items / {m} judgments, alpha = {a}, seed = {args.seed}, best of {args.repeat}")
+    print(f"tp2p infer (whole command, {binary}): {rust_s:.4f} s")
+    from importlib.metadata import version
+    print(f"choix {version('choix')} opt_pairwise fit alone (tol {OPT_TOL}): {choix_s:.2f} s")
+    print(f"P(best) = {top['p_best']} ({top['p_best_candidates']} candidates); "
+          f"max abs score diff vs choix: {float(np.max(np.abs(ours - theirs))):.1e}")
+    print(f"ratio choix opt_pairwise / tp2p infer: {choix_s / rust_s:.0f}x")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--infer", action="store_true", help="time the whole `tp2p infer` against choix.opt_pairwise")
+    ap.add_argument("--items", type=int, default=1_000, help="--infer: number of behaviours")
+    ap.add_argument("--comparisons", type=int, default=100_000, help="--infer: number of judgments")
+    ap.add_argument("--tp2p", help="--infer: tp2p binary to time [default: build target/release/tp2p]")
     ap.add_argument("--alpha", type=float, default=0.5)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeat", type=int, default=3, help="Rust runs per case (best time)")
     ap.add_argument("--skip-slow", action="store_true", help="skip choix ilsr/opt at 10k items / 1M comparisons")
     args = ap.parse_args()
+    if args.infer:
+        infer_mode(args)
+        return
 
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "tp2p-bt", "--example", "bt_bench"],
                    check=True, cwd=ROOT)

@@ -136,6 +136,30 @@ impl Aggregated {
     }
 }
 
+/// Adds `f(k, pair_k)` to `out[i]` and subtracts it from `out[j]` for every pair, in order.
+/// Pairs are sorted by `i`, so the run sharing one `i` is summed in a register and added once:
+/// a per-pair `out[i] +=` would chain every pair of the run through one memory location.
+pub(crate) fn scatter_pairs(
+    pairs: &[Pair],
+    out: &mut [f64],
+    mut f: impl FnMut(usize, &Pair) -> f64,
+) {
+    let Some(first) = pairs.first() else {
+        return;
+    };
+    let (mut cur, mut acc) = (first.i, 0.0);
+    for (k, p) in pairs.iter().enumerate() {
+        if p.i != cur {
+            out[cur] += acc;
+            (cur, acc) = (p.i, 0.0);
+        }
+        let v = f(k, p);
+        acc += v;
+        out[p.j] -= v;
+    }
+    out[cur] += acc;
+}
+
 /// Subtracts the mean in place.
 pub(crate) fn centre(x: &mut [f64]) {
     if x.is_empty() {

@@ -15,7 +15,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::data::{Aggregated, sigmoid};
+use super::data::{Aggregated, scatter_pairs, sigmoid};
 use super::{Fit, Method};
 
 /// Block size of the dense factorisations (GEMM panels).
@@ -101,11 +101,9 @@ impl<'a> Information<'a> {
         for ((o, &x), &d) in out.iter_mut().zip(v).zip(&self.prior) {
             *o = d * x;
         }
-        for (p, &c) in self.agg.pairs.iter().zip(&self.curv) {
-            let d = c * (v[p.i] - v[p.j]);
-            out[p.i] += d;
-            out[p.j] -= d;
-        }
+        scatter_pairs(&self.agg.pairs, out, |k, p| {
+            self.curv[k] * (v[p.i] - v[p.j])
+        });
         if self.rank_one {
             let mean = v.iter().sum::<f64>() / v.len() as f64;
             out.iter_mut().for_each(|o| *o += mean);

@@ -4,8 +4,12 @@
 //! Newton method without ever forming an `n × n` matrix: over the aggregated pairs, the Hessian
 //! is `H = 2αI + Σ_{i<j} c_ij (e_i − e_j)(e_i − e_j)ᵀ` with `c_ij = (w_ij + w_ji) p(1 − p)`,
 //! `p = σ(θ_i − θ_j)`, so `Hv` costs one sweep over the pairs. Each Newton system `H d = −g` is
-//! solved inexactly by conjugate gradients preconditioned with `diag(H)` (forcing term
-//! `min(0.5, √‖g‖)·‖g‖`, as scipy), followed by a backtracking Armijo line search.
+//! solved inexactly by conjugate gradients preconditioned with `diag(H)`, to the residual
+//! `min(0.5, √(‖g‖/‖g₀‖))·‖g‖` (`g₀`: the gradient at the start), followed by a backtracking
+//! Armijo line search. scipy's forcing term `min(0.5, √‖g‖)` is not scale-free: with 10⁵
+//! judgments ‖g‖ stays large and η = 0.5 for most steps, which costs Newton steps (each with
+//! one `exp` and one `ln` per pair) to save CG steps (none). The objective and the accepted
+//! gradient come from one sweep over the pairs.
 //! For α = 0 (only reached when the MLE exists) `H` is singular along `1`; the gradient is
 //! orthogonal to `1`, and we project each step onto `Σθ = 0`.
 //!
@@ -14,7 +18,7 @@
 //! level of its sum (`64ε·(weight of the item's comparisons + 1)`), where a further step would
 //! only amplify noise; `final_delta` is then the last step actually taken.
 
-use super::data::{Aggregated, centre, logistic_parts, pair_log_likelihood};
+use super::data::{Aggregated, centre, logistic_parts, pair_log_likelihood, scatter_pairs};
 use super::{FitError, FitParams, Method, Termination};
 
 /// Outcome: scores, Newton steps, termination, final mean absolute change.
@@ -27,7 +31,7 @@ fn evaluate(agg: &Aggregated, alpha: f64, theta: &[f64], g: &mut [f64], curv: &m
         *gi = 2.0 * alpha * t;
     }
     let mut log_lik = 0.0;
-    for (p, c) in agg.pairs.iter().zip(curv.iter_mut()) {
+    scatter_pairs(&agg.pairs, g, |k, p| {
         let d = theta[p.i] - theta[p.j];
         let (e, log1p) = logistic_parts(d);
         log_lik += pair_log_likelihood(p, d, log1p);
@@ -38,12 +42,10 @@ fn evaluate(agg: &Aggregated, alpha: f64, theta: &[f64], g: &mut [f64], curv: &m
             e / (1.0 + e)
         };
         let total = p.wij + p.wji;
+        curv[k] = total * prob * (1.0 - prob);
         // d/dθ_i of −[w_ij log p + w_ji log(1 − p)] = total·p − w_ij.
-        let gi = total * prob - p.wij;
-        g[p.i] += gi;
-        g[p.j] -= gi;
-        *c = total * prob * (1.0 - prob);
-    }
+        total * prob - p.wij
+    });
     alpha * theta.iter().map(|t| t * t).sum::<f64>() - log_lik
 }
 
@@ -52,11 +54,7 @@ pub(crate) fn hess_vec(agg: &Aggregated, alpha: f64, curv: &[f64], v: &[f64], ou
     for (o, &x) in out.iter_mut().zip(v) {
         *o = 2.0 * alpha * x;
     }
-    for (p, &c) in agg.pairs.iter().zip(curv) {
-        let d = c * (v[p.i] - v[p.j]);
-        out[p.i] += d;
-        out[p.j] -= d;
-    }
+    scatter_pairs(&agg.pairs, out, |k, p| curv[k] * (v[p.i] - v[p.j]));
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -177,8 +175,8 @@ fn at_noise_floor(grad: &[f64], weight_scale: &[f64], theta: &[f64], alpha: f64)
         .all(|((gi, s), t)| gi.abs() <= 64.0 * f64::EPSILON * (s + 2.0 * alpha * t.abs() + 1.0))
 }
 
-/// Inexact Newton direction `dir ≈ −H⁻¹ g` (relative residual `min(0.5, √‖g‖)`, as scipy),
-/// projected onto `Σθ = 0` when α = 0; returns the slope `g·dir`.
+/// Inexact Newton direction `dir ≈ −H⁻¹ g` (relative residual `min(0.5, √(‖g‖/‖g₀‖))`, `g₀`
+/// the gradient at the start), projected onto `Σθ = 0` when α = 0; returns the slope `g·dir`.
 fn newton_direction(
     cg: &mut Cg,
     agg: &Aggregated,
@@ -186,9 +184,10 @@ fn newton_direction(
     curv: &[f64],
     grad: &[f64],
     dir: &mut [f64],
+    g0: f64,
 ) -> f64 {
     let gnorm = dot(grad, grad).sqrt();
-    let eta = gnorm.sqrt().min(0.5);
+    let eta = (gnorm / g0).sqrt().min(0.5);
     cg.solve(agg, alpha, curv, grad, eta, dir);
     if alpha == 0.0 {
         centre(dir);
@@ -266,6 +265,7 @@ pub(crate) fn run(
     let mut iterations = 0;
     let mut last_delta = 0.0;
     let weight_scale = weight_scale(agg);
+    let g0 = dot(&at.grad, &at.grad).sqrt().max(f64::MIN_POSITIVE);
     loop {
         if alpha == 0.0 {
             // Σg = 0 exactly in theory; remove round-off so that `H d = −g` stays consistent.
@@ -279,7 +279,7 @@ pub(crate) fn run(
                 last_delta,
             ));
         }
-        let slope = newton_direction(&mut cg, agg, alpha, &at.curv, &at.grad, &mut dir);
+        let slope = newton_direction(&mut cg, agg, alpha, &at.curv, &at.grad, &mut dir, g0);
         if slope.is_nan() || slope >= 0.0 {
             // No descent direction left at working precision: θ is a minimiser.
             return Ok(finish(

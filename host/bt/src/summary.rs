@@ -387,10 +387,10 @@ fn packed_rows(l: &DMatrix<f64>) -> Vec<f64> {
     out
 }
 
-/// `Σ_b x_b y_b` with four accumulators: the sequential sum is bound by add latency.
-fn dot4(x: &[f64], y: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+/// `Σ_b x_b y_b` with sixteen accumulators: a sequential sum is bound by add latency.
+fn dot16(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0; 16];
+    let (xc, yc) = (x.chunks_exact(16), y.chunks_exact(16));
     let tail: f64 = xc
         .remainder()
         .iter()
@@ -398,11 +398,11 @@ fn dot4(x: &[f64], y: &[f64]) -> f64 {
         .map(|(a, b)| a * b)
         .sum();
     for (a, b) in xc.zip(yc) {
-        for k in 0..4 {
+        for k in 0..16 {
             acc[k] += a[k] * b[k];
         }
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    acc.iter().sum::<f64>() + tail
 }
 
 /// Draws `z ~ N(0, I)` (all `n` coordinates per draw, in order) and counts the draws where
@@ -420,7 +420,7 @@ fn count_best(mu: &[f64], rows: &[f64], options: &SummaryOptions) -> usize {
         let best = mu.iter().enumerate().all(|(a, m)| {
             let row = &rows[start..=start + a];
             start += a + 1;
-            m + dot4(row, &z[..=a]) < 0.0
+            m + dot16(row, &z[..=a]) < 0.0
         });
         if best {
             hits += 1;

@@ -129,10 +129,7 @@ fn sparse_p_best_matches_dense() {
             d.top.p_best_candidates, s.top.p_best_candidates,
             "seed {seed}"
         );
-        assert!(
-            (pd - ps).abs() <= 2.0 / 2000.0,
-            "seed {seed}: {pd} vs {ps}"
-        );
+        assert!((pd - ps).abs() <= 2.0 / 2000.0, "seed {seed}: {pd} vs {ps}");
         assert!((d.top.margin_se.unwrap() - s.top.margin_se.unwrap()).abs() < 1e-7);
     }
 }
