@@ -25,6 +25,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -87,6 +88,12 @@ def infer_scores(binary, path, n):
     return centred(scores), doc["summary"]["top"]
 
 
+def children_cpu():
+    """User + system CPU seconds of finished child processes (all their threads)."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def infer_mode(args):
     binary = args.tp2p or os.path.join(ROOT, "target", "release", "tp2p")
     if not args.tp2p:
@@ -99,20 +106,23 @@ def infer_mode(args):
         ours, top = infer_scores(binary, path, n)
         t_rust, t_choix, theirs = [], [], None
         for _ in range(max(1, args.repeat)):
-            start = time.perf_counter()
+            cpu0, start = children_cpu(), time.perf_counter()
             subprocess.run([binary, "infer", path], check=True, stdout=subprocess.DEVNULL)
-            t_rust.append(time.perf_counter() - start)
-            dt, theirs = timed(lambda: choix.opt_pairwise(n, data, alpha=a, tol=OPT_TOL))
-            t_choix.append(dt)
-            print(f"tp2p infer {t_rust[-1]:.3f} s, choix opt_pairwise {dt:.2f} s", file=sys.stderr, flush=True)
-    rust_s, choix_s = min(t_rust), min(t_choix)
-    print(f"{n} items / {m} judgments, alpha = {a}, seed = {args.seed}, best of {args.repeat}")
-    print(f"tp2p infer (whole command, {binary}): {rust_s:.4f} s")
+            t_rust.append((time.perf_counter() - start, children_cpu() - cpu0))
+            cpu0, start = time.process_time(), time.perf_counter()
+            theirs = centred(choix.opt_pairwise(n, data, alpha=a, tol=OPT_TOL))
+            t_choix.append((time.perf_counter() - start, time.process_time() - cpu0))
+            print(f"tp2p infer {t_rust[-1][0]:.3f} s (CPU {t_rust[-1][1]:.3f} s), choix opt_pairwise "
+                  f"{t_choix[-1][0]:.2f} s (CPU {t_choix[-1][1]:.2f} s)", file=sys.stderr, flush=True)
+    (rust_s, rust_cpu), (choix_s, choix_cpu) = min(t_rust), min(t_choix)
     from importlib.metadata import version
-    print(f"choix {version('choix')} opt_pairwise fit alone (tol {OPT_TOL}): {choix_s:.2f} s")
+    print(f"{n} items / {m} judgments, alpha = {a}, seed = {args.seed}, best of {args.repeat} (wall; CPU of that run), "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
+    print(f"tp2p infer (whole command, {binary}): {rust_s:.4f} s (CPU {rust_cpu:.4f} s)")
+    print(f"choix {version('choix')} opt_pairwise fit alone (tol {OPT_TOL}): {choix_s:.2f} s (CPU {choix_cpu:.2f} s)")
     print(f"P(best) = {top['p_best']} ({top['p_best_candidates']} candidates); "
           f"max abs score diff vs choix: {float(np.max(np.abs(ours - theirs))):.1e}")
-    print(f"ratio choix opt_pairwise / tp2p infer: {choix_s / rust_s:.0f}x")
+    print(f"ratio choix opt_pairwise / tp2p infer: {choix_s / rust_s:.0f}x wall, {choix_cpu / rust_cpu:.0f}x CPU")
 
 
 def main():

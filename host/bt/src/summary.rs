@@ -11,8 +11,12 @@
 //!   because choix renormalises `Σw = n`);
 //! - α = 0: `Σ = H⁺`, the pseudo-inverse on `Σθ = 0`, computed as `(H + 11ᵀ/n)⁻¹ − 11ᵀ/n`.
 //!
-//! This needs a dense `n × n` Cholesky factorisation, so it is skipped above
-//! [`SummaryOptions::dense_limit`] items (fields become `None`, with the reason).
+//! Standard errors need the diagonal of `H⁻¹`: a dense `n × n` blocked Cholesky factorisation and
+//! triangular inverse (`laplace.rs`), up to [`SummaryOptions::dense_limit`] items. Above it the
+//! standard errors become `None` (with the reason), while P(best) and the margin's standard
+//! error are still given: they need only the covariance of the few differences `θ_c − θ_top`,
+//! from conjugate-gradient solves with the sparse `H` (candidates screened with an upper bound
+//! of each difference's variance, then by the exact one).
 //!
 //! P(top item is best) is estimated by sampling `d = θ_other − θ_top ~ N(μ, C)` and counting
 //! draws where every `d < 0` ([`SummaryOptions::draws`] draws, fixed [`SummaryOptions::seed`],
@@ -45,7 +49,8 @@ const MAX_CANDIDATES: usize = 256;
 /// Settings of [`summarize`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct SummaryOptions {
-    /// Largest `n_items` for which the dense Laplace covariance is computed.
+    /// Largest `n_items` for which the dense Laplace covariance (standard errors of every item)
+    /// is computed; above it only P(best) and the margin's standard error are (sparse solves).
     pub dense_limit: usize,
     /// Monte Carlo draws for P(best).
     pub draws: usize,
@@ -56,12 +61,12 @@ pub struct SummaryOptions {
 }
 
 impl Default for SummaryOptions {
-    /// `dense_limit = 2000` (a 2000² Cholesky takes about a second), `draws = 10_000`
+    /// `dense_limit = 3000` (about 0.5 s and 150 MB for the dense factorisations), `draws = 10_000`
     /// (Monte Carlo standard error of P(best) ≤ 0.005), `seed = 0x7470_3270` ("tp2p"),
     /// `sensitivity = true`.
     fn default() -> Self {
         Self {
-            dense_limit: 2000,
+            dense_limit: 3000,
             draws: 10_000,
             seed: 0x7470_3270,
             sensitivity: true,

@@ -127,6 +127,11 @@ impl RankingTable<'_> {
                     .unwrap_or("unavailable")
             )?,
         }
+        if t.p_best.is_some()
+            && let Some(why) = &s.uncertainty_unavailable
+        {
+            writeln!(f, "  standard errors not computed: {why}")?;
+        }
         if let (Some(r), Some(m)) = (t.runner_up, t.margin) {
             writeln!(
                 f,
