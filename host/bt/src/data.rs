@@ -88,6 +88,7 @@ pub(crate) fn aggregate(
 
 /// `ln(1 + x)` for `x ≥ 0`, to a few ulps, by Goldberg's (1991, Thm. 4) `x · ln(u) / (u − 1)`
 /// with `u = 1 ⊕ x`: one `ln`, several times cheaper than libm's `log1p` on the fit's hot path.
+#[allow(clippy::float_cmp)] // `u == 1` exactly is the case the formula must not divide by.
 pub(crate) fn ln_1p(x: f64) -> f64 {
     let u = 1.0 + x;
     if u == 1.0 { x } else { x * u.ln() / (u - 1.0) }

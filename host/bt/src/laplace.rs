@@ -91,7 +91,9 @@ impl<'a> Information<'a> {
             d[p.j] += c;
         }
         if self.rank_one {
-            d.iter_mut().for_each(|x| *x += 1.0 / n as f64);
+            for x in &mut d {
+                *x += 1.0 / n as f64;
+            }
         }
         d
     }
@@ -106,45 +108,50 @@ impl<'a> Information<'a> {
         });
         if self.rank_one {
             let mean = v.iter().sum::<f64>() / v.len() as f64;
-            out.iter_mut().for_each(|o| *o += mean);
+            for o in out.iter_mut() {
+                *o += mean;
+            }
         }
     }
 }
 
 /// Lower Cholesky factor of the SPD matrix `a` (consumed; its upper triangle is zeroed), blocked
 /// so that the trailing updates are GEMMs; `None` if `a` is not positive definite.
-fn cholesky_blocked(mut a: DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let n = a.nrows();
-    let mut k = 0;
-    while k < n {
-        let kb = BLOCK.min(n - k);
-        let l11 = a.view((k, k), (kb, kb)).clone_owned().cholesky()?.unpack();
-        a.view_mut((k, k), (kb, kb)).copy_from(&l11);
-        let m = n - k - kb;
-        if m > 0 {
+fn cholesky_blocked(mut mat: DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let size = mat.nrows();
+    let mut col = 0;
+    while col < size {
+        let width = BLOCK.min(size - col);
+        let diag = mat.view((col, col), (width, width)).clone_owned();
+        let l11 = diag.cholesky()?.unpack();
+        mat.view_mut((col, col), (width, width)).copy_from(&l11);
+        let below = col + width;
+        let rest = size - below;
+        if rest > 0 {
             // Panel: L21 = A21 L11⁻ᵀ.
             let inv_t = inverse_lower(&l11)?.transpose();
-            let mut p = DMatrix::<f64>::zeros(m, kb);
-            p.gemm(1.0, &a.view((k + kb, k), (m, kb)), &inv_t, 0.0);
-            a.view_mut((k + kb, k), (m, kb)).copy_from(&p);
+            let mut panel = DMatrix::<f64>::zeros(rest, width);
+            panel.gemm(1.0, &mat.view((below, col), (rest, width)), &inv_t, 0.0);
+            mat.view_mut((below, col), (rest, width)).copy_from(&panel);
             // Trailing update A22 −= L21 L21ᵀ, lower block columns only.
-            let pt = p.transpose();
-            let mut j = 0;
-            while j < m {
-                let jb = BLOCK.min(m - j);
-                a.view_mut((k + kb + j, k + kb + j), (m - j, jb)).gemm(
-                    -1.0,
-                    &p.view((j, 0), (m - j, kb)),
-                    &pt.view((0, j), (kb, jb)),
-                    1.0,
-                );
-                j += jb;
+            let panel_t = panel.transpose();
+            let mut off = 0;
+            while off < rest {
+                let cols = BLOCK.min(rest - off);
+                mat.view_mut((below + off, below + off), (rest - off, cols))
+                    .gemm(
+                        -1.0,
+                        &panel.view((off, 0), (rest - off, width)),
+                        &panel_t.view((0, off), (width, cols)),
+                        1.0,
+                    );
+                off += cols;
             }
         }
-        k += kb;
+        col = below;
     }
-    a.fill_upper_triangle(0.0, 1);
-    Some(a)
+    mat.fill_upper_triangle(0.0, 1);
+    Some(mat)
 }
 
 /// Inverse of a small lower-triangular block (unblocked).
@@ -247,40 +254,45 @@ impl<'a> Sparse<'a> {
     }
 
     /// Solves `H x = b` by Jacobi-preconditioned CG to relative residual [`CG_TOL`].
-    fn solve(&self, b: &[f64]) -> Option<Vec<f64>> {
-        let n = b.len();
-        let mut x = vec![0.0; n];
-        let mut r = b.to_vec();
-        let r0 = dot(&r, &r).sqrt();
-        if r0 == 0.0 {
-            return Some(x);
+    fn solve(&self, rhs: &[f64]) -> Option<Vec<f64>> {
+        let len = rhs.len();
+        let mut sol = vec![0.0; len];
+        let mut res = rhs.to_vec();
+        let res0 = dot(&res, &res).sqrt();
+        if res0 == 0.0 {
+            return Some(sol);
         }
-        let mut z: Vec<f64> = r.iter().zip(&self.diag).map(|(r, d)| r / d).collect();
-        let mut p = z.clone();
-        let mut hp = vec![0.0; n];
-        let mut rz = dot(&r, &z);
-        for _ in 0..(10 * n + 100) {
-            self.info.apply(&p, &mut hp);
-            let php = dot(&p, &hp);
-            if !(php > 0.0) {
+        let mut pre: Vec<f64> = res.iter().zip(&self.diag).map(|(r, d)| r / d).collect();
+        let mut dir = pre.clone();
+        let mut h_dir = vec![0.0; len];
+        let mut rz = dot(&res, &pre);
+        for _ in 0..(10 * len + 100) {
+            self.info.apply(&dir, &mut h_dir);
+            let curvature = dot(&dir, &h_dir);
+            if curvature.is_nan() || curvature <= 0.0 {
                 return None;
             }
-            let step = rz / php;
-            x.iter_mut().zip(&p).for_each(|(x, p)| *x += step * p);
-            r.iter_mut().zip(&hp).for_each(|(r, h)| *r -= step * h);
-            if dot(&r, &r).sqrt() <= CG_TOL * r0 {
-                return Some(x);
+            let step = rz / curvature;
+            for (s, p) in sol.iter_mut().zip(&dir) {
+                *s += step * p;
             }
-            z.iter_mut()
-                .zip(&r)
-                .zip(&self.diag)
-                .for_each(|((z, r), d)| *z = r / d);
-            let rz_new = dot(&r, &z);
+            for (r, h) in res.iter_mut().zip(&h_dir) {
+                *r -= step * h;
+            }
+            if dot(&res, &res).sqrt() <= CG_TOL * res0 {
+                return Some(sol);
+            }
+            for ((z, r), d) in pre.iter_mut().zip(&res).zip(&self.diag) {
+                *z = r / d;
+            }
+            let rz_new = dot(&res, &pre);
             let beta = rz_new / rz;
             rz = rz_new;
-            p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
+            for (p, z) in dir.iter_mut().zip(&pre) {
+                *p = z + beta * *p;
+            }
         }
-        Some(x)
+        Some(sol)
     }
 
     /// Upper bounds of `var(θ_i − θ_top)` for screening: exact `K e_top` from one solve, and

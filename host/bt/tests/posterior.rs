@@ -2,6 +2,8 @@
 //! standard error against nalgebra's plain dense inverse of the information matrix (built here
 //! from the fitted scores), and the sparse path's P(best) against the dense path's.
 
+#![allow(clippy::many_single_char_names)] // the names of the formulas (H, K, P, θ, i, j)
+
 use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
