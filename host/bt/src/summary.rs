@@ -213,7 +213,7 @@ pub fn alpha_grid(alpha: f64) -> Vec<f64> {
 /// from `base`'s scores, which are close to its optimum.
 ///
 /// # Errors
-/// Whatever [`fit`] returns for a grid point.
+/// Whatever [`fit`](crate::fit) returns for a grid point.
 pub fn alpha_sensitivity(
     n_items: usize,
     comparisons: &[Comparison],
@@ -615,10 +615,10 @@ fn summarize_aggregated(
     })
 }
 
-/// Identifiability check, [`fit`] and [`summarize`] in one call.
+/// Identifiability check, [`fit`](crate::fit) and [`summarize`] in one call.
 ///
 /// # Errors
-/// As [`fit`] and [`summarize`].
+/// As [`fit`](crate::fit) and [`summarize`].
 pub fn infer(
     n_items: usize,
     comparisons: &[Comparison],
