@@ -45,6 +45,10 @@ const TIE_QUANTUM: f64 = 1e-9;
 const Z_CUTOFF: f64 = 8.0;
 /// Cap on the items sampled for P(best).
 const MAX_CANDIDATES: usize = 256;
+/// Posterior draws generated at a time (`DRAW_CHUNK × candidates` normals in memory).
+const DRAW_CHUNK: usize = 1000;
+/// From this many candidates on, each chunk of draws is checked on two threads.
+const PARALLEL_CANDIDATES: usize = 32;
 
 /// Settings of [`summarize`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -410,28 +414,53 @@ fn dot16(x: &[f64], y: &[f64]) -> f64 {
     acc.iter().sum::<f64>() + tail
 }
 
-/// Draws `z ~ N(0, I)` (all `n` coordinates per draw, in order) and counts the draws where
-/// every `d_a = μ_a + (L z)_a` is negative, stopping each draw at its first `d_a ≥ 0`.
+/// Draws `z ~ N(0, I)` (all `n` coordinates per draw, in stream order) and counts the draws
+/// where every `d_a = μ_a + (L z)_a` is negative. Draws are made in chunks; with many candidates
+/// each chunk is checked on two threads (the count does not depend on the split, so the result
+/// is the same as one thread's).
 fn count_best(mu: &[f64], rows: &[f64], options: &SummaryOptions) -> usize {
     let n = mu.len();
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let mut z = vec![0.0; n];
-    let mut hits = 0usize;
-    for _ in 0..options.draws {
-        for zi in &mut z {
+    let mut z = vec![0.0; DRAW_CHUNK.min(options.draws) * n];
+    let mut hits = 0;
+    let mut left = options.draws;
+    while left > 0 {
+        let k = left.min(DRAW_CHUNK);
+        for zi in &mut z[..k * n] {
             *zi = StandardNormal.sample(&mut rng);
         }
-        let mut start = 0;
-        let best = mu.iter().enumerate().all(|(a, m)| {
-            let row = &rows[start..=start + a];
-            start += a + 1;
-            m + dot16(row, &z[..=a]) < 0.0
-        });
-        if best {
-            hits += 1;
-        }
+        let chunk = &z[..k * n];
+        hits += if n >= PARALLEL_CANDIDATES {
+            let (first, second) = chunk.split_at(k / 2 * n);
+            std::thread::scope(|scope| {
+                let other = scope.spawn(|| count_chunk(mu, rows, first));
+                count_chunk(mu, rows, second)
+                    + other
+                        .join()
+                        .unwrap_or_else(|e| std::panic::resume_unwind(e))
+            })
+        } else {
+            count_chunk(mu, rows, chunk)
+        };
+        left -= k;
     }
     hits
+}
+
+/// Draws of `chunk` (`mu.len()` normals each) in which the top item is best; each draw stops
+/// at its first `d_a ≥ 0`.
+fn count_chunk(mu: &[f64], rows: &[f64], chunk: &[f64]) -> usize {
+    chunk
+        .chunks_exact(mu.len())
+        .filter(|z| {
+            let mut start = 0;
+            mu.iter().enumerate().all(|(a, m)| {
+                let row = &rows[start..=start + a];
+                start += a + 1;
+                m + dot16(row, &z[..=a]) < 0.0
+            })
+        })
+        .count()
 }
 
 /// 1-based position of each item in `order` (the ranking), indexed by item.
