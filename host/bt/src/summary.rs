@@ -65,7 +65,8 @@ pub struct SummaryOptions {
 }
 
 impl Default for SummaryOptions {
-    /// `dense_limit = 3000` (about 0.5 s and 150 MB for the dense factorisations), `draws = 10_000`
+    /// `dense_limit = 3000` (two 3000² matrices, 144 MB; `tp2p infer` on 3,000 items and
+    /// 300,000 judgments takes 0.9 s in all), `draws = 10_000`
     /// (Monte Carlo standard error of P(best) ≤ 0.005), `seed = 0x7470_3270` ("tp2p"),
     /// `sensitivity = true`.
     fn default() -> Self {
