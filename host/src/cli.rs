@@ -55,6 +55,10 @@ pub enum Command {
     Emit(crate::ipc_cmd::EmitArgs),
     /// Show a running monitor's progress live.
     Watch(crate::ipc_cmd::WatchArgs),
+    /// Learn the warehouse with a slipping robot on the product with the WFA (PPO or Q).
+    Train(crate::learn_cmd::TrainArgs),
+    /// Train arms × seeds on all cores; write study.csv, study.json and a figure (Fig. 4).
+    Study(crate::learn_cmd::StudyArgs),
 }
 
 /// Preference dataset file format.
@@ -369,6 +373,8 @@ impl Cli {
             Command::Monitor(a) => crate::ipc_cmd::monitor_cmd(a, err),
             Command::Emit(a) => crate::ipc_cmd::emit_cmd(a, out, err),
             Command::Watch(a) => crate::ipc_cmd::watch_cmd(a, out, err),
+            Command::Train(a) => crate::learn_cmd::train_cmd(a, out, err),
+            Command::Study(a) => crate::learn_cmd::study_cmd(a, out, err),
         }
     }
 }

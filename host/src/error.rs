@@ -200,6 +200,9 @@ pub enum HostError {
         /// The dataset.
         dataset: String,
     },
+    /// The learner refused its settings or could not write its files.
+    #[error("learner")]
+    Learn(#[from] tp2p_learn::LearnError),
 }
 
 /// Reading a named input: a missing, unreadable or invalid file is the input's fault.
@@ -246,6 +249,11 @@ impl HostError {
                 _ => Exit::Failure,
             },
             Self::Ipc(e) => e.exit(),
+            Self::Learn(e) => match e {
+                tp2p_learn::LearnError::Write { source, .. } => io_exit(source),
+                tp2p_learn::LearnError::Figure { .. } => Exit::Failure,
+                _ => Exit::BadInput,
+            },
             Self::Write { .. }
             | Self::NoPlan { .. }
             | Self::Output(_)

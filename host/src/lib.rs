@@ -12,6 +12,7 @@ pub mod error;
 pub mod export;
 pub mod infer;
 pub mod ipc_cmd;
+pub mod learn_cmd;
 pub mod pipeline;
 pub mod plan;
 pub mod prefs;

@@ -277,7 +277,9 @@ pub fn run(
     result.sigma_max.clone_from(&report.sigma_max);
     result.p_best = report.summary.top.p_best;
     result.correct = report.sigma_max == true_word();
-    let observed: Vec<String> = WarehouseSystem::OBSERVED
+    let observed: Vec<String> = config
+        .rollouts
+        .observed
         .iter()
         .map(|&e| e.to_owned())
         .collect();

@@ -36,6 +36,10 @@ pub struct RolloutConfig {
     pub noise_levels: Vec<f64>,
     /// Longest rollout, in steps. Defaults to 200.
     pub max_steps: usize,
+    /// The events recorded in each rollout's word (the planner that drives the robot always
+    /// uses [`WarehouseSystem::OBSERVED`]). Defaults to [`WarehouseSystem::OBSERVED`];
+    /// [`WarehouseSystem::OBSERVED_WITH_ROOMS`] adds walking between the rooms.
+    pub observed: Vec<&'static str>,
 }
 
 impl Default for RolloutConfig {
@@ -45,6 +49,7 @@ impl Default for RolloutConfig {
             p_true_order: 0.35,
             noise_levels: vec![0.0, 0.05, 0.15],
             max_steps: 200,
+            observed: WarehouseSystem::OBSERVED.to_vec(),
         }
     }
 }
@@ -195,7 +200,8 @@ fn rollout(
     rng: &mut impl Rng,
 ) -> Rollout {
     let system = WarehouseSystem::new(env);
-    let names = system.events();
+    let recorder = WarehouseSystem::with_observed(env, &config.observed);
+    let names = recorder.events();
     let mut s = env.reset();
     let mut frames = vec![Frame {
         t: 0,
@@ -242,7 +248,7 @@ fn rollout(
         };
         let t = env.step(&s, a);
         actions.push(a);
-        if let Some(i) = system.observe_event(&s, a, &t.state) {
+        if let Some(i) = recorder.observe_event(&s, a, &t.state) {
             let name = names.get(i).copied().unwrap_or("?");
             if intended.get(k) == Some(&name) {
                 k += 1;

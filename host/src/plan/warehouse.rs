@@ -56,6 +56,28 @@ impl<'a> WarehouseSystem<'a> {
         "destroy_box",
     ];
 
+    /// [`WarehouseSystem::OBSERVED`] plus walking between the rooms: the vocabulary in which
+    /// "pass through the door" can be said (`enter_room2` before `close_door`).
+    pub const OBSERVED_WITH_ROOMS: [&'static str; 9] = [
+        "pickup_key",
+        "open_door",
+        "close_door",
+        "drop_key",
+        "pickup_box",
+        "drop_box",
+        "destroy_box",
+        "enter_room2",
+        "leave_room2",
+    ];
+
+    /// `env` from its reset state, labelled with the events of `observed` only.
+    pub fn with_observed(env: &'a Warehouse, observed: &[&'static str]) -> Self {
+        Self {
+            observed: observed.to_vec(),
+            ..Self::new(env)
+        }
+    }
+
     /// `env` from its reset state, labelled with [`WarehouseSystem::OBSERVED`].
     pub fn new(env: &'a Warehouse) -> Self {
         Self {

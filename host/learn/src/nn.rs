@@ -1,0 +1,424 @@
+//! A small actor-critic MLP (`d → 64 → 64 → actions + 1`, tanh), its backward pass and Adam.
+//!
+//! Hand-written over `matrixmultiply`'s sgemm because, for these sizes, it is faster per PPO
+//! minibatch than candle (0.9 ms vs 1.3 ms in the pilot) and builds in seconds instead of
+//! minutes; the gradients are checked against finite differences in the tests.
+//!
+//! The network is one trunk with a joint output layer: the first `actions` outputs are the
+//! policy's logits, the last is the value. (torch-ac's `ACModel` has separate 64-unit actor and
+//! critic heads on a shared embedding; one trunk halves the work and the pilot learned with it.)
+//! Parameters live in one flat vector, so gradient-norm clipping and Adam are loops over it.
+
+use rand::Rng;
+use rand_distr::StandardNormal;
+
+/// Hidden width of both layers.
+pub const HIDDEN: usize = 64;
+
+/// `C = A·B + beta·C` (BLAS names: `m`, `k`, `n`) for row-major `A` (`m×k`), `B` (`k×n`), `C` (`m×n`), with `A` or `B` read
+/// transposed when asked (their storage is then `k×m` or `n×k`).
+#[allow(clippy::too_many_arguments, clippy::many_single_char_names)]
+fn gemm(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    a_t: bool,
+    b: &[f32],
+    b_t: bool,
+    beta: f32,
+    c: &mut [f32],
+) {
+    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
+    if m == 0 || n == 0 {
+        return;
+    }
+    let (rsa, csa) = if a_t { (1, m) } else { (k, 1) };
+    let (rsb, csb) = if b_t { (1, k) } else { (n, 1) };
+    #[allow(clippy::cast_possible_wrap)]
+    let s = |x: usize| x as isize;
+    // SAFETY: the assert above bounds every index sgemm reads or writes: A's largest is
+    // (m−1)·rsa + (k−1)·csa < m·k, B's < k·n, C's (m−1)·n + n−1 < m·n; the slices do not alias
+    // (C is the only `&mut`).
+    #[allow(unsafe_code)]
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.as_ptr(),
+            s(rsa),
+            s(csa),
+            b.as_ptr(),
+            s(rsb),
+            s(csb),
+            beta,
+            c.as_mut_ptr(),
+            s(n),
+            1,
+        );
+    }
+}
+
+/// Offsets of the layers in the flat parameter vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Layout {
+    input: usize,
+    outputs: usize,
+    w1: usize,
+    b1: usize,
+    w2: usize,
+    b2: usize,
+    w3: usize,
+    b3: usize,
+    len: usize,
+}
+
+impl Layout {
+    const fn new(input: usize, outputs: usize) -> Self {
+        let w1 = 0;
+        let b1 = w1 + input * HIDDEN;
+        let w2 = b1 + HIDDEN;
+        let b2 = w2 + HIDDEN * HIDDEN;
+        let w3 = b2 + HIDDEN;
+        let b3 = w3 + HIDDEN * outputs;
+        Self {
+            input,
+            outputs,
+            w1,
+            b1,
+            w2,
+            b2,
+            w3,
+            b3,
+            len: b3 + outputs,
+        }
+    }
+}
+
+/// The activations of one forward pass over a batch, kept for the backward pass.
+#[derive(Debug, Clone, Default)]
+pub struct Cache {
+    /// Rows in the batch.
+    pub rows: usize,
+    h1: Vec<f32>,
+    h2: Vec<f32>,
+    /// `rows × outputs`: logits then value, per row.
+    pub out: Vec<f32>,
+    dz: Vec<f32>,
+    dh: Vec<f32>,
+}
+
+/// The MLP's parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp {
+    layout: Layout,
+    /// All weights and biases, flat.
+    pub params: Vec<f32>,
+}
+
+impl Mlp {
+    /// A network for `input` features and `outputs` outputs, initialised as torch-ac does:
+    /// each unit's weights drawn from N(0, 1) and scaled to norm 1, biases 0.
+    pub fn new(input: usize, outputs: usize, rng: &mut impl Rng) -> Self {
+        let layout = Layout::new(input, outputs);
+        let mut params = vec![0.0; layout.len];
+        for (w, fan_in, fan_out) in [
+            (layout.w1, input, HIDDEN),
+            (layout.w2, HIDDEN, HIDDEN),
+            (layout.w3, HIDDEN, outputs),
+        ] {
+            // Row-major `fan_in × fan_out`: unit `j`'s weights are column `j`.
+            for j in 0..fan_out {
+                let col: Vec<f32> = (0..fan_in).map(|_| rng.sample(StandardNormal)).collect();
+                let norm = col.iter().map(|x| x * x).sum::<f32>().sqrt().max(1e-12);
+                for (i, x) in col.iter().enumerate() {
+                    params[w + i * fan_out + j] = x / norm;
+                }
+            }
+        }
+        Self { layout, params }
+    }
+
+    /// Input features.
+    pub const fn input(&self) -> usize {
+        self.layout.input
+    }
+
+    /// Outputs per row.
+    pub const fn outputs(&self) -> usize {
+        self.layout.outputs
+    }
+
+    /// Number of parameters.
+    pub const fn len(&self) -> usize {
+        self.layout.len
+    }
+
+    /// Whether there are no parameters (never, for a built network).
+    pub const fn is_empty(&self) -> bool {
+        self.layout.len == 0
+    }
+
+    /// Forward pass over `rows` rows of `x` (row-major, `input` wide) into `cache`.
+    pub fn forward(&self, x: &[f32], rows: usize, cache: &mut Cache) {
+        let l = self.layout;
+        let p = &self.params;
+        cache.rows = rows;
+        cache.h1.resize(rows * HIDDEN, 0.0);
+        cache.h2.resize(rows * HIDDEN, 0.0);
+        cache.out.resize(rows * l.outputs, 0.0);
+        dense_tanh(
+            x,
+            &p[l.w1..l.b1],
+            &p[l.b1..l.w2],
+            l.input,
+            rows,
+            &mut cache.h1,
+        );
+        dense_tanh(
+            &cache.h1,
+            &p[l.w2..l.b2],
+            &p[l.b2..l.w3],
+            HIDDEN,
+            rows,
+            &mut cache.h2,
+        );
+        fill_bias(&mut cache.out, &p[l.b3..l.len]);
+        gemm(
+            rows,
+            HIDDEN,
+            l.outputs,
+            &cache.h2,
+            false,
+            &p[l.w3..l.b3],
+            false,
+            1.0,
+            &mut cache.out,
+        );
+    }
+
+    /// Backward pass: given `d_out` (`rows × outputs`, ∂loss/∂output) for the batch of the last
+    /// [`forward`](Self::forward) into `cache`, writes ∂loss/∂params into `grad` (overwritten).
+    pub fn backward(&self, x: &[f32], cache: &mut Cache, d_out: &[f32], grad: &mut [f32]) {
+        let l = self.layout;
+        let p = &self.params;
+        let rows = cache.rows;
+        let (gw1, rest) = grad.split_at_mut(l.b1);
+        let (gb1, rest) = rest.split_at_mut(HIDDEN);
+        let (gw2, rest) = rest.split_at_mut(HIDDEN * HIDDEN);
+        let (gb2, rest) = rest.split_at_mut(HIDDEN);
+        let (gw3, gb3) = rest.split_at_mut(HIDDEN * l.outputs);
+        // Output layer.
+        gemm(
+            HIDDEN, rows, l.outputs, &cache.h2, true, d_out, false, 0.0, gw3,
+        );
+        column_sums(d_out, l.outputs, gb3);
+        cache.dh.resize(rows * HIDDEN, 0.0);
+        gemm(
+            rows,
+            l.outputs,
+            HIDDEN,
+            d_out,
+            false,
+            &p[l.w3..l.b3],
+            true,
+            0.0,
+            &mut cache.dh,
+        );
+        // Second hidden layer: through tanh' = 1 − h².
+        tanh_back(&cache.h2, &mut cache.dh);
+        gemm(
+            HIDDEN, rows, HIDDEN, &cache.h1, true, &cache.dh, false, 0.0, gw2,
+        );
+        column_sums(&cache.dh, HIDDEN, gb2);
+        cache.dz.resize(rows * HIDDEN, 0.0);
+        gemm(
+            rows,
+            HIDDEN,
+            HIDDEN,
+            &cache.dh,
+            false,
+            &p[l.w2..l.b2],
+            true,
+            0.0,
+            &mut cache.dz,
+        );
+        // First hidden layer.
+        tanh_back(&cache.h1, &mut cache.dz);
+        gemm(l.input, rows, HIDDEN, x, true, &cache.dz, false, 0.0, gw1);
+        column_sums(&cache.dz, HIDDEN, gb1);
+    }
+}
+
+/// `out = tanh(x·w + b)`.
+fn dense_tanh(x: &[f32], w: &[f32], b: &[f32], input: usize, rows: usize, out: &mut [f32]) {
+    fill_bias(out, b);
+    gemm(rows, input, HIDDEN, x, false, w, false, 1.0, out);
+    for v in out.iter_mut() {
+        *v = v.tanh();
+    }
+}
+
+fn fill_bias(out: &mut [f32], b: &[f32]) {
+    for row in out.chunks_exact_mut(b.len()) {
+        row.copy_from_slice(b);
+    }
+}
+
+fn column_sums(m: &[f32], cols: usize, out: &mut [f32]) {
+    out.fill(0.0);
+    for row in m.chunks_exact(cols) {
+        for (o, v) in out.iter_mut().zip(row) {
+            *o += v;
+        }
+    }
+}
+
+fn tanh_back(h: &[f32], d: &mut [f32]) {
+    for (d, h) in d.iter_mut().zip(h) {
+        *d *= 1.0 - h * h;
+    }
+}
+
+/// Scales `grad` so its Euclidean norm is at most `max_norm` (torch's `clip_grad_norm_`,
+/// with its `1e-6`); returns the norm before clipping.
+pub fn clip_grad_norm(grad: &mut [f32], max_norm: f32) -> f32 {
+    let norm = grad.iter().map(|g| g * g).sum::<f32>().sqrt();
+    let coef = max_norm / (norm + 1e-6);
+    if coef < 1.0 {
+        for g in grad.iter_mut() {
+            *g *= coef;
+        }
+    }
+    norm
+}
+
+/// Adam (Kingma & Ba), with torch's defaults `β = (0.9, 0.999)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Adam {
+    lr: f32,
+    eps: f32,
+    m: Vec<f32>,
+    v: Vec<f32>,
+    t: i32,
+}
+
+impl Adam {
+    const B1: f32 = 0.9;
+    const B2: f32 = 0.999;
+
+    /// For `len` parameters.
+    pub fn new(len: usize, lr: f32, eps: f32) -> Self {
+        Self {
+            lr,
+            eps,
+            m: vec![0.0; len],
+            v: vec![0.0; len],
+            t: 0,
+        }
+    }
+
+    /// One update of `params` along `grad`.
+    pub fn step(&mut self, params: &mut [f32], grad: &[f32]) {
+        self.t = self.t.saturating_add(1);
+        let c1 = 1.0 - Self::B1.powi(self.t);
+        let c2 = 1.0 - Self::B2.powi(self.t);
+        let step = self.lr / c1;
+        let c2_sqrt = c2.sqrt();
+        for (((p, g), m), v) in params
+            .iter_mut()
+            .zip(grad)
+            .zip(&mut self.m)
+            .zip(&mut self.v)
+        {
+            *m = Self::B1 * *m + (1.0 - Self::B1) * g;
+            *v = Self::B2 * *v + (1.0 - Self::B2) * g * g;
+            // torch: p −= lr/c1 · m / (√v/√c2 + eps).
+            *p -= step * *m / (v.sqrt() / c2_sqrt + self.eps);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// A smooth loss of the outputs: `Σ w_ij · out_ij²`, with fixed weights.
+    fn loss(net: &Mlp, x: &[f32], rows: usize, w: &[f32]) -> f64 {
+        let mut c = Cache::default();
+        net.forward(x, rows, &mut c);
+        c.out
+            .iter()
+            .zip(w)
+            .map(|(o, w)| f64::from(*w) * f64::from(*o) * f64::from(*o))
+            .sum()
+    }
+
+    #[test]
+    fn backward_matches_finite_differences() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let (input, outputs, rows) = (5, 3, 4);
+        let net = Mlp::new(input, outputs, &mut rng);
+        let x: Vec<f32> = (0..input * rows)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let w: Vec<f32> = (0..outputs * rows)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let mut c = Cache::default();
+        net.forward(&x, rows, &mut c);
+        let d_out: Vec<f32> = c.out.iter().zip(&w).map(|(o, w)| 2.0 * w * o).collect();
+        let mut grad = vec![0.0; net.len()];
+        net.backward(&x, &mut c, &d_out, &mut grad);
+        let h = 1e-2_f32;
+        let mut worst = 0.0_f64;
+        for (i, &g) in grad.iter().enumerate() {
+            let mut plus = net.clone();
+            plus.params[i] += h;
+            let mut minus = net.clone();
+            minus.params[i] -= h;
+            let fd =
+                (loss(&plus, &x, rows, &w) - loss(&minus, &x, rows, &w)) / (2.0 * f64::from(h));
+            let err = (fd - f64::from(g)).abs() / (1e-3 + fd.abs());
+            worst = worst.max(err);
+        }
+        assert!(worst < 2e-2, "worst relative gradient error {worst}");
+    }
+
+    #[test]
+    #[allow(clippy::float_cmp, clippy::many_single_char_names)] // small integers: exact in f32
+    fn gemm_transposes_agree_with_loops() {
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; // 2×3
+        let b = [1.0, 0.0, -1.0, 2.0, 0.5, 1.0]; // 3×2
+        let mut c = [0.0; 4];
+        gemm(2, 3, 2, &a, false, &b, false, 0.0, &mut c);
+        assert_eq!(c, [1.0 - 2.0 + 1.5, 4.0 + 3.0, 4.0 - 5.0 + 3.0, 10.0 + 6.0]);
+        // Aᵀ·A with A stored 2×3: a 3×3 result.
+        let mut d = [0.0; 9];
+        gemm(3, 2, 3, &a, true, &a, false, 0.0, &mut d);
+        assert_eq!(d[0], 1.0 + 16.0);
+        assert_eq!(d[5], 2.0 * 3.0 + 5.0 * 6.0);
+        // A·Aᵀ: 2×2.
+        let mut e = [0.0; 4];
+        gemm(2, 3, 2, &a, false, &a, true, 0.0, &mut e);
+        assert_eq!(e, [14.0, 32.0, 32.0, 77.0]);
+    }
+
+    #[test]
+    fn adam_minimises_a_quadratic_and_clipping_bounds_the_norm() {
+        let mut p = vec![3.0_f32, -2.0];
+        let mut adam = Adam::new(2, 0.1, 1e-8);
+        for _ in 0..500 {
+            let mut g: Vec<f32> = p.iter().map(|x| 2.0 * x).collect();
+            clip_grad_norm(&mut g, 0.5);
+            let n = g.iter().map(|x| x * x).sum::<f32>().sqrt();
+            assert!(n <= 0.5 + 1e-5);
+            adam.step(&mut p, &g);
+        }
+        assert!(p.iter().all(|x| x.abs() < 0.05), "{p:?}");
+    }
+}

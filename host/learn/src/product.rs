@@ -1,0 +1,359 @@
+//! The product of an environment with the accepting WFA of `sigma_max` (paper Def. 4.5, for a
+//! stochastic robot: Alg. 1 lines 8–11), and the arms of the study.
+//!
+//! A product state is the environment's state plus the monitor's progress `k` (the WFA state
+//! `e_k`). Each environment step's label is fed to the monitor ([`tp2p_monitor::Monitor::step`]);
+//! the learner's reward is the environment's plus a shaping term from [`RewardShaper`]: Def. 4.7
+//! (`+r_p` when the score rose, `−r_c` when it fell) or potential-based (`γΦ(k') − Φ(k)`).
+//! Whether the learner *sees* `k` and whether it gets the shaping are the two things the arms
+//! vary, so the study can say which part of the WFA helps.
+
+use serde::Serialize;
+use tp2p_monitor::{AcceptingWfa, Event, Monitor, RewardShaper};
+
+use crate::LearnError;
+use crate::env::{Env, Outcome};
+
+/// Longest `sigma_max` a [`Task`] holds (the host's task capacity).
+pub const CAPACITY: usize = 1024;
+
+/// A compiled task: the accepting WFA of `sigma_max` and the names of its event ids.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Task {
+    vocabulary: Vec<String>,
+    wfa: AcceptingWfa<CAPACITY>,
+}
+
+impl Task {
+    /// `wfa`, whose event `i` is named `vocabulary[i]`.
+    pub fn new(vocabulary: Vec<String>, wfa: AcceptingWfa<CAPACITY>) -> Self {
+        Self { vocabulary, wfa }
+    }
+
+    /// `sigma_max` by name.
+    pub fn sigma_max(&self) -> Vec<&str> {
+        self.wfa
+            .sigma_max()
+            .iter()
+            .map(|e| {
+                self.vocabulary
+                    .get(usize::from(e.id()))
+                    .map_or("?", String::as_str)
+            })
+            .collect()
+    }
+
+    /// Length `n` of `sigma_max`.
+    pub fn len(&self) -> u16 {
+        self.wfa.len()
+    }
+
+    /// Whether `sigma_max` is empty.
+    pub fn is_empty(&self) -> bool {
+        self.wfa.is_empty()
+    }
+
+    fn event(&self, name: &str) -> Option<Event> {
+        let i = self.vocabulary.iter().position(|v| v == name)?;
+        Some(Event::new(u16::try_from(i).ok()?))
+    }
+}
+
+/// One arm of the study: what the learner sees and what it is paid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Arm {
+    /// The observation and the environment's reward (no WFA).
+    Plain,
+    /// Observation + WFA state, environment reward + Def. 4.7's `±r_p/r_c` (the paper's setup).
+    WfaPaper,
+    /// Observation + WFA state, environment reward + potential-based shaping.
+    WfaPotential,
+    /// Observation + WFA state, environment reward only: the memory without the shaping.
+    WfaState,
+    /// Observation only, environment reward + Def. 4.7: the shaping without the memory.
+    ShapingOnly,
+}
+
+impl Arm {
+    /// All arms, in the order of the study's tables.
+    pub const ALL: [Self; 5] = [
+        Self::Plain,
+        Self::WfaPaper,
+        Self::WfaPotential,
+        Self::WfaState,
+        Self::ShapingOnly,
+    ];
+
+    /// Its name on the command line and in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Plain => "plain",
+            Self::WfaPaper => "wfa-paper",
+            Self::WfaPotential => "wfa-potential",
+            Self::WfaState => "wfa-state",
+            Self::ShapingOnly => "shaping-only",
+        }
+    }
+
+    /// Whether the learner sees the WFA state.
+    pub const fn sees_state(self) -> bool {
+        matches!(self, Self::WfaPaper | Self::WfaPotential | Self::WfaState)
+    }
+
+    /// Whether the arm uses a task at all.
+    pub const fn needs_task(self) -> bool {
+        !matches!(self, Self::Plain)
+    }
+}
+
+impl std::fmt::Display for Arm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The shaping constants shared by the arms.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ShapingParams {
+    /// Def. 4.7's progress bonus.
+    pub r_p: f64,
+    /// Def. 4.7's off-task penalty.
+    pub r_c: f64,
+    /// The potential at completion, `Φ(n)`.
+    pub potential_scale: f64,
+    /// The learner's discount (the potential rule needs it).
+    pub gamma: f64,
+}
+
+impl Default for ShapingParams {
+    /// `r_p = 1`, `r_c = 0.1` (the pilot's working values; 0.1/0.1 was too weak), `Φ(n) = 5`
+    /// (about `n·r_p` for the warehouse's task), `γ = 0.99`.
+    fn default() -> Self {
+        Self {
+            r_p: 1.0,
+            r_c: 0.1,
+            potential_scale: 5.0,
+            gamma: 0.99,
+        }
+    }
+}
+
+impl ShapingParams {
+    /// The shaper `arm` uses, if any.
+    ///
+    /// # Errors
+    /// [`LearnError::Shaping`] for constants the monitor refuses.
+    pub fn shaper(&self, arm: Arm) -> Result<Option<RewardShaper>, LearnError> {
+        let s = match arm {
+            Arm::Plain | Arm::WfaState => return Ok(None),
+            Arm::WfaPaper | Arm::ShapingOnly => RewardShaper::paper(self.r_p, self.r_c),
+            Arm::WfaPotential => RewardShaper::potential(self.gamma, self.potential_scale),
+        };
+        s.map(Some).map_err(LearnError::Shaping)
+    }
+}
+
+/// What one product step gave the learner.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ProductStep {
+    /// The environment's outcome.
+    pub outcome: Outcome,
+    /// The shaping term (0 without shaping).
+    pub shaping: f64,
+    /// The monitor's progress after the step (0 without a task).
+    pub progress: u16,
+}
+
+impl ProductStep {
+    /// What the learner is paid: environment reward plus shaping.
+    pub fn reward(&self) -> f64 {
+        self.outcome.reward + self.shaping
+    }
+
+    /// Whether the episode ended (either way).
+    pub fn done(&self) -> bool {
+        self.outcome.terminated || self.outcome.truncated
+    }
+}
+
+/// An environment in product with a task's monitor, configured for one arm.
+#[derive(Debug, Clone)]
+pub struct Product<E> {
+    env: E,
+    monitor: Option<Monitor<CAPACITY>>,
+    wfa: Option<AcceptingWfa<CAPACITY>>,
+    /// The last step's event and the progress before it (for counterfactual experiences).
+    last: (Event, u16),
+    /// Environment event index → monitor event (ε for names the task does not know).
+    map: Vec<Event>,
+    shaper: Option<RewardShaper>,
+    sees_state: bool,
+    n: u16,
+}
+
+impl<E: Env> Product<E> {
+    /// `env` in product with `task` for `arm`.
+    ///
+    /// # Errors
+    /// [`LearnError::NoTask`] if the arm needs a task and none is given;
+    /// [`LearnError::UnknownEvent`] if `sigma_max` names an event the environment never emits
+    /// (it could never advance); [`LearnError::Shaping`] for bad constants.
+    pub fn new(
+        env: E,
+        arm: Arm,
+        task: Option<&Task>,
+        shaping: &ShapingParams,
+    ) -> Result<Self, LearnError> {
+        let task = match (arm.needs_task(), task) {
+            (true, None) => return Err(LearnError::NoTask(arm)),
+            (_, t) => t,
+        };
+        let names = env.events();
+        let missing = task.and_then(|t| {
+            t.sigma_max()
+                .into_iter()
+                .find(|s| !names.iter().any(|n| n == s))
+                .map(str::to_owned)
+        });
+        if let Some(event) = missing {
+            return Err(LearnError::UnknownEvent {
+                event,
+                known: names.join(", "),
+            });
+        }
+        let map = names
+            .iter()
+            .map(|n| task.and_then(|t| t.event(n)).unwrap_or(Event::EPSILON))
+            .collect();
+        Ok(Self {
+            env,
+            monitor: task.map(|t| t.wfa.monitor()),
+            wfa: task.map(|t| t.wfa.clone()),
+            last: (Event::EPSILON, 0),
+            map,
+            shaper: shaping.shaper(arm)?,
+            sees_state: arm.sees_state() && task.is_some(),
+            n: task.map_or(0, Task::len),
+        })
+    }
+
+    /// Observation length: the environment's, plus `n + 1` for the one-hot WFA state.
+    pub fn obs_len(&self) -> usize {
+        self.env.obs_len()
+            + if self.sees_state {
+                usize::from(self.n) + 1
+            } else {
+                0
+            }
+    }
+
+    /// Number of actions.
+    pub fn n_actions(&self) -> usize {
+        self.env.n_actions()
+    }
+
+    /// Whether the observation includes the WFA state.
+    pub fn sees_state(&self) -> bool {
+        self.sees_state
+    }
+
+    /// The progress before the last step.
+    pub fn last_from(&self) -> u16 {
+        self.last.1
+    }
+
+    /// Overwrites the WFA-state part of a product observation with the one-hot of `k`.
+    pub fn set_state_part(&self, obs: &mut [f32], k: u16) {
+        if !self.sees_state {
+            return;
+        }
+        if let Some(part) = obs.get_mut(self.env.obs_len()..) {
+            part.fill(0.0);
+            if let Some(x) = part.get_mut(usize::from(k)) {
+                *x = 1.0;
+            }
+        }
+    }
+
+    /// The last step seen from every WFA state `k` (`0..=n`): `(k, k', reward)` with `k'` where
+    /// the automaton would have gone on the same event and the reward the shaper would have paid.
+    pub fn counterfactuals(&self, real: &ProductStep, out: &mut Vec<(u16, u16, f64)>) {
+        out.clear();
+        let Some(wfa) = &self.wfa else { return };
+        let terminal = real.done();
+        for k in 0..=self.n {
+            let Ok((to, kind)) = wfa.next(k, self.last.0) else {
+                continue;
+            };
+            let step = tp2p_monitor::Step { kind, from: k, to };
+            let r = self.shaper.map_or(real.outcome.reward, |s| {
+                s.reward(real.outcome.reward, &step, self.n, terminal)
+                    .total()
+            });
+            out.push((k, to, r));
+        }
+    }
+
+    /// Length of `sigma_max` (0 without a task).
+    pub fn task_len(&self) -> u16 {
+        self.n
+    }
+
+    /// Starts an episode on layout `layout_seed`, with the monitor at `e_0`.
+    pub fn reset(&mut self, layout_seed: u64) {
+        self.env.reset(layout_seed);
+        if let Some(m) = &mut self.monitor {
+            m.reset();
+        }
+    }
+
+    /// Writes the product observation into `out` (`obs_len` values).
+    pub fn observe(&self, out: &mut [f32]) {
+        let (env_part, wfa_part) = out.split_at_mut(self.env.obs_len());
+        self.env.observe(env_part);
+        wfa_part.fill(0.0);
+        let k = self
+            .monitor
+            .as_ref()
+            .map(|m| usize::from(m.state().progress));
+        if let Some(x) = k.and_then(|k| wfa_part.get_mut(k)) {
+            *x = 1.0;
+        }
+    }
+
+    /// One product step: the environment moves, its label steps the monitor, the shaper prices
+    /// the monitor's step.
+    pub fn step(&mut self, action: usize, rng: &mut rand_chacha::ChaCha8Rng) -> ProductStep {
+        let outcome = self.env.step(action, rng);
+        let Some(m) = &mut self.monitor else {
+            return ProductStep {
+                outcome,
+                ..ProductStep::default()
+            };
+        };
+        let e = outcome
+            .event
+            .and_then(|i| self.map.get(i).copied())
+            .unwrap_or(Event::EPSILON);
+        // Every id in `map` is in the task's vocabulary, so the monitor accepts it; a refusal
+        // would be a bug, and is priced as ε rather than a panic.
+        let before = m.state().progress;
+        let step = m.step(e).unwrap_or(tp2p_monitor::Step {
+            kind: tp2p_monitor::StepKind::Epsilon,
+            from: before,
+            to: before,
+        });
+        self.last = (e, before);
+        let terminal = outcome.terminated || outcome.truncated;
+        let shaping = self.shaper.map_or(0.0, |s| {
+            s.reward(outcome.reward, &step, self.n, terminal).shaping
+        });
+        ProductStep {
+            outcome,
+            shaping,
+            progress: step.to,
+        }
+    }
+}

@@ -1,0 +1,242 @@
+//! One training run: train an arm for a frame budget, log its curve, evaluate it on held-out
+//! layouts (seeds disjoint from training's).
+
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::LearnError;
+use crate::env::Env;
+use crate::ppo::{Episode, Ppo, PpoConfig, Progress, Window};
+use crate::product::{Arm, Product, ShapingParams, Task};
+use crate::tabular::{QConfig, QLearner};
+
+/// Training layouts are drawn from `TRAIN_LAYOUT_FLOOR..u32::MAX`; evaluation uses
+/// `0..eval_layouts`, so the two never share a seed.
+pub const TRAIN_LAYOUT_FLOOR: u64 = 1 << 20;
+
+/// A fresh training layout seed.
+pub(crate) fn train_layout(rng: &mut impl Rng) -> u64 {
+    rng.random_range(TRAIN_LAYOUT_FLOOR..u64::from(u32::MAX))
+}
+
+/// Which learner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Learner {
+    /// PPO with the MLP ([`crate::ppo`]).
+    #[default]
+    Ppo,
+    /// Tabular Q-learning on (observation, WFA state) ([`crate::tabular`]).
+    Q,
+    /// Tabular Q-learning with counterfactual experiences over the WFA states (CRM).
+    QCrm,
+}
+
+/// What to run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSpec {
+    /// The arm.
+    pub arm: Arm,
+    /// The learner.
+    pub learner: Learner,
+    /// Training frames (rounded up to whole updates).
+    pub frames: u64,
+    /// Seeds the network, the layouts and the slips.
+    pub seed: u64,
+    /// PPO's settings.
+    pub ppo: PpoConfig,
+    /// Q-learning's settings.
+    pub q: QConfig,
+    /// Shaping constants.
+    pub shaping: ShapingParams,
+    /// Held-out layouts for the evaluation (seeds `0..eval_layouts`).
+    pub eval_layouts: u64,
+    /// A log point every this many frames (rounded to whole updates).
+    pub log_every: u64,
+}
+
+impl Default for RunSpec {
+    fn default() -> Self {
+        Self {
+            arm: Arm::WfaPaper,
+            learner: Learner::Ppo,
+            frames: 1_000_000,
+            seed: 0,
+            ppo: PpoConfig::default(),
+            q: QConfig::default(),
+            shaping: ShapingParams::default(),
+            eval_layouts: 100,
+            log_every: 20_480,
+        }
+    }
+}
+
+/// The evaluation on held-out layouts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct Evaluation {
+    /// Layouts evaluated (one episode each).
+    pub episodes: u64,
+    /// Fraction of episodes in which the task was done.
+    pub success_rate: f64,
+    /// Mean environment return.
+    pub env_return: f64,
+    /// Mean shaped return (environment + shaping).
+    pub shaped_return: f64,
+    /// Mean final WFA progress.
+    pub progress: f64,
+}
+
+/// One run's result (what `tp2p train --json` prints).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunReport {
+    /// The arm.
+    pub arm: Arm,
+    /// The learner.
+    pub learner: Learner,
+    /// Frames trained.
+    pub frames: u64,
+    /// The seed.
+    pub seed: u64,
+    /// Evaluation success rate on the held-out layouts.
+    pub success_rate: f64,
+    /// Evaluation mean environment return.
+    pub env_return: f64,
+    /// Evaluation mean shaped return.
+    pub shaped_return: f64,
+    /// The full evaluation.
+    pub eval: Evaluation,
+    /// First logged frame count with training success ≥ 0.9 over the last 100 episodes.
+    pub frames_to_90: Option<u64>,
+    /// Wall-clock seconds of training and evaluation.
+    pub wall_s: f64,
+    /// Training frames per second (training time only, evaluation excluded).
+    pub frames_per_s: f64,
+    /// `sigma_max` of the task (empty without one).
+    pub sigma_max: Vec<String>,
+    /// The learning curve.
+    pub log: Vec<Progress>,
+}
+
+/// First log point at which training success over a full window reached 0.9.
+pub fn frames_to_90(log: &[Progress]) -> Option<u64> {
+    log.iter()
+        .find(|p| p.window_full && p.success >= 0.9)
+        .map(|p| p.frames)
+}
+
+/// Runs `policy` for one episode on each layout `0..layouts`.
+pub fn evaluate<E: Env>(
+    template: &Product<E>,
+    layouts: u64,
+    seed: u64,
+    mut policy: impl FnMut(&[f32], &mut ChaCha8Rng) -> usize,
+) -> Evaluation {
+    // A stream of its own, so evaluating never shifts the training stream.
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_e7a1);
+    let mut env = template.clone();
+    let mut obs = vec![0.0; env.obs_len()];
+    let mut w = Window::default();
+    let mut sums = (0.0, 0.0, 0.0, 0.0);
+    for layout in 0..layouts {
+        env.reset(layout);
+        let mut ep = Episode::default();
+        loop {
+            env.observe(&mut obs);
+            let a = policy(&obs, &mut rng);
+            let s = env.step(a, &mut rng);
+            ep.env_return += s.outcome.reward;
+            ep.shaped_return += s.reward();
+            ep.progress = s.progress;
+            ep.success |= s.outcome.success;
+            if s.done() {
+                break;
+            }
+        }
+        sums.0 += f64::from(u8::from(ep.success));
+        sums.1 += ep.env_return;
+        sums.2 += ep.shaped_return;
+        sums.3 += f64::from(ep.progress);
+        w.push(ep);
+    }
+    let n = layouts.max(1) as f64;
+    Evaluation {
+        episodes: layouts,
+        success_rate: sums.0 / n,
+        env_return: sums.1 / n,
+        shaped_return: sums.2 / n,
+        progress: sums.3 / n,
+    }
+}
+
+/// Trains `spec.arm` on `env` (with `task` for the WFA arms) and evaluates it. `progress` is
+/// called after every update.
+///
+/// # Errors
+/// As [`Product::new`].
+pub fn run<E: Env>(
+    env: &E,
+    task: Option<&Task>,
+    spec: &RunSpec,
+    mut progress: impl FnMut(&Progress),
+) -> Result<RunReport, LearnError> {
+    let template = Product::new(env.clone(), spec.arm, task, &spec.shaping)?;
+    let start = Instant::now();
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let mut log = Vec::new();
+    let mut next_log = spec.log_every;
+    let (frames, train_s, eval) = match spec.learner {
+        Learner::Ppo => {
+            let mut ppo = Ppo::new(&template, spec.ppo, &mut rng);
+            while ppo.frames < spec.frames {
+                ppo.update(&mut rng);
+                let p = ppo.progress();
+                if ppo.frames >= next_log || ppo.frames >= spec.frames {
+                    log.push(p);
+                    next_log += spec.log_every;
+                }
+                progress(&p);
+            }
+            let train_s = start.elapsed().as_secs_f64();
+            let eval = evaluate(&template, spec.eval_layouts, spec.seed, |o, r| {
+                ppo.act(o, r)
+            });
+            (ppo.frames, train_s, eval)
+        }
+        Learner::Q | Learner::QCrm => {
+            let crm = spec.learner == Learner::QCrm;
+            let mut q = QLearner::new(&template, spec.q, crm, &mut rng);
+            let chunk = spec.log_every.max(1);
+            while q.frames < spec.frames {
+                q.train(chunk.min(spec.frames - q.frames), &mut rng);
+                let p = q.progress();
+                log.push(p);
+                progress(&p);
+            }
+            let train_s = start.elapsed().as_secs_f64();
+            let eval = evaluate(&template, spec.eval_layouts, spec.seed, |o, r| q.act(o, r));
+            (q.frames, train_s, eval)
+        }
+    };
+    let wall_s = start.elapsed().as_secs_f64();
+    Ok(RunReport {
+        arm: spec.arm,
+        learner: spec.learner,
+        frames,
+        seed: spec.seed,
+        success_rate: eval.success_rate,
+        env_return: eval.env_return,
+        shaped_return: eval.shaped_return,
+        eval,
+        frames_to_90: frames_to_90(&log),
+        wall_s,
+        frames_per_s: frames as f64 / train_s.max(1e-9),
+        sigma_max: task.map_or_else(Vec::new, |t| {
+            t.sigma_max().into_iter().map(str::to_owned).collect()
+        }),
+        log,
+    })
+}

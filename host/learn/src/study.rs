@@ -1,0 +1,291 @@
+//! `tp2p study`: arms × seeds on all cores, the table, the curves and reward-loop flags
+//! (the paper's Fig. 4, with ablations).
+//!
+//! Each run is single-threaded; runs are spread over `threads` worker threads (one per core).
+//! A run's log points sit at the same frame counts in every seed (updates are whole), so the
+//! figure's mean and band are taken point by point.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::LearnError;
+use crate::env::Env;
+use crate::ppo::Progress;
+use crate::product::{Arm, Product, Task};
+use crate::run::{RunReport, RunSpec, run};
+
+/// What to run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudySpec {
+    /// The arms.
+    pub arms: Vec<Arm>,
+    /// Seeds per arm: `0..seeds`.
+    pub seeds: u64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Everything else of a run (its `arm` and `seed` are replaced per job).
+    pub base: RunSpec,
+}
+
+/// What a study reports while it runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StudyEvent {
+    /// Job `job` (index into arms × seeds, arm-major) has trained `frames` frames.
+    Progress {
+        /// The job.
+        job: usize,
+        /// Its frames so far.
+        frames: u64,
+    },
+    /// Job `job` finished.
+    Finished {
+        /// The job.
+        job: usize,
+    },
+}
+
+/// One arm over its seeds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ArmSummary {
+    /// The arm.
+    pub arm: Arm,
+    /// Seeds run.
+    pub seeds: usize,
+    /// Evaluation success rate per seed.
+    pub success_rates: Vec<f64>,
+    /// Their mean.
+    pub success_rate: f64,
+    /// Frames to 90% training success per seed (`None`: never).
+    pub frames_to_90: Vec<Option<u64>>,
+    /// Seeds that reached 90% training success.
+    pub reached_90: usize,
+    /// Mean evaluation environment return.
+    pub env_return: f64,
+    /// Mean evaluation shaped return.
+    pub shaped_return: f64,
+    /// Seeds flagged for a reward loop (see [`reward_loop`]).
+    pub reward_loops: usize,
+    /// Mean training frames per second per run.
+    pub frames_per_s: f64,
+}
+
+/// A finished study.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Study {
+    /// What was run.
+    pub spec: StudySpec,
+    /// `sigma_max` trained on (empty without a task).
+    pub sigma_max: Vec<String>,
+    /// Per arm.
+    pub summary: Vec<ArmSummary>,
+    /// Every run, arm-major, with its learning curve.
+    pub runs: Vec<RunReport>,
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+}
+
+/// A reward loop: the learner's shaped return rose while the environment's fell. Flagged when,
+/// from the log point with the best training environment return to the end, the shaped return
+/// rose by more than 0.05 and the environment return fell by more than 0.05.
+pub fn reward_loop(log: &[Progress]) -> bool {
+    let full: Vec<&Progress> = log.iter().filter(|p| p.window_full).collect();
+    let (Some(best), Some(last)) = (
+        full.iter()
+            .max_by(|a, b| a.env_return.total_cmp(&b.env_return)),
+        full.last(),
+    ) else {
+        return false;
+    };
+    last.shaped_return - best.shaped_return > 0.05 && best.env_return - last.env_return > 0.05
+}
+
+/// Runs every arm × seed of `spec` on `threads` threads.
+///
+/// # Errors
+/// As [`Product::new`], checked for every arm before anything runs.
+pub fn run_study<E: Env + Sync>(
+    env: &E,
+    task: Option<&Task>,
+    spec: &StudySpec,
+    on: &(dyn Fn(StudyEvent) + Sync),
+) -> Result<Study, LearnError> {
+    for &arm in &spec.arms {
+        Product::new(env.clone(), arm, task, &spec.base.shaping)?;
+    }
+    let jobs: Vec<(Arm, u64)> = spec
+        .arms
+        .iter()
+        .flat_map(|&a| (0..spec.seeds).map(move |s| (a, s)))
+        .collect();
+    let start = Instant::now();
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<RunReport, LearnError>>>> =
+        Mutex::new((0..jobs.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..spec.threads.clamp(1, jobs.len().max(1)) {
+            scope.spawn(|| {
+                loop {
+                    let job = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&(arm, seed)) = jobs.get(job) else {
+                        break;
+                    };
+                    let run_spec = RunSpec {
+                        arm,
+                        seed,
+                        ..spec.base.clone()
+                    };
+                    let r = run(env, task, &run_spec, |p| {
+                        on(StudyEvent::Progress {
+                            job,
+                            frames: p.frames,
+                        });
+                    });
+                    on(StudyEvent::Finished { job });
+                    if let Some(slot) = results.lock().ok().as_mut().and_then(|v| v.get_mut(job)) {
+                        *slot = Some(r);
+                    }
+                }
+            });
+        }
+    });
+    let results = results.into_inner().unwrap_or_default();
+    let mut runs = Vec::with_capacity(jobs.len());
+    for r in results.into_iter().flatten() {
+        runs.push(r?);
+    }
+    let summary = spec.arms.iter().map(|&a| summarize(a, &runs)).collect();
+    Ok(Study {
+        spec: spec.clone(),
+        sigma_max: task.map_or_else(Vec::new, |t| {
+            t.sigma_max().into_iter().map(str::to_owned).collect()
+        }),
+        summary,
+        runs,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn mean(xs: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = xs.fold((0.0, 0_u32), |(s, n), x| (s + x, n + 1));
+    if n == 0 { 0.0 } else { s / f64::from(n) }
+}
+
+fn summarize(arm: Arm, runs: &[RunReport]) -> ArmSummary {
+    let mine: Vec<&RunReport> = runs.iter().filter(|r| r.arm == arm).collect();
+    let frames_to_90: Vec<Option<u64>> = mine.iter().map(|r| r.frames_to_90).collect();
+    ArmSummary {
+        arm,
+        seeds: mine.len(),
+        success_rates: mine.iter().map(|r| r.success_rate).collect(),
+        success_rate: mean(mine.iter().map(|r| r.success_rate)),
+        reached_90: frames_to_90.iter().flatten().count(),
+        frames_to_90,
+        env_return: mean(mine.iter().map(|r| r.env_return)),
+        shaped_return: mean(mine.iter().map(|r| r.shaped_return)),
+        reward_loops: mine.iter().filter(|r| reward_loop(&r.log)).count(),
+        frames_per_s: mean(mine.iter().map(|r| r.frames_per_s)),
+    }
+}
+
+impl Study {
+    /// The summary as a Markdown table.
+    pub fn table(&self) -> String {
+        let mut s = String::from(
+            "| arm | seeds | reached 90% (train) | frames to 90% per seed | eval success per seed | mean eval success | env return | shaped return | reward loops |\n|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for a in &self.summary {
+            let f90: Vec<String> = a
+                .frames_to_90
+                .iter()
+                .map(|f| f.map_or_else(|| "–".to_owned(), |f| format!("{}k", f / 1000)))
+                .collect();
+            let succ: Vec<String> = a.success_rates.iter().map(|x| format!("{x:.2}")).collect();
+            let _ = writeln!(
+                s,
+                "| {} | {} | {}/{} | {} | {} | {:.2} | {:.3} | {:.3} | {} |",
+                a.arm,
+                a.seeds,
+                a.reached_90,
+                a.seeds,
+                f90.join(", "),
+                succ.join(", "),
+                a.success_rate,
+                a.env_return,
+                a.shaped_return,
+                a.reward_loops
+            );
+        }
+        s
+    }
+}
+
+/// The files [`write`] wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StudyFiles {
+    /// One row per logged point.
+    pub csv: PathBuf,
+    /// The whole study.
+    pub json: PathBuf,
+    /// The figure.
+    pub svg: PathBuf,
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), LearnError> {
+    std::fs::write(path, bytes).map_err(|source| LearnError::Write {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+/// Writes `study.csv`, `study.json` and `study.svg` into `dir` (created if missing).
+///
+/// # Errors
+/// [`LearnError::Write`], [`LearnError::Figure`].
+pub fn write(study: &Study, dir: &Path) -> Result<StudyFiles, LearnError> {
+    std::fs::create_dir_all(dir).map_err(|source| LearnError::Write {
+        path: dir.to_owned(),
+        source,
+    })?;
+    let files = StudyFiles {
+        csv: dir.join("study.csv"),
+        json: dir.join("study.json"),
+        svg: dir.join("study.svg"),
+    };
+    let mut csv = String::from(
+        "arm,learner,seed,frames,episodes,success,env_return,shaped_return,progress,window_full\n",
+    );
+    for r in &study.runs {
+        for p in &r.log {
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{}",
+                r.arm,
+                serde_json::to_value(r.learner)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_owned))
+                    .unwrap_or_default(),
+                r.seed,
+                p.frames,
+                p.episodes,
+                p.success,
+                p.env_return,
+                p.shaped_return,
+                p.progress,
+                p.window_full
+            );
+        }
+    }
+    write_file(&files.csv, csv.as_bytes())?;
+    let json = serde_json::to_vec_pretty(study).map_err(|e| LearnError::Write {
+        path: files.json.clone(),
+        source: e.into(),
+    })?;
+    write_file(&files.json, &json)?;
+    crate::figure::draw(study, &files.svg)?;
+    Ok(files)
+}
