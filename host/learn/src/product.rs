@@ -357,3 +357,110 @@ impl<E: Env> Product<E> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::Corridor;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use tp2p_monitor::Params;
+
+    fn corridor_task() -> Task {
+        let wfa = AcceptingWfa::new(&[Event::new(0), Event::new(1)], 2, Params::paper()).unwrap();
+        Task::new(vec!["left_end".into(), "right_end".into()], wfa)
+    }
+
+    /// Walks the corridor (length 5, start cell 1+seed%3) with `actions`; returns the shaping
+    /// terms and the final observation.
+    fn walk(arm: Arm, shaping: &ShapingParams, actions: &[usize]) -> (Vec<f64>, Vec<f32>) {
+        let task = corridor_task();
+        let mut p = Product::new(Corridor::new(5, 100, 0.0), arm, Some(&task), shaping).unwrap();
+        p.reset(0); // start at cell 1
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let terms = actions
+            .iter()
+            .map(|&a| p.step(a, &mut rng).shaping)
+            .collect();
+        let mut obs = vec![0.0; p.obs_len()];
+        p.observe(&mut obs);
+        (terms, obs)
+    }
+
+    #[test]
+    fn paper_shaping_pays_progress_and_charges_deviations() {
+        let sp = ShapingParams {
+            r_p: 1.0,
+            r_c: 0.25,
+            ..ShapingParams::default()
+        };
+        // From cell 1: right ×3 reaches the right end first (off-task), left ×4 the left end
+        // (progress), right ×4 the right end (progress, done).
+        let mut acts = vec![1, 1, 1];
+        acts.extend([0; 4]);
+        acts.extend([1; 4]);
+        let (terms, obs) = walk(Arm::WfaPaper, &sp, &acts);
+        let want = [0.0, 0.0, -0.25, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        assert_eq!(terms.len(), want.len());
+        for (g, w) in terms.iter().zip(want) {
+            assert!((g - w).abs() < 1e-12, "{terms:?}");
+        }
+        // The WFA part of the observation is the one-hot of k = 2 (after the 5 cells).
+        assert_eq!(&obs[5..], &[0.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn potential_shaping_telescopes_to_zero_over_an_episode() {
+        let sp = ShapingParams {
+            gamma: 1.0,
+            potential_scale: 3.0,
+            ..ShapingParams::default()
+        };
+        let mut acts = vec![0; 2];
+        acts.extend([1; 4]);
+        let (terms, _) = walk(Arm::WfaPotential, &sp, &acts);
+        assert!((terms[0] - 1.5).abs() < 1e-12, "{terms:?}"); // Φ(1) − Φ(0) = 3/2
+        // The last step reaches k = 2 but ends the episode, so Φ = 0 there: −Φ(1).
+        assert!((terms[5] + 1.5).abs() < 1e-12, "{terms:?}");
+        assert!(terms.iter().sum::<f64>().abs() < 1e-12, "{terms:?}");
+    }
+
+    #[test]
+    fn arms_control_what_is_seen_and_paid() {
+        let sp = ShapingParams::default();
+        let (terms, obs) = walk(Arm::WfaState, &sp, &[0, 0]);
+        assert!(terms.iter().all(|&t| t == 0.0));
+        assert_eq!(obs.len(), 5 + 3);
+        let (terms, obs) = walk(Arm::ShapingOnly, &sp, &[0, 0]);
+        assert!((terms[0] - sp.r_p).abs() < 1e-12);
+        assert_eq!(obs.len(), 5);
+        let env = Corridor::new(5, 10, 0.0);
+        assert!(matches!(
+            Product::new(env.clone(), Arm::WfaPaper, None, &sp),
+            Err(LearnError::NoTask(Arm::WfaPaper))
+        ));
+        let wfa = AcceptingWfa::new(&[Event::new(0)], 1, Params::paper()).unwrap();
+        let bad = Task::new(vec!["fly".into()], wfa);
+        let e = Product::new(env, Arm::WfaPaper, Some(&bad), &sp).unwrap_err();
+        assert!(e.to_string().contains("`fly`"), "{e}");
+    }
+
+    #[test]
+    fn counterfactuals_replay_the_event_from_every_wfa_state() {
+        let task = corridor_task();
+        let sp = ShapingParams {
+            r_p: 1.0,
+            r_c: 0.5,
+            ..ShapingParams::default()
+        };
+        let mut p =
+            Product::new(Corridor::new(5, 100, 0.0), Arm::WfaPaper, Some(&task), &sp).unwrap();
+        p.reset(0);
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let step = p.step(0, &mut rng); // into the left end: event left_end
+        let mut cf = Vec::new();
+        p.counterfactuals(&step, &mut cf);
+        assert_eq!(cf, vec![(0, 1, 1.0), (1, 1, -0.5), (2, 2, -0.5)]);
+        assert_eq!(p.last_from(), 0);
+    }
+}
