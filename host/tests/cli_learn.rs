@@ -1,0 +1,114 @@
+//! `tp2p train` and `tp2p study` end to end (tiny budgets: fields, files and exit codes, not
+//! learning quality, which the study measures), and the pipeline's room vocabulary.
+
+use assert_cmd::Command;
+use tempfile::TempDir;
+use tp2p_host::pipeline::{self, PipelineConfig};
+use tp2p_host::plan::warehouse::WarehouseSystem;
+
+fn tp2p(dir: &std::path::Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tp2p"));
+    c.current_dir(dir);
+    c
+}
+
+#[test]
+fn train_json_has_the_documented_fields() {
+    let dir = TempDir::new().unwrap();
+    let out = tp2p(dir.path())
+        .args(["train", "--arm", "wfa-paper", "--frames", "1024", "--eval-layouts", "2", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "arm",
+        "frames",
+        "seed",
+        "success_rate",
+        "env_return",
+        "shaped_return",
+        "frames_to_90",
+        "wall_s",
+        "frames_per_s",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}: {v}");
+    }
+    assert_eq!(v["arm"], "wfa-paper");
+    assert_eq!(v["frames"], 1024);
+    assert_eq!(v["eval"]["episodes"], 2);
+    // sigma_max came from the simulated pipeline, in the room vocabulary.
+    let sigma: Vec<&str> = v["sigma_max"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|s| s.as_str())
+        .collect();
+    assert!(sigma.contains(&"enter_room2"), "{sigma:?}");
+}
+
+#[test]
+fn study_writes_its_three_files() {
+    let dir = TempDir::new().unwrap();
+    let out = tp2p(dir.path())
+        .args([
+            "study", "--arms", "plain,wfa-state", "--seeds", "1", "--frames", "1024",
+            "--eval-layouts", "1", "--out", "s",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["study.csv", "study.json", "study.svg"] {
+        let len = std::fs::metadata(dir.path().join("s").join(f)).unwrap().len();
+        assert!(len > 0, "{f}");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("s/study.csv")).unwrap();
+    assert!(csv.starts_with("arm,learner,seed,frames,"), "{csv}");
+    assert_eq!(csv.lines().filter(|l| l.starts_with("wfa-state,ppo,0,")).count(), 1);
+}
+
+#[test]
+fn bad_learner_input_exits_2_naming_it() {
+    let dir = TempDir::new().unwrap();
+    let out = tp2p(dir.path())
+        .args(["train", "--wfa", "missing.wfa", "--frames", "512"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing.wfa"));
+    let out = tp2p(dir.path())
+        .args(["train", "--arm", "plain", "--slip", "1.5", "--frames", "512"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("1.5"));
+    let out = tp2p(dir.path())
+        .args(["train", "--r-p", "-1", "--frames", "512"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn with_room_events_the_simulated_judgments_rank_the_passing_word_first() {
+    let want = [
+        "pickup_key",
+        "open_door",
+        "enter_room2",
+        "close_door",
+        "drop_key",
+        "pickup_box",
+    ];
+    let mut hits = 0;
+    for seed in 0..10 {
+        let mut config = PipelineConfig {
+            seed,
+            ..PipelineConfig::default()
+        };
+        config.rollouts.observed = WarehouseSystem::OBSERVED_WITH_ROOMS.to_vec();
+        let r = pipeline::run(&config, |_| {}).unwrap();
+        hits += usize::from(r.sigma_max == want);
+    }
+    eprintln!("the room word came first in {hits}/10 pipeline runs");
+    assert!(hits >= 7, "the room word came first in {hits}/10 runs");
+}
