@@ -340,6 +340,10 @@ pub struct DemoArgs {
     /// Print JSON instead of a report (no progress bars).
     #[arg(long)]
     pub json: bool,
+    /// The stochastic branch: moves slip with probability P, so the robot learns (PPO on the
+    /// product with the WFA, 400k frames) instead of planning; sigma_max over room events too.
+    #[arg(long, value_name = "P")]
+    pub slip: Option<f64>,
 }
 
 impl Cli {
@@ -373,7 +377,7 @@ impl Cli {
             Command::Monitor(a) => crate::ipc_cmd::monitor_cmd(a, err),
             Command::Emit(a) => crate::ipc_cmd::emit_cmd(a, out, err),
             Command::Watch(a) => crate::ipc_cmd::watch_cmd(a, out, err),
-            Command::Train(a) => crate::learn_cmd::train_cmd(a, out, err),
+            Command::Train(a) => crate::learn_cmd::train_cmd(a, out),
             Command::Study(a) => crate::learn_cmd::study_cmd(a, out, err),
         }
     }
@@ -544,6 +548,9 @@ pub fn demo_cmd(args: &DemoArgs, out: &mut dyn Write) -> Result<(), HostError> {
     if args.paper {
         let report = export::demo()?;
         return emit(out, args.json, &report);
+    }
+    if let Some(slip) = args.slip {
+        return crate::learn_cmd::demo_slip(slip, args.seed, args.json, out);
     }
     let options = crate::demo::DemoOptions {
         out: args.out.clone(),

@@ -255,18 +255,11 @@ fn slip_error(e: crate::warehouse::WarehouseError) -> HostError {
     HostError::Learn(tp2p_learn::LearnError::Env(Box::new(e)))
 }
 
-/// `tp2p train`: trains one arm, evaluates it on held-out layouts, prints the result.
-///
-/// # Errors
-/// Bad flags or task file, a pipeline error, a learner error.
-pub fn train_cmd(
-    args: &TrainArgs,
-    out: &mut dyn Write,
-    err: &mut dyn Write,
-) -> Result<(), HostError> {
+fn train(args: &TrainArgs) -> Result<tp2p_learn::RunReport, HostError> {
     let env = WarehouseEnv::new(args.learn.slip).map_err(slip_error)?;
     let task = if args.arm.needs_task() {
-        Some(task(&args.learn, err)?)
+        // sigma_max is part of the report, so the pipeline's note is not printed as well.
+        Some(task(&args.learn, &mut std::io::sink())?)
     } else {
         None
     };
@@ -277,9 +270,57 @@ pub fn train_cmd(
         pb.set_message(format!("success {:.2}", p.success));
     })?;
     pb.finish_and_clear();
-    if args.json {
-        let s = serde_json::to_string_pretty(&report).map_err(HostError::Json)?;
+    Ok(report)
+}
+
+/// `tp2p demo --slip P`: sigma_max from the simulated pipeline (room vocabulary), then PPO on
+/// the product with Def. 4.7's shaping for 400k frames, evaluated on held-out layouts.
+///
+/// # Errors
+/// As [`train_cmd`].
+pub fn demo_slip(slip: f64, seed: u64, json: bool, out: &mut dyn Write) -> Result<(), HostError> {
+    let defaults = ShapingParams::default();
+    let args = TrainArgs {
+        arm: Arm::WfaPaper,
+        seed,
+        learn: LearnArgs {
+            wfa: None,
+            vocab: Vocabulary::Rooms,
+            pipeline_seed: seed,
+            slip,
+            r_p: defaults.r_p,
+            r_c: defaults.r_c,
+            potential_scale: defaults.potential_scale,
+            learner: Learner::Ppo,
+            frames: 400_000,
+            eval_layouts: 100,
+        },
+        json,
+    };
+    let report = train(&args)?;
+    print_report(&report, json, out)
+}
+
+/// `tp2p train`: trains one arm, evaluates it on held-out layouts, prints the result.
+///
+/// # Errors
+/// Bad flags or task file, a pipeline error, a learner error.
+pub fn train_cmd(args: &TrainArgs, out: &mut dyn Write) -> Result<(), HostError> {
+    let report = train(args)?;
+    print_report(&report, args.json, out)
+}
+
+fn print_report(
+    report: &tp2p_learn::RunReport,
+    json: bool,
+    out: &mut dyn Write,
+) -> Result<(), HostError> {
+    if json {
+        let s = serde_json::to_string_pretty(report).map_err(HostError::Json)?;
         return writeln!(out, "{s}").map_err(HostError::Output);
+    }
+    if !report.sigma_max.is_empty() {
+        writeln!(out, "sigma_max = {}", report.sigma_max.join(" ")).map_err(HostError::Output)?;
     }
     writeln!(
         out,

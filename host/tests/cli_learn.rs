@@ -16,10 +16,23 @@ fn tp2p(dir: &std::path::Path) -> Command {
 fn train_json_has_the_documented_fields() {
     let dir = TempDir::new().unwrap();
     let out = tp2p(dir.path())
-        .args(["train", "--arm", "wfa-paper", "--frames", "1024", "--eval-layouts", "2", "--json"])
+        .args([
+            "train",
+            "--arm",
+            "wfa-paper",
+            "--frames",
+            "1024",
+            "--eval-layouts",
+            "2",
+            "--json",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for k in [
         "arm",
@@ -52,19 +65,39 @@ fn study_writes_its_three_files() {
     let dir = TempDir::new().unwrap();
     let out = tp2p(dir.path())
         .args([
-            "study", "--arms", "plain,wfa-state", "--seeds", "1", "--frames", "1024",
-            "--eval-layouts", "1", "--out", "s",
+            "study",
+            "--arms",
+            "plain,wfa-state",
+            "--seeds",
+            "1",
+            "--frames",
+            "1024",
+            "--eval-layouts",
+            "1",
+            "--out",
+            "s",
         ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     for f in ["study.csv", "study.json", "study.svg"] {
-        let len = std::fs::metadata(dir.path().join("s").join(f)).unwrap().len();
+        let len = std::fs::metadata(dir.path().join("s").join(f))
+            .unwrap()
+            .len();
         assert!(len > 0, "{f}");
     }
     let csv = std::fs::read_to_string(dir.path().join("s/study.csv")).unwrap();
     assert!(csv.starts_with("arm,learner,seed,frames,"), "{csv}");
-    assert_eq!(csv.lines().filter(|l| l.starts_with("wfa-state,ppo,0,")).count(), 1);
+    assert_eq!(
+        csv.lines()
+            .filter(|l| l.starts_with("wfa-state,ppo,0,"))
+            .count(),
+        1
+    );
 }
 
 #[test]
@@ -77,7 +110,9 @@ fn bad_learner_input_exits_2_naming_it() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.wfa"));
     let out = tp2p(dir.path())
-        .args(["train", "--arm", "plain", "--slip", "1.5", "--frames", "512"])
+        .args([
+            "train", "--arm", "plain", "--slip", "1.5", "--frames", "512",
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
@@ -86,7 +121,12 @@ fn bad_learner_input_exits_2_naming_it() {
         .args(["train", "--r-p", "-1", "--frames", "512"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
