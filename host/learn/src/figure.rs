@@ -36,6 +36,9 @@ fn bands(study: &Study, arm: Arm, metric: fn(&Progress) -> f64) -> Vec<Band> {
 
 type Metric = (&'static str, fn(&Progress) -> f64);
 
+/// The paper's claim: the WFA arm converged in under 800k frames.
+const PAPER_FRAMES: f64 = 800_000.0;
+
 const PANELS: [Metric; 3] = [
     ("environment return per episode (last 100)", |p| {
         p.env_return
@@ -62,7 +65,8 @@ pub fn draw(study: &Study, path: &Path) -> Result<(), LearnError> {
     let root = SVGBackend::new(path, (900, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| figure_error(path, &e))?;
     let x_max = study.spec.base.frames as f64;
-    for (area, (title, metric)) in root.split_evenly((3, 1)).iter().zip(PANELS) {
+    for (panel, (area, (title, metric))) in root.split_evenly((3, 1)).iter().zip(PANELS).enumerate()
+    {
         let series: Vec<(Arm, Vec<Band>)> = study
             .spec
             .arms
@@ -88,8 +92,21 @@ pub fn draw(study: &Study, path: &Path) -> Result<(), LearnError> {
             .configure_mesh()
             .x_desc("frames")
             .x_label_formatter(&|x| format!("{:.0}k", x / 1000.0))
+            .x_labels(11)
             .draw()
             .map_err(|e| figure_error(path, &e))?;
+        if x_max > PAPER_FRAMES {
+            chart
+                .draw_series(LineSeries::new(
+                    [(PAPER_FRAMES, lo), (PAPER_FRAMES, hi * 1.05)],
+                    BLACK.mix(0.8).stroke_width(2),
+                ))
+                .map_err(|e| figure_error(path, &e))?
+                .label("800k: the paper's convergence bound")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.8).stroke_width(2))
+                });
+        }
         for (i, (arm, band)) in series.iter().enumerate() {
             let color = Palette99::pick(i).to_rgba();
             let mut poly: Vec<(f64, f64)> = band.iter().map(|p| (p.0, p.3)).collect();
@@ -108,9 +125,13 @@ pub fn draw(study: &Study, path: &Path) -> Result<(), LearnError> {
                     PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                 });
         }
+        if panel > 0 {
+            // One legend serves all three panels (same colours).
+            continue;
+        }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(SeriesLabelPosition::MiddleRight)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .draw()

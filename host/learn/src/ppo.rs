@@ -14,14 +14,14 @@ use std::collections::VecDeque;
 use rand::Rng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::env::Env;
 use crate::nn::{Adam, Cache, Mlp, clip_grad_norm};
 use crate::product::Product;
 
 /// PPO's hyperparameters (torch-ac's defaults; see the [module docs](self)).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PpoConfig {
     /// Parallel environments.
     pub envs: usize,
@@ -248,7 +248,7 @@ fn gae(cfg: &PpoConfig, b: &mut Buffer, next_values: &[f32]) {
 }
 
 /// Progress of a training run, reported once per update.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Progress {
     /// Frames so far.
     pub frames: u64,

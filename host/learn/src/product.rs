@@ -8,7 +8,7 @@
 //! Whether the learner *sees* `k` and whether it gets the shaping are the two things the arms
 //! vary, so the study can say which part of the WFA helps.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use tp2p_monitor::{AcceptingWfa, Event, Monitor, RewardShaper};
 
 use crate::LearnError;
@@ -60,7 +60,7 @@ impl Task {
 }
 
 /// One arm of the study: what the learner sees and what it is paid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Arm {
@@ -115,7 +115,7 @@ impl std::fmt::Display for Arm {
 }
 
 /// The shaping constants shared by the arms.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ShapingParams {
     /// Def. 4.7's progress bonus.
     pub r_p: f64,

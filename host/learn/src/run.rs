@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::LearnError;
 use crate::env::Env;
@@ -23,7 +23,7 @@ pub(crate) fn train_layout(rng: &mut impl Rng) -> u64 {
 }
 
 /// Which learner.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Learner {
@@ -37,7 +37,7 @@ pub enum Learner {
 }
 
 /// What to run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSpec {
     /// The arm.
     pub arm: Arm,
@@ -76,7 +76,7 @@ impl Default for RunSpec {
 }
 
 /// The evaluation on held-out layouts.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct Evaluation {
     /// Layouts evaluated (one episode each).
     pub episodes: u64,
@@ -91,7 +91,7 @@ pub struct Evaluation {
 }
 
 /// One run's result (what `tp2p train --json` prints).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunReport {
     /// The arm.
     pub arm: Arm,

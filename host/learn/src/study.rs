@@ -11,7 +11,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::LearnError;
 use crate::env::Env;
@@ -20,7 +20,7 @@ use crate::product::{Arm, Product, Task};
 use crate::run::{RunReport, RunSpec, run};
 
 /// What to run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StudySpec {
     /// The arms.
     pub arms: Vec<Arm>,
@@ -50,7 +50,7 @@ pub enum StudyEvent {
 }
 
 /// One arm over its seeds.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ArmSummary {
     /// The arm.
     pub arm: Arm,
@@ -75,7 +75,7 @@ pub struct ArmSummary {
 }
 
 /// A finished study.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Study {
     /// What was run.
     pub spec: StudySpec,

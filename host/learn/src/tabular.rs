@@ -12,14 +12,14 @@ use std::collections::HashMap;
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::env::Env;
 use crate::ppo::{Episode, Progress, Window};
 use crate::product::Product;
 
 /// Q-learning's settings.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct QConfig {
     /// Learning rate.
     pub alpha: f32,
