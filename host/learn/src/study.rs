@@ -224,7 +224,7 @@ impl Study {
     }
 }
 
-/// The files [`write`] wrote.
+/// The files [`write()`] wrote.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct StudyFiles {
     /// One row per logged point.
