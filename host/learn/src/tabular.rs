@@ -94,16 +94,22 @@ impl<E: Env> QLearner<E> {
         self.table.entry(k).or_insert_with(|| vec![init; n])
     }
 
-    fn greedy(&self, k: u64) -> usize {
-        self.table.get(&k).map_or(0, |q| {
-            q.iter()
-                .enumerate()
-                .fold(
-                    (0, f32::NEG_INFINITY),
-                    |b, (i, &v)| if v > b.1 { (i, v) } else { b },
-                )
-                .0
-        })
+    /// The best action of row `k`, ties broken uniformly (an unseen row is all ties): breaking
+    /// them towards the first action would have the agent turn left in every new state.
+    // Exact ties are what is meant: equal table entries (unseen rows are all `init`).
+    #[allow(clippy::float_cmp)]
+    fn greedy(&self, k: u64, rng: &mut ChaCha8Rng) -> usize {
+        let Some(q) = self.table.get(&k) else {
+            return rng.random_range(0..self.actions);
+        };
+        let best = q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let ties = q.iter().filter(|&&v| v == best).count();
+        let pick = rng.random_range(0..ties.max(1));
+        q.iter()
+            .enumerate()
+            .filter(|&(_, &v)| v == best)
+            .nth(pick)
+            .map_or(0, |(i, _)| i)
     }
 
     fn update(&mut self, s: u64, a: usize, r: f32, next: Option<u64>) {
@@ -127,7 +133,7 @@ impl<E: Env> QLearner<E> {
             let a = if rng.random::<f32>() < self.cfg.epsilon {
                 rng.random_range(0..self.actions)
             } else {
-                self.greedy(s)
+                self.greedy(s, rng)
             };
             let step = self.env.step(a, rng);
             self.env.observe(&mut self.next_obs);
@@ -176,12 +182,12 @@ impl<E: Env> QLearner<E> {
         }
     }
 
-    /// The greedy action (ties to the lowest index), ε-greedy as in training.
+    /// The ε-greedy action, as in training.
     pub fn act(&mut self, obs: &[f32], rng: &mut ChaCha8Rng) -> usize {
         if rng.random::<f32>() < self.cfg.epsilon {
             rng.random_range(0..self.actions)
         } else {
-            self.greedy(key(obs))
+            self.greedy(key(obs), rng)
         }
     }
 }
