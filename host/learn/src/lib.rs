@@ -68,6 +68,9 @@ pub enum LearnError {
     /// The shaping constants are invalid.
     #[error("invalid shaping constants: {0}")]
     Shaping(tp2p_monitor::ShapeError),
+    /// More evaluation layouts than the held-out range holds.
+    #[error("{0} evaluation layouts: at most {max} (layout seeds from {max} on are for training)", max = TRAIN_LAYOUT_FLOOR)]
+    EvalLayouts(u64),
     /// The environment refused its settings.
     #[error("invalid environment settings")]
     Env(#[source] Box<dyn std::error::Error + Send + Sync>),

@@ -176,13 +176,16 @@ pub fn evaluate<E: Env>(
 /// called after every update.
 ///
 /// # Errors
-/// As [`Product::new`].
+/// [`LearnError::EvalLayouts`] past [`TRAIN_LAYOUT_FLOOR`]; as [`Product::new`].
 pub fn run<E: Env>(
     env: &E,
     task: Option<&Task>,
     spec: &RunSpec,
     mut progress: impl FnMut(&Progress),
 ) -> Result<RunReport, LearnError> {
+    if spec.eval_layouts > TRAIN_LAYOUT_FLOOR {
+        return Err(LearnError::EvalLayouts(spec.eval_layouts));
+    }
     let template = Product::new(env.clone(), spec.arm, task, &spec.shaping)?;
     let start = Instant::now();
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
