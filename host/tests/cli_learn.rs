@@ -152,3 +152,43 @@ fn with_room_events_the_simulated_judgments_rank_the_passing_word_first() {
     eprintln!("the room word came first in {hits}/10 pipeline runs");
     assert!(hits >= 7, "the room word came first in {hits}/10 runs");
 }
+
+#[test]
+fn the_learners_warehouse_labels_and_succeeds_as_the_pipeline_records() {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use tp2p_host::learn_cmd::WarehouseEnv;
+    use tp2p_host::pipeline::rollouts::{self, RolloutConfig};
+    use tp2p_host::warehouse::{Action, Warehouse};
+    use tp2p_learn::Env;
+
+    // Rollouts that aim at the true order without noise, recorded in the room vocabulary.
+    let config = RolloutConfig {
+        count: 3,
+        p_true_order: 1.0,
+        noise_levels: vec![0.0],
+        observed: WarehouseSystem::OBSERVED_WITH_ROOMS.to_vec(),
+        ..RolloutConfig::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut checked = 0;
+    for layout in [5_u64, 17, 42] {
+        let env = Warehouse::from_seed(layout);
+        for r in rollouts::generate(&env, &config, &mut rng) {
+            let mut learner_env = WarehouseEnv::new(0.0).unwrap();
+            learner_env.reset(layout);
+            let names = learner_env.events();
+            let (mut word, mut success) = (Vec::new(), false);
+            for a in &r.actions {
+                let i = Action::PAPER.iter().position(|b| b == a).unwrap();
+                let o = learner_env.step(i, &mut rng);
+                word.extend(o.event.map(|e| names[e].clone()));
+                success |= o.success;
+            }
+            assert_eq!(word, r.word, "layout {layout}");
+            assert_eq!(success, r.hidden.task_done, "layout {layout}");
+            checked += usize::from(success);
+        }
+    }
+    assert!(checked >= 6, "only {checked} of 9 rollouts did the task");
+}
