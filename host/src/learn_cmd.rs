@@ -257,15 +257,13 @@ fn slip_error(e: crate::warehouse::WarehouseError) -> HostError {
 
 fn train(args: &TrainArgs) -> Result<tp2p_learn::RunReport, HostError> {
     let env = WarehouseEnv::new(args.learn.slip).map_err(slip_error)?;
-    let task = if args.arm.needs_task() {
-        // sigma_max is part of the report, so the pipeline's note is not printed as well.
-        Some(task(&args.learn, &mut std::io::sink())?)
-    } else {
-        None
-    };
+    // Every arm gets the task: `plain` and `shaping-only` do not see it, but the log reports
+    // the monitor's progress for all arms alike. sigma_max is part of the report, so the
+    // pipeline's note is not printed as well.
+    let task = task(&args.learn, &mut std::io::sink())?;
     let spec = spec(&args.learn, args.arm, args.seed);
     let pb = bar(!args.json, spec.frames);
-    let report = tp2p_learn::run(&env, task.as_ref(), &spec, |p| {
+    let report = tp2p_learn::run(&env, Some(&task), &spec, |p| {
         pb.set_position(p.frames);
         pb.set_message(format!("success {:.2}", p.success));
     })?;
@@ -354,11 +352,7 @@ pub fn study_cmd(
     err: &mut dyn Write,
 ) -> Result<(), HostError> {
     let env = WarehouseEnv::new(args.learn.slip).map_err(slip_error)?;
-    let task = if args.arms.iter().any(|a| a.needs_task()) {
-        Some(task(&args.learn, err)?)
-    } else {
-        None
-    };
+    let task = task(&args.learn, err)?;
     let spec = StudySpec {
         arms: args.arms.clone(),
         seeds: args.seeds,
@@ -368,7 +362,7 @@ pub fn study_cmd(
     let runs = args.arms.len() as u64 * args.seeds;
     let pb = bar(!args.json, runs * args.learn.frames);
     let done = Mutex::new(vec![0_u64; usize::try_from(runs).unwrap_or(0)]);
-    let study = tp2p_learn::study::run_study(&env, task.as_ref(), &spec, &|e| {
+    let study = tp2p_learn::study::run_study(&env, Some(&task), &spec, &|e| {
         if let (StudyEvent::Progress { job, frames }, Ok(mut d)) = (e, done.lock()) {
             if let Some(x) = d.get_mut(job) {
                 *x = frames;
