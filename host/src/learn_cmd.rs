@@ -322,11 +322,11 @@ fn print_report(
     }
     writeln!(
         out,
-        "{} ({:?}) seed {}: {} frames in {:.1} s ({:.0} frames/s)\n\
+        "{} ({}) seed {}: {} frames in {:.1} s ({:.0} frames/s)\n\
          evaluation on {} held-out layouts: success {:.2}, env return {:.3}, shaped return {:.3}\n\
          frames to 90% training success: {}",
         report.arm,
-        report.learner,
+        report.learner.name(),
         report.seed,
         report.frames,
         report.wall_s,

@@ -36,6 +36,17 @@ pub enum Learner {
     QCrm,
 }
 
+impl Learner {
+    /// Its name on the command line and in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Ppo => "ppo",
+            Self::Q => "q",
+            Self::QCrm => "q-crm",
+        }
+    }
+}
+
 /// What to run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSpec {
@@ -242,4 +253,40 @@ pub fn run<E: Env>(
         }),
         log,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_in_files_are_the_serde_names() {
+        for l in [Learner::Ppo, Learner::Q, Learner::QCrm] {
+            assert_eq!(serde_json::to_value(l).unwrap(), l.name());
+        }
+        for a in Arm::ALL {
+            assert_eq!(serde_json::to_value(a).unwrap(), a.name());
+        }
+    }
+
+    #[test]
+    fn frames_to_90_needs_a_full_window() {
+        let p = |frames, success, window_full| Progress {
+            frames,
+            episodes: 0,
+            success,
+            env_return: 0.0,
+            shaped_return: 0.0,
+            progress: 0.0,
+            window_full,
+        };
+        let log = [
+            p(10, 1.0, false),
+            p(20, 0.89, true),
+            p(30, 0.9, true),
+            p(40, 1.0, true),
+        ];
+        assert_eq!(frames_to_90(&log), Some(30));
+        assert_eq!(frames_to_90(&log[..2]), None);
+    }
 }

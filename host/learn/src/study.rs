@@ -265,10 +265,7 @@ pub fn write(study: &Study, dir: &Path) -> Result<StudyFiles, LearnError> {
                 csv,
                 "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{}",
                 r.arm,
-                serde_json::to_value(r.learner)
-                    .ok()
-                    .and_then(|v| v.as_str().map(str::to_owned))
-                    .unwrap_or_default(),
+                r.learner.name(),
                 r.seed,
                 p.frames,
                 p.episodes,
@@ -288,4 +285,32 @@ pub fn write(study: &Study, dir: &Path) -> Result<StudyFiles, LearnError> {
     write_file(&files.json, &json)?;
     crate::figure::draw(study, &files.svg)?;
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(env_return: f64, shaped_return: f64) -> Progress {
+        Progress {
+            frames: 0,
+            episodes: 100,
+            success: 0.0,
+            env_return,
+            shaped_return,
+            progress: 0.0,
+            window_full: true,
+        }
+    }
+
+    #[test]
+    fn a_reward_loop_is_shaping_up_while_the_environment_goes_down() {
+        // Farming: the shaped return keeps rising after the environment return peaked.
+        assert!(reward_loop(&[p(0.1, 1.0), p(0.5, 2.0), p(0.2, 3.0)]));
+        // Learning: both rise.
+        assert!(!reward_loop(&[p(0.1, 1.0), p(0.5, 2.0), p(0.9, 3.0)]));
+        // Forgetting: both fall; not a loop.
+        assert!(!reward_loop(&[p(0.9, 3.0), p(0.2, 1.0)]));
+        assert!(!reward_loop(&[]));
+    }
 }
