@@ -4,8 +4,9 @@
 //! on the **product** of its environment with the accepting WFA of `sigma_max` (Def. 4.5), paid
 //! the environment's reward plus a shaping term from the monitor (Def. 4.7, or potential-based).
 //!
-//! - [`Env`] is any stochastic labelled environment with a new layout per episode (the CLI
-//!   adapts the warehouse to it); [`Product`] pairs it with a [`Task`]'s monitor for one [`Arm`].
+//! - [`Env`] is any stochastic labelled environment with a new layout per episode
+//!   ([`WarehouseEnv`] is the warehouse's); [`Product`] pairs it with a [`Task`]'s monitor for
+//!   one [`Arm`].
 //! - [`ppo`]: PPO with torch-ac's defaults on a hand-written MLP ([`nn`]); [`tabular`]:
 //!   Q-learning on (observation, WFA state), optionally with counterfactual experiences (CRM).
 //! - [`run()`] trains one arm and evaluates it on held-out layouts; [`study`] runs arms × seeds
@@ -40,6 +41,7 @@ mod product;
 mod run;
 pub mod study;
 pub mod tabular;
+mod warehouse;
 
 pub use env::{Corridor, Env, Outcome};
 pub use ppo::{PpoConfig, Progress};
@@ -49,6 +51,7 @@ pub use run::{
     Evaluation, Learner, RunReport, RunSpec, TRAIN_LAYOUT_FLOOR, evaluate, frames_to_90, run,
 };
 pub use tabular::QConfig;
+pub use warehouse::WarehouseEnv;
 
 /// Why a run cannot start or a study cannot be written.
 #[derive(Debug, thiserror::Error)]
