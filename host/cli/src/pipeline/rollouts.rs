@@ -143,8 +143,6 @@ impl Recorder {
 /// ordering, and the monitor of that ordering, which counts how much of it was done.
 struct Pilot<'a> {
     system: WarehouseSystem<'a>,
-    /// The system's event names, by index.
-    names: Vec<String>,
     intended: &'a [&'a str],
     monitor: Option<Monitor<MAX_WORD>>,
     queue: Vec<Action>,
@@ -190,14 +188,16 @@ impl Pilot<'_> {
         self.queue.pop()
     }
 
-    /// The event of `s --a--> next`, by name, after stepping the ordering's monitor on it.
-    fn observe(&mut self, s: &State, a: Action, next: &State) -> Option<&str> {
-        let i = self.system.observe_event(s, a, next)?;
-        if let Some(m) = self.monitor.as_mut() {
+    /// Steps the ordering's monitor on the event of `s --a--> next` (in the pilot's own
+    /// vocabulary, [`WarehouseSystem::OBSERVED`]).
+    fn observe(&mut self, s: &State, a: Action, next: &State) {
+        let Some(i) = self.system.observe_event(s, a, next) else {
+            return;
+        };
+        if let (Some(m), Ok(id)) = (self.monitor.as_mut(), u16::try_from(i)) {
             // Ids are system event indices, all inside the monitor's vocabulary.
-            let _ = m.step(Event::new(u16::try_from(i).ok()?));
+            let _ = m.step(Event::new(id));
         }
-        self.names.get(i).map(String::as_str)
     }
 }
 
@@ -212,10 +212,8 @@ fn rollout(
 ) -> Rollout {
     let system = WarehouseSystem::new(env);
     let monitor = word_wfa(&system, intended).map(|w| w.monitor());
-    let names = system.events().iter().map(|&n| n.to_owned()).collect();
     let mut pilot = Pilot {
         system,
-        names,
         intended,
         monitor,
         queue: Vec::new(),
@@ -346,5 +344,30 @@ mod tests {
             &mut ChaCha8Rng::seed_from_u64(1),
         );
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn the_room_vocabulary_only_adds_room_events() {
+        // The pilot drives with its own vocabulary, so the same seed walks the same actions;
+        // the recorded words differ only by enter_room2/leave_room2.
+        let env = Warehouse::from_seed(7);
+        let rooms = RolloutConfig {
+            observed: WarehouseSystem::OBSERVED_WITH_ROOMS.to_vec(),
+            ..RolloutConfig::default()
+        };
+        let a = generate(
+            &env,
+            &RolloutConfig::default(),
+            &mut ChaCha8Rng::seed_from_u64(4),
+        );
+        let b = generate(&env, &rooms, &mut ChaCha8Rng::seed_from_u64(4));
+        let mut with_rooms = 0;
+        for (a, b) in a.iter().zip(&b) {
+            assert_eq!(a.actions, b.actions);
+            let objects: Vec<&String> = b.word.iter().filter(|e| !e.contains("room2")).collect();
+            assert_eq!(objects, a.word.iter().collect::<Vec<_>>());
+            with_rooms += usize::from(b.word.iter().any(|e| e == "enter_room2"));
+        }
+        assert!(with_rooms > 0, "no rollout entered room 2");
     }
 }
