@@ -21,7 +21,7 @@ use tp2p_warehouse::LayoutChoice;
 use crate::pipeline::PAPER_JUDGMENTS;
 use crate::pipeline::human::Preset;
 use crate::pipeline::rollouts::RolloutConfig;
-use crate::{commands, demo, ipc_cmd, label_cmd, plan_cmd};
+use crate::{commands, demo, ipc_cmd, label_cmd, learn_cmd, plan_cmd};
 
 /// TP2P: turn human preferences between robot behaviours into a task monitor.
 ///
@@ -64,6 +64,10 @@ pub enum Command {
     Label(LabelArgs),
     /// Compare the pair-selection strategies of label with simulated humans.
     LabelStudy(LabelStudyArgs),
+    /// Learn the warehouse with a slipping robot on the product with the WFA (PPO or Q).
+    Train(learn_cmd::TrainArgs),
+    /// Train arms × seeds on all cores; write study.csv, study.json and a figure (Fig. 4).
+    Study(learn_cmd::StudyArgs),
 }
 
 /// How to read a preference dataset.
@@ -253,6 +257,10 @@ pub struct DemoArgs {
     /// Print JSON instead of a report (no progress bars).
     #[arg(long)]
     pub json: bool,
+    /// The stochastic branch: moves slip with probability P, so the robot learns (PPO on the
+    /// product with the WFA, 400k frames) instead of planning; sigma_max over room events too.
+    #[arg(long, value_name = "P")]
+    pub slip: Option<f64>,
 }
 
 /// `tp2p label ROLLOUTS --out PREFS`.
@@ -384,6 +392,8 @@ impl Cli {
             Command::Watch(a) => ipc_cmd::watch(a, out, err),
             Command::Label(a) => label_cmd::label(a, out, err),
             Command::LabelStudy(a) => label_cmd::study(a, out, err),
+            Command::Train(a) => learn_cmd::train(a, out),
+            Command::Study(a) => learn_cmd::study(a, out, err),
         }
     }
 }

@@ -59,6 +59,9 @@ pub(crate) fn run(a: &DemoArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             crate::commands::print(out, &Example2Table(&ex))
         };
     }
+    if let Some(slip) = a.slip {
+        return crate::learn_cmd::demo_slip(slip, a.seed, a.json, out);
+    }
     let options = DemoOptions {
         out: a.out.clone(),
         seed: a.seed,

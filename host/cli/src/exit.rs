@@ -13,10 +13,12 @@ use tp2p_label::rollouts::RolloutsError;
 use tp2p_label::server::ServerError;
 use tp2p_label::session::SessionError;
 use tp2p_label::store::StoreError;
+use tp2p_learn::LearnError;
 use tp2p_plan::PlanError;
 use tp2p_plan::graph::{ReadSystemError, SystemError};
 use tp2p_prefs::DatasetError;
 use tp2p_task::{CompileError, ReadError, UnknownEvent, WriteError};
+use tp2p_warehouse::WarehouseError;
 use tp2p_warehouse::record::ReadRolloutsError;
 
 /// Process exit status of the `tp2p` tool.
@@ -111,6 +113,15 @@ fn label_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     })
 }
 
+/// The learner's settings are the input's fault; its files and figure are the run's.
+fn learn_exit(e: &LearnError) -> Exit {
+    match e {
+        LearnError::Write { source, .. } => io_exit(source),
+        LearnError::Figure { .. } => Exit::Failure,
+        _ => Exit::BadInput,
+    }
+}
+
 /// The exit code of one error of the libraries, if it is one of theirs.
 fn library_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     let input = |bad: bool| if bad { Exit::BadInput } else { Exit::Failure };
@@ -150,6 +161,9 @@ fn library_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     if let Some(e) = e.downcast_ref::<IpcError>() {
         return Some(input(matches!(e, IpcError::InvalidTask { .. })));
     }
+    if let Some(e) = e.downcast_ref::<LearnError>() {
+        return Some(learn_exit(e));
+    }
     if let Some(e) = e.downcast_ref::<ReadRolloutsError>() {
         return Some(match e {
             ReadRolloutsError::Io(source) => io_exit(source),
@@ -159,6 +173,7 @@ fn library_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     let bad = e.is::<CompileError>()
         || e.is::<UnknownEvent>()
         || e.is::<SystemError>()
+        || e.is::<WarehouseError>()
         || e.is::<tp2p_monitor::ParamError>()
         || e.is::<tp2p_monitor::ShapeError>()
         || e.is::<tp2p_monitor::LoadError>()

@@ -2,9 +2,10 @@
 //!
 //! Argument parsing ([`cli`]), output, exit codes ([`exit`]), progress bars and signals, over
 //! the library crates: `tp2p-prefs` → `tp2p-bt` → `tp2p-task` → `tp2p-monitor` →
-//! `tp2p-plan` / `tp2p-ipc`, and `tp2p-label` (`tp2p label`, `tp2p label-study`, with the
-//! terminal UI of `--tty`). Also the demo pipeline ([`pipeline`]: candidate rollouts, a
-//! simulated human, Algorithm 1 end to end) that `tp2p demo` runs.
+//! `tp2p-plan` / `tp2p-ipc`, `tp2p-label` (`tp2p label`, `tp2p label-study`, with the
+//! terminal UI of `--tty`) and `tp2p-learn` (`tp2p train`, `tp2p study`, `tp2p demo --slip`).
+//! Also the demo pipeline ([`pipeline`]: candidate rollouts, a simulated human, Algorithm 1
+//! end to end) that `tp2p demo` runs.
 //!
 //! ```
 //! use clap::Parser;
@@ -23,6 +24,7 @@ pub mod ipc_cmd;
 mod label_cmd;
 mod label_study;
 mod label_tty;
+pub mod learn_cmd;
 pub mod pipeline;
 pub mod plan_cmd;
 mod render;

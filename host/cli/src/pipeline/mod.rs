@@ -277,7 +277,9 @@ fn learn(config: &PipelineConfig, data: &Dataset, result: &mut RunResult) -> any
     result.sigma_max.clone_from(&ranking.sigma_max);
     result.p_best = ranking.summary.top.p_best;
     result.correct = ranking.sigma_max == true_word();
-    let observed: Vec<String> = WarehouseSystem::OBSERVED
+    let observed: Vec<String> = config
+        .rollouts
+        .observed
         .iter()
         .map(|&e| e.to_owned())
         .collect();
