@@ -1,0 +1,66 @@
+//! `tp2p.infer`: Bradley–Terry over a preference dataset (paper Sec. 4.1, eq. 5/6), the report
+//! of `tp2p infer --json` as JSON text (the Python side parses it), so both give the same
+//! numbers by construction.
+
+use std::io::Cursor;
+use std::path::PathBuf;
+
+use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::prelude::*;
+use tp2p_host::bt::{FitParams, Method, SummaryOptions};
+use tp2p_host::infer::infer_dataset;
+use tp2p_host::prefs::{Dataset, DatasetError, Format, ReadOptions};
+
+use super::chain;
+
+/// Reads the dataset from `path` or from `text` (named `source` in messages), fits it and
+/// returns the report as JSON. The GIL is released while reading and fitting.
+#[pyfunction]
+#[pyo3(signature = (*, path = None, text = None, source = "<judgments>".to_owned(), format = None, method = "map".to_owned(), alpha = None, skip_invalid = false))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn infer_json(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    text: Option<String>,
+    source: String,
+    format: Option<String>,
+    method: String,
+    alpha: Option<f64>,
+    skip_invalid: bool,
+) -> PyResult<String> {
+    let method: Method = method
+        .parse()
+        .map_err(|e| PyValueError::new_err(format!("method: {e}")))?;
+    let d = FitParams::default();
+    let params = FitParams::new(method, alpha.unwrap_or(d.alpha), d.tol, d.max_iter)
+        .map_err(|e| PyValueError::new_err(format!("alpha: {e}")))?;
+    let format: Option<Format> = format
+        .map(|f| f.parse())
+        .transpose()
+        .map_err(|e| PyValueError::new_err(format!("format: {e}")))?;
+    let opts = ReadOptions {
+        format,
+        skip_invalid,
+    };
+    py.detach(move || {
+        let dataset = match (path, text) {
+            (Some(p), None) => Dataset::read_path(&p, &opts),
+            (None, Some(t)) => Dataset::read(
+                Cursor::new(t.into_bytes()),
+                &source,
+                format.unwrap_or(Format::Jsonl),
+                &opts,
+            ),
+            _ => {
+                return Err(PyValueError::new_err("give exactly one of path= and text="));
+            }
+        }
+        .map_err(|e| match e {
+            DatasetError::Io { .. } => PyOSError::new_err(chain(&e)),
+            _ => PyValueError::new_err(chain(&e)),
+        })?;
+        let report = infer_dataset(&dataset, &params, &SummaryOptions::default())
+            .map_err(|e| PyValueError::new_err(chain(&e)))?;
+        serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))
+    })
+}

@@ -1,0 +1,535 @@
+//! Many warehouses stepped in one call, optionally each with its task monitor and shaped reward.
+//!
+//! This is the Rust side of `tp2p.gym.WarehouseVectorEnv`: one call steps every environment
+//! (Minigrid's rules in [`Warehouse::step`], its view in [`Warehouse::observe`]), labels the step
+//! with the warehouse's labeling function L, advances the monitor of `sigma_max` (Def. 4.3) and
+//! adds the shaping term of Def. 4.7 or the potential rule ([`RewardShaper`]). Python releases
+//! the GIL around it. Episodes reset in gymnasium's `NEXT_STEP` autoreset mode: the step after a
+//! terminal one resets that environment, ignores its action and reports reward 0.
+//!
+//! Layouts: `reset(seed)` gives environment `i` the layout of `Warehouse::from_seed(seed + i)`
+//! (the reference's `env.reset(seed=seed + i)`, gymnasium's seeding of vector envs), unless a
+//! fixed layout seed is set; later episodes draw their layout seeds from a `ChaCha8Rng` per
+//! environment seeded the same way, so a run is reproducible from its seed.
+
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{RngCore, SeedableRng};
+use tp2p_host::export::HOST_CAPACITY;
+use tp2p_host::warehouse::{
+    Action, Config, EVENTS, Observation, State, VIEW, Warehouse, WarehouseError,
+};
+use tp2p_monitor::{AcceptingWfa, Event, Monitor, RewardShaper};
+
+/// Bytes of one observation image (`VIEW × VIEW × 3`).
+pub const IMAGE_LEN: usize = VIEW * VIEW * 3;
+
+/// Event code in [`Batch::event`] for "no event" (ε).
+pub const NO_EVENT: i16 = -1;
+
+/// What the environments can be asked to do wrongly.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum VectorError {
+    /// The warehouse configuration is invalid.
+    #[error(transparent)]
+    Warehouse(#[from] WarehouseError),
+    /// No environments.
+    #[error("num_envs must be at least 1")]
+    NoEnvs,
+    /// `n_actions` is neither 6 nor 7.
+    #[error("n_actions = {0}: expected 6 (the paper's actions) or 7 (with Minigrid's `done`)")]
+    Actions(u8),
+    /// One action per environment is needed.
+    #[error("actions: expected {expected} values (one per environment), got {found}")]
+    ActionCount {
+        /// `num_envs`.
+        expected: usize,
+        /// Given.
+        found: usize,
+    },
+    /// An action index outside the action space.
+    #[error("actions[{index}] = {value}: expected an integer in 0..{n_actions}")]
+    Action {
+        /// Position in the batch.
+        index: usize,
+        /// The value.
+        value: i64,
+        /// The action space size.
+        n_actions: u8,
+    },
+    /// The task does not know a warehouse event and unknown events are refused.
+    #[error(
+        "task vocabulary lacks the warehouse event(s) {missing}; compile the task with \
+         events=tp2p.gym.WAREHOUSE_EVENTS or pass unknown=\"ignore\""
+    )]
+    MissingEvents {
+        /// The missing names, comma-separated.
+        missing: String,
+    },
+}
+
+/// The monitor side of a vector environment: `sigma_max`, the mapping from warehouse events to
+/// task events, and the shaping rule.
+#[derive(Debug, Clone)]
+pub struct TaskSpec {
+    wfa: AcceptingWfa<HOST_CAPACITY>,
+    /// `map[e]` is the task event for warehouse event `e`; `None` is read as ε.
+    map: [Option<Event>; EVENTS.len()],
+    shaper: RewardShaper,
+    terminate_on_done: bool,
+}
+
+impl TaskSpec {
+    /// Pairs the task (its vocabulary names events) with a shaper. With `ignore_unknown`,
+    /// warehouse events outside the vocabulary are ε; otherwise they are an error here.
+    ///
+    /// # Errors
+    /// [`VectorError::MissingEvents`].
+    pub fn new(
+        wfa: AcceptingWfa<HOST_CAPACITY>,
+        vocabulary: &[String],
+        shaper: RewardShaper,
+        ignore_unknown: bool,
+        terminate_on_done: bool,
+    ) -> Result<Self, VectorError> {
+        let mut map = [None; EVENTS.len()];
+        let mut missing = Vec::new();
+        for (slot, name) in map.iter_mut().zip(EVENTS) {
+            let id = vocabulary.iter().position(|v| v == name);
+            *slot = id.and_then(|i| u16::try_from(i).ok()).map(Event::new);
+            if slot.is_none() {
+                missing.push(name);
+            }
+        }
+        if !ignore_unknown && !missing.is_empty() {
+            return Err(VectorError::MissingEvents {
+                missing: missing.join(", "),
+            });
+        }
+        Ok(Self {
+            wfa,
+            map,
+            shaper,
+            terminate_on_done,
+        })
+    }
+
+    /// `n`, the length of `sigma_max`.
+    pub fn len(&self) -> u16 {
+        self.wfa.len()
+    }
+
+    /// Always `false`: a task has at least one event.
+    pub fn is_empty(&self) -> bool {
+        self.wfa.is_empty()
+    }
+}
+
+/// The outputs of one batched call, one entry (or [`IMAGE_LEN`] bytes) per environment.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Batch {
+    /// Observation images, `(num_envs, 7, 7, 3)` in C order.
+    pub image: Vec<u8>,
+    /// Headings (Minigrid's direction index).
+    pub direction: Vec<u8>,
+    /// Reward: the environment's plus the shaping term.
+    pub reward: Vec<f64>,
+    /// The environment's own reward.
+    pub env_reward: Vec<f64>,
+    /// The shaping term (0 without a task).
+    pub shaping: Vec<f64>,
+    /// Episode ended.
+    pub terminated: Vec<bool>,
+    /// Step limit reached.
+    pub truncated: Vec<bool>,
+    /// Hidden ground truth stage 0..=6.
+    pub stage: Vec<u8>,
+    /// Warehouse event index of the step (into `EVENTS`), or [`NO_EVENT`].
+    pub event: Vec<i16>,
+    /// Monitor progress `k` after the step (0 without a task).
+    pub progress: Vec<u16>,
+}
+
+impl Batch {
+    fn new(n: usize) -> Self {
+        Self {
+            image: vec![0; n * IMAGE_LEN],
+            direction: vec![0; n],
+            reward: vec![0.0; n],
+            env_reward: vec![0.0; n],
+            shaping: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            stage: vec![0; n],
+            event: vec![NO_EVENT; n],
+            progress: vec![0; n],
+        }
+    }
+
+    fn put_obs(&mut self, i: usize, obs: &Observation) {
+        if let Some(dst) = self.image.get_mut(i * IMAGE_LEN..(i + 1) * IMAGE_LEN) {
+            dst.copy_from_slice(&obs.image);
+        }
+        if let Some(d) = self.direction.get_mut(i) {
+            *d = obs.direction.index();
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Slot {
+    world: Warehouse,
+    state: State,
+    rng: ChaCha8Rng,
+    /// The last step ended the episode: the next one resets.
+    needs_reset: bool,
+    monitor: Option<Monitor<HOST_CAPACITY>>,
+}
+
+/// `num_envs` warehouses with their monitors.
+#[derive(Debug, Clone)]
+pub struct VecWarehouse {
+    config: Config,
+    layout_seed: Option<u64>,
+    n_actions: u8,
+    task: Option<TaskSpec>,
+    slots: Vec<Slot>,
+}
+
+impl VecWarehouse {
+    /// `num_envs` environments of `config` (layouts from [`VecWarehouse::reset`]'s seed, or
+    /// always `layout_seed`'s), with `n_actions` actions and an optional task.
+    ///
+    /// # Errors
+    /// [`VectorError`] for an invalid configuration, no environments or a bad `n_actions`.
+    pub fn new(
+        num_envs: usize,
+        config: Config,
+        layout_seed: Option<u64>,
+        n_actions: u8,
+        task: Option<TaskSpec>,
+    ) -> Result<Self, VectorError> {
+        if num_envs == 0 {
+            return Err(VectorError::NoEnvs);
+        }
+        if !(6..=7).contains(&n_actions) {
+            return Err(VectorError::Actions(n_actions));
+        }
+        let world = Warehouse::from_config_seed(config.clone(), layout_seed.unwrap_or(0))?;
+        let slot = Slot {
+            state: world.reset(),
+            world,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            needs_reset: false,
+            monitor: task.as_ref().map(|t| t.wfa.monitor()),
+        };
+        Ok(Self {
+            config,
+            layout_seed,
+            n_actions,
+            task,
+            slots: vec![slot; num_envs],
+        })
+    }
+
+    /// The number of environments.
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Always `false`: there is at least one environment.
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    /// The task, if any.
+    pub fn task(&self) -> Option<&TaskSpec> {
+        self.task.as_ref()
+    }
+
+    /// The warehouse and state of environment `i`.
+    pub fn get(&self, i: usize) -> Option<(&Warehouse, &State)> {
+        self.slots.get(i).map(|s| (&s.world, &s.state))
+    }
+
+    fn layout(&self, seed: u64) -> Warehouse {
+        // The configuration was checked in `new`, so this cannot fail; fall back to the default
+        // task rather than panic.
+        Warehouse::from_config_seed(self.config.clone(), self.layout_seed.unwrap_or(seed))
+            .unwrap_or_else(|_| Warehouse::from_seed(seed))
+    }
+
+    /// Starts every environment; environment `i` is seeded with `seed + i`.
+    pub fn reset(&mut self, seed: u64) -> Batch {
+        let mut out = Batch::new(self.len());
+        for i in 0..self.len() {
+            let s = seed.wrapping_add(i as u64);
+            let world = self.layout(s);
+            if let Some(slot) = self.slots.get_mut(i) {
+                slot.rng = ChaCha8Rng::seed_from_u64(s);
+                slot.world = world;
+                Self::restart(slot, i, &mut out);
+            }
+        }
+        out
+    }
+
+    /// A new episode in `slot` on its current world: start state, fresh monitor, obs into `out`.
+    fn restart(slot: &mut Slot, i: usize, out: &mut Batch) {
+        slot.state = slot.world.reset();
+        slot.needs_reset = false;
+        if let Some(m) = slot.monitor.as_mut() {
+            m.reset();
+        }
+        out.put_obs(i, &slot.world.observe(&slot.state));
+    }
+
+    /// Checks the actions and converts them.
+    fn actions(&self, actions: &[i64]) -> Result<Vec<Action>, VectorError> {
+        if actions.len() != self.len() {
+            return Err(VectorError::ActionCount {
+                expected: self.len(),
+                found: actions.len(),
+            });
+        }
+        actions
+            .iter()
+            .enumerate()
+            .map(|(index, &value)| {
+                u8::try_from(value)
+                    .ok()
+                    .filter(|&a| a < self.n_actions)
+                    .and_then(Action::from_index)
+                    .ok_or(VectorError::Action {
+                        index,
+                        value,
+                        n_actions: self.n_actions,
+                    })
+            })
+            .collect()
+    }
+
+    /// One step of every environment (see the module docs for autoreset). Nothing changes on
+    /// error.
+    ///
+    /// # Errors
+    /// [`VectorError::ActionCount`] or [`VectorError::Action`] naming the first bad entry.
+    pub fn step(&mut self, actions: &[i64]) -> Result<Batch, VectorError> {
+        let actions = self.actions(actions)?;
+        let mut out = Batch::new(self.len());
+        let fixed = self.layout_seed.is_some();
+        let config = &self.config;
+        let task = self.task.as_ref();
+        for (i, (slot, &a)) in self.slots.iter_mut().zip(&actions).enumerate() {
+            if slot.needs_reset {
+                if !fixed {
+                    let seed = slot.rng.next_u64();
+                    if let Ok(w) = Warehouse::from_config_seed(config.clone(), seed) {
+                        slot.world = w;
+                    }
+                }
+                Self::restart(slot, i, &mut out);
+                continue;
+            }
+            Self::step_one(slot, task, a, i, &mut out);
+        }
+        Ok(out)
+    }
+
+    fn step_one(slot: &mut Slot, task: Option<&TaskSpec>, a: Action, i: usize, out: &mut Batch) {
+        let t = slot.world.step(&slot.state, a);
+        let event = slot.world.label(&slot.state, a, &t.state);
+        slot.state = t.state;
+        let mut terminated = t.terminated;
+        let (mut shaping, mut progress) = (0.0, 0);
+        if let (Some(task), Some(m)) = (task, slot.monitor.as_mut()) {
+            let e = event
+                .and_then(|e| task.map.get(usize::from(e.index())).copied().flatten())
+                .unwrap_or(Event::EPSILON);
+            // Mapped ids come from the vocabulary, so the monitor accepts them; ε otherwise.
+            if let Ok(step) = m.step(e) {
+                terminated |= task.terminate_on_done && m.is_done();
+                shaping = task.shaper.reward(0.0, &step, m.len(), terminated).shaping;
+            }
+            progress = m.progress();
+        }
+        slot.needs_reset = terminated || t.truncated;
+        out.put_obs(i, &slot.world.observe(&slot.state));
+        let set = |v: &mut Vec<f64>, x: f64| {
+            if let Some(d) = v.get_mut(i) {
+                *d = x;
+            }
+        };
+        set(&mut out.reward, t.reward + shaping);
+        set(&mut out.env_reward, t.reward);
+        set(&mut out.shaping, shaping);
+        if let Some(d) = out.terminated.get_mut(i) {
+            *d = terminated;
+        }
+        if let Some(d) = out.truncated.get_mut(i) {
+            *d = t.truncated;
+        }
+        if let Some(d) = out.stage.get_mut(i) {
+            *d = t.state.stage;
+        }
+        if let Some(d) = out.event.get_mut(i) {
+            *d = event.map_or(NO_EVENT, |e| i16::from(e.index()));
+        }
+        if let Some(d) = out.progress.get_mut(i) {
+            *d = progress;
+        }
+    }
+}
+
+#[cfg(test)]
+// Rewards here are exact sums of the paper's constants, so they are compared exactly.
+#[allow(clippy::float_cmp)]
+mod tests {
+    use super::*;
+    use tp2p_host::export::compile_sequence;
+    use tp2p_host::warehouse::TRUE_TASK;
+    use tp2p_monitor::Params;
+
+    fn task(ignore: bool, vocab_all: bool) -> Result<TaskSpec, VectorError> {
+        let seq: Vec<String> = TRUE_TASK.iter().map(|e| e.name().to_owned()).collect();
+        let extra: Vec<String> = if vocab_all {
+            EVENTS.iter().map(|&s| s.to_owned()).collect()
+        } else {
+            Vec::new()
+        };
+        let c = compile_sequence(&seq, &extra, Params::paper()).unwrap();
+        TaskSpec::new(
+            c.wfa().clone(),
+            c.vocabulary(),
+            RewardShaper::paper(1.0, 0.1).unwrap(),
+            ignore,
+            false,
+        )
+    }
+
+    #[test]
+    fn batch_matches_single_warehouses_step_by_step() {
+        let mut v = VecWarehouse::new(
+            3,
+            Config::default(),
+            None,
+            6,
+            Some(task(false, true).unwrap()),
+        )
+        .unwrap();
+        let first = v.reset(40);
+        // Independent reference: one Warehouse per seed, stepped by hand.
+        let worlds: Vec<Warehouse> = (40..43).map(Warehouse::from_seed).collect();
+        let mut states: Vec<State> = worlds.iter().map(Warehouse::reset).collect();
+        for (i, w) in worlds.iter().enumerate() {
+            assert_eq!(
+                &first.image[i * IMAGE_LEN..(i + 1) * IMAGE_LEN],
+                &w.observe(&states[i]).image[..]
+            );
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..200 {
+            let acts: Vec<i64> = (0..3).map(|_| i64::from(rng.next_u32() % 6)).collect();
+            let out = v.step(&acts).unwrap();
+            for (i, w) in worlds.iter().enumerate() {
+                if out.terminated[i] || out.truncated[i] {
+                    return; // autoreset draws a new layout; the prefix was compared
+                }
+                let a = Action::from_index(u8::try_from(acts[i]).unwrap()).unwrap();
+                let t = w.step(&states[i], a);
+                let ev = w.label(&states[i], a, &t.state);
+                states[i] = t.state;
+                assert_eq!(out.env_reward[i], t.reward);
+                assert_eq!(out.event[i], ev.map_or(NO_EVENT, |e| i16::from(e.index())));
+                assert_eq!(
+                    &out.image[i * IMAGE_LEN..(i + 1) * IMAGE_LEN],
+                    &w.observe(&states[i]).image[..]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn shaping_follows_an_independent_monitor() {
+        // Reference: the compiled task's own monitor, stepped with the event's name.
+        let seq: Vec<String> = TRUE_TASK.iter().map(|e| e.name().to_owned()).collect();
+        let all: Vec<String> = EVENTS.iter().map(|&s| s.to_owned()).collect();
+        let c = compile_sequence(&seq, &all, Params::paper()).unwrap();
+        let mut m = c.wfa().monitor();
+        let mut v = VecWarehouse::new(
+            1,
+            Config::default(),
+            Some(3),
+            6,
+            Some(task(false, true).unwrap()),
+        )
+        .unwrap();
+        v.reset(0);
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut events = 0;
+        for _ in 0..5000 {
+            let out = v.step(&[i64::from(rng.next_u32() % 6)]).unwrap();
+            if out.terminated[0] || out.truncated[0] {
+                break;
+            }
+            let e = match out.event[0] {
+                NO_EVENT => Event::EPSILON,
+                e => c.event(EVENTS[usize::try_from(e).unwrap()]).unwrap(),
+            };
+            let kind = m.step(e).unwrap().kind;
+            let expect = match kind {
+                tp2p_monitor::StepKind::Advanced => 1.0,
+                tp2p_monitor::StepKind::Deviated => -0.1,
+                tp2p_monitor::StepKind::Epsilon => 0.0,
+            };
+            events += usize::from(out.event[0] != NO_EVENT);
+            assert_eq!(out.shaping[0], expect);
+            assert_eq!(out.progress[0], m.progress());
+            assert_eq!(out.reward[0], out.env_reward[0] + out.shaping[0]);
+        }
+        assert!(events > 0);
+    }
+
+    #[test]
+    fn bad_input_is_an_error_naming_the_entry() {
+        let mut v = VecWarehouse::new(2, Config::default(), None, 6, None).unwrap();
+        v.reset(0);
+        let e = v.step(&[0, 6]).unwrap_err();
+        assert_eq!(e.to_string(), "actions[1] = 6: expected an integer in 0..6");
+        assert!(matches!(
+            v.step(&[0]),
+            Err(VectorError::ActionCount {
+                expected: 2,
+                found: 1
+            })
+        ));
+        assert!(matches!(
+            VecWarehouse::new(0, Config::default(), None, 6, None),
+            Err(VectorError::NoEnvs)
+        ));
+        let e = task(false, false).unwrap_err().to_string();
+        assert!(e.contains("enter_room2"), "{e}");
+        assert!(task(true, false).is_ok());
+    }
+
+    #[test]
+    fn next_step_autoreset() {
+        let mut v = VecWarehouse::new(1, Config::default(), None, 6, None).unwrap();
+        v.reset(5);
+        // Toggle destroys nothing useful; walk until truncation (660 steps of turning left).
+        let mut steps = 0;
+        loop {
+            let out = v.step(&[0]).unwrap();
+            steps += 1;
+            if out.truncated[0] {
+                break;
+            }
+        }
+        assert_eq!(steps, 660);
+        let out = v.step(&[2]).unwrap();
+        assert!(!out.truncated[0] && !out.terminated[0]);
+        assert_eq!(out.reward[0], 0.0);
+        let (_, s) = v.get(0).unwrap();
+        assert_eq!(s.step_count, 0, "the action after the end was the reset");
+    }
+}
