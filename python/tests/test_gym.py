@@ -123,7 +123,7 @@ def test_seeded_layouts_are_reproducible_and_varied():
     a = env.reset(seed=5)[0]["image"]
     b = env.reset(seed=5)[0]["image"]
     assert np.array_equal(a, b)
-    layouts = {tuple(sorted(WarehouseEnv().reset(seed=s) and _layout(s))) for s in range(20)}
+    layouts = {tuple(sorted(_layout(s))) for s in range(20)}
     assert len(layouts) > 10
 
 
