@@ -23,6 +23,9 @@ use tp2p_monitor::{AcceptingWfa, Event, Monitor, RewardShaper};
 /// Bytes of one observation image (`VIEW × VIEW × 3`).
 pub const IMAGE_LEN: usize = VIEW * VIEW * 3;
 
+/// Worker threads step at least this many environments each (fewer are not worth a thread).
+pub const MIN_ENVS_PER_THREAD: usize = 128;
+
 /// Event code in [`Batch::event`] for "no event" (ε).
 pub const NO_EVENT: i16 = -1;
 
@@ -150,6 +153,31 @@ pub struct Batch {
     pub progress: Vec<u16>,
 }
 
+/// One environment's outputs of a call besides its observation.
+#[derive(Debug, Clone, Copy)]
+struct Scalars {
+    env_reward: f64,
+    shaping: f64,
+    terminated: bool,
+    truncated: bool,
+    stage: u8,
+    event: i16,
+    progress: u16,
+}
+
+impl Scalars {
+    /// A fresh episode: reward 0, nothing happened.
+    const START: Self = Self {
+        env_reward: 0.0,
+        shaping: 0.0,
+        terminated: false,
+        truncated: false,
+        stage: 0,
+        event: NO_EVENT,
+        progress: 0,
+    };
+}
+
 impl Batch {
     fn new(n: usize) -> Self {
         Self {
@@ -166,12 +194,121 @@ impl Batch {
         }
     }
 
-    fn put_obs(&mut self, i: usize, obs: &Observation) {
+    fn columns(&mut self) -> Columns<'_> {
+        Columns {
+            image: &mut self.image,
+            direction: &mut self.direction,
+            reward: &mut self.reward,
+            env_reward: &mut self.env_reward,
+            shaping: &mut self.shaping,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            stage: &mut self.stage,
+            event: &mut self.event,
+            progress: &mut self.progress,
+        }
+    }
+}
+
+/// The columns of a [`Batch`] for a range of environments, so that worker threads write their
+/// part in place.
+struct Columns<'a> {
+    image: &'a mut [u8],
+    direction: &'a mut [u8],
+    reward: &'a mut [f64],
+    env_reward: &'a mut [f64],
+    shaping: &'a mut [f64],
+    terminated: &'a mut [bool],
+    truncated: &'a mut [bool],
+    stage: &'a mut [u8],
+    event: &'a mut [i16],
+    progress: &'a mut [u16],
+}
+
+/// `v` split after `n` entries (or at its end).
+fn split<T>(v: &mut [T], n: usize) -> (&mut [T], &mut [T]) {
+    let n = n.min(v.len());
+    v.split_at_mut(n)
+}
+
+impl Columns<'_> {
+    /// The first `n` environments and the rest.
+    fn split_at(self, n: usize) -> (Self, Self) {
+        let (image, image2) = split(self.image, n * IMAGE_LEN);
+        let (direction, direction2) = split(self.direction, n);
+        let (reward, reward2) = split(self.reward, n);
+        let (env_reward, env_reward2) = split(self.env_reward, n);
+        let (shaping, shaping2) = split(self.shaping, n);
+        let (terminated, terminated2) = split(self.terminated, n);
+        let (truncated, truncated2) = split(self.truncated, n);
+        let (stage, stage2) = split(self.stage, n);
+        let (event, event2) = split(self.event, n);
+        let (progress, progress2) = split(self.progress, n);
+        (
+            Self {
+                image,
+                direction,
+                reward,
+                env_reward,
+                shaping,
+                terminated,
+                truncated,
+                stage,
+                event,
+                progress,
+            },
+            Columns {
+                image: image2,
+                direction: direction2,
+                reward: reward2,
+                env_reward: env_reward2,
+                shaping: shaping2,
+                terminated: terminated2,
+                truncated: truncated2,
+                stage: stage2,
+                event: event2,
+                progress: progress2,
+            },
+        )
+    }
+
+    /// Writes environment `i`'s outputs.
+    fn put(&mut self, i: usize, obs: &Observation, s: &Scalars) {
         if let Some(dst) = self.image.get_mut(i * IMAGE_LEN..(i + 1) * IMAGE_LEN) {
             dst.copy_from_slice(&obs.image);
         }
-        if let Some(d) = self.direction.get_mut(i) {
+        let cells = (
+            self.direction.get_mut(i),
+            self.reward.get_mut(i),
+            self.env_reward.get_mut(i),
+            self.shaping.get_mut(i),
+            self.terminated.get_mut(i),
+            self.truncated.get_mut(i),
+            self.stage.get_mut(i),
+            self.event.get_mut(i),
+            self.progress.get_mut(i),
+        );
+        if let (
+            Some(d),
+            Some(r),
+            Some(er),
+            Some(sh),
+            Some(te),
+            Some(tr),
+            Some(st),
+            Some(ev),
+            Some(pr),
+        ) = cells
+        {
             *d = obs.direction.index();
+            *r = s.env_reward + s.shaping;
+            *er = s.env_reward;
+            *sh = s.shaping;
+            *te = s.terminated;
+            *tr = s.truncated;
+            *st = s.stage;
+            *ev = s.event;
+            *pr = s.progress;
         }
     }
 }
@@ -183,7 +320,7 @@ struct Slot {
     rng: ChaCha8Rng,
     /// The last step ended the episode: the next one resets.
     needs_reset: bool,
-    monitor: Option<Monitor<HOST_CAPACITY>>,
+    monitor: Option<Box<Monitor<HOST_CAPACITY>>>,
 }
 
 /// `num_envs` warehouses with their monitors.
@@ -194,6 +331,7 @@ pub struct VecWarehouse {
     n_actions: u8,
     task: Option<TaskSpec>,
     slots: Vec<Slot>,
+    threads: usize,
 }
 
 impl VecWarehouse {
@@ -221,7 +359,7 @@ impl VecWarehouse {
             world,
             rng: ChaCha8Rng::seed_from_u64(0),
             needs_reset: false,
-            monitor: task.as_ref().map(|t| t.wfa.monitor()),
+            monitor: task.as_ref().map(|t| Box::new(t.wfa.monitor())),
         };
         Ok(Self {
             config,
@@ -229,6 +367,7 @@ impl VecWarehouse {
             n_actions,
             task,
             slots: vec![slot; num_envs],
+            threads: 1,
         })
     }
 
@@ -259,29 +398,37 @@ impl VecWarehouse {
             .unwrap_or_else(|_| Warehouse::from_seed(seed))
     }
 
+    /// Steps on up to `threads` worker threads (at least [`MIN_ENVS_PER_THREAD`] environments
+    /// each); 1, the default, steps on the caller's thread. The result does not depend on it.
+    #[must_use]
+    pub fn with_threads(mut self, threads: usize) -> Self {
+        self.threads = threads.max(1);
+        self
+    }
+
     /// Starts every environment; environment `i` is seeded with `seed + i`.
     pub fn reset(&mut self, seed: u64) -> Batch {
+        let worlds: Vec<Warehouse> = (0..self.len() as u64)
+            .map(|i| self.layout(seed.wrapping_add(i)))
+            .collect();
         let mut out = Batch::new(self.len());
-        for i in 0..self.len() {
-            let s = seed.wrapping_add(i as u64);
-            let world = self.layout(s);
-            if let Some(slot) = self.slots.get_mut(i) {
-                slot.rng = ChaCha8Rng::seed_from_u64(s);
-                slot.world = world;
-                Self::restart(slot, i, &mut out);
-            }
+        let mut cols = out.columns();
+        for (i, (slot, world)) in self.slots.iter_mut().zip(worlds).enumerate() {
+            slot.rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(i as u64));
+            slot.world = world;
+            Self::restart(slot, i, &mut cols);
         }
         out
     }
 
-    /// A new episode in `slot` on its current world: start state, fresh monitor, obs into `out`.
-    fn restart(slot: &mut Slot, i: usize, out: &mut Batch) {
+    /// A new episode in `slot` on its current world: start state, fresh monitor.
+    fn restart(slot: &mut Slot, i: usize, cols: &mut Columns<'_>) {
         slot.state = slot.world.reset();
         slot.needs_reset = false;
         if let Some(m) = slot.monitor.as_mut() {
             m.reset();
         }
-        out.put_obs(i, &slot.world.observe(&slot.state));
+        cols.put(i, &slot.world.observe(&slot.state), &Scalars::START);
     }
 
     /// Checks the actions and converts them.
@@ -316,27 +463,53 @@ impl VecWarehouse {
     /// [`VectorError::ActionCount`] or [`VectorError::Action`] naming the first bad entry.
     pub fn step(&mut self, actions: &[i64]) -> Result<Batch, VectorError> {
         let actions = self.actions(actions)?;
-        let mut out = Batch::new(self.len());
         let fixed = self.layout_seed.is_some();
-        let config = &self.config;
-        let task = self.task.as_ref();
-        for (i, (slot, &a)) in self.slots.iter_mut().zip(&actions).enumerate() {
-            if slot.needs_reset {
-                if !fixed {
-                    let seed = slot.rng.next_u64();
-                    if let Ok(w) = Warehouse::from_config_seed(config.clone(), seed) {
-                        slot.world = w;
-                    }
-                }
-                Self::restart(slot, i, &mut out);
-                continue;
+        let (config, task) = (&self.config, self.task.as_ref());
+        let step = |slots: &mut [Slot], acts: &[Action], mut cols: Columns<'_>| {
+            for (i, (slot, &a)) in slots.iter_mut().zip(acts).enumerate() {
+                Self::step_slot(slot, config, fixed, task, a, i, &mut cols);
             }
-            Self::step_one(slot, task, a, i, &mut out);
+        };
+        let mut out = Batch::new(self.len());
+        let chunks = self
+            .threads
+            .min(self.slots.len() / MIN_ENVS_PER_THREAD)
+            .max(1);
+        if chunks == 1 {
+            step(&mut self.slots, &actions, out.columns());
+            return Ok(out);
         }
+        let size = self.slots.len().div_ceil(chunks);
+        std::thread::scope(|scope| {
+            let mut rest = out.columns();
+            for (slots, acts) in self.slots.chunks_mut(size).zip(actions.chunks(size)) {
+                let (cols, tail) = rest.split_at(slots.len());
+                rest = tail;
+                scope.spawn(move || step(slots, acts, cols));
+            }
+        });
         Ok(out)
     }
 
-    fn step_one(slot: &mut Slot, task: Option<&TaskSpec>, a: Action, i: usize, out: &mut Batch) {
+    /// One environment's step, or its reset if the last step ended the episode.
+    fn step_slot(
+        slot: &mut Slot,
+        config: &Config,
+        fixed: bool,
+        task: Option<&TaskSpec>,
+        a: Action,
+        i: usize,
+        cols: &mut Columns<'_>,
+    ) {
+        if slot.needs_reset {
+            if !fixed {
+                let seed = slot.rng.next_u64();
+                if let Ok(w) = Warehouse::from_config_seed(config.clone(), seed) {
+                    slot.world = w;
+                }
+            }
+            return Self::restart(slot, i, cols);
+        }
         let t = slot.world.step(&slot.state, a);
         let event = slot.world.label(&slot.state, a, &t.state);
         slot.state = t.state;
@@ -354,30 +527,16 @@ impl VecWarehouse {
             progress = m.progress();
         }
         slot.needs_reset = terminated || t.truncated;
-        out.put_obs(i, &slot.world.observe(&slot.state));
-        let set = |v: &mut Vec<f64>, x: f64| {
-            if let Some(d) = v.get_mut(i) {
-                *d = x;
-            }
+        let scalars = Scalars {
+            env_reward: t.reward,
+            shaping,
+            terminated,
+            truncated: t.truncated,
+            stage: t.state.stage,
+            event: event.map_or(NO_EVENT, |e| i16::from(e.index())),
+            progress,
         };
-        set(&mut out.reward, t.reward + shaping);
-        set(&mut out.env_reward, t.reward);
-        set(&mut out.shaping, shaping);
-        if let Some(d) = out.terminated.get_mut(i) {
-            *d = terminated;
-        }
-        if let Some(d) = out.truncated.get_mut(i) {
-            *d = t.truncated;
-        }
-        if let Some(d) = out.stage.get_mut(i) {
-            *d = t.state.stage;
-        }
-        if let Some(d) = out.event.get_mut(i) {
-            *d = event.map_or(NO_EVENT, |e| i16::from(e.index()));
-        }
-        if let Some(d) = out.progress.get_mut(i) {
-            *d = progress;
-        }
+        cols.put(i, &slot.world.observe(&slot.state), &scalars);
     }
 }
 
@@ -488,6 +647,28 @@ mod tests {
             assert_eq!(out.reward[0], out.env_reward[0] + out.shaping[0]);
         }
         assert!(events > 0);
+    }
+
+    #[test]
+    fn threads_do_not_change_the_result() {
+        let make = |threads| {
+            VecWarehouse::new(
+                300,
+                Config::default(),
+                None,
+                6,
+                Some(task(false, true).unwrap()),
+            )
+            .unwrap()
+            .with_threads(threads)
+        };
+        let (mut one, mut three) = (make(1), make(3));
+        assert_eq!(one.reset(9), three.reset(9));
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        for _ in 0..700 {
+            let acts: Vec<i64> = (0..300).map(|_| i64::from(rng.next_u32() % 6)).collect();
+            assert_eq!(one.step(&acts).unwrap(), three.step(&acts).unwrap());
+        }
     }
 
     #[test]

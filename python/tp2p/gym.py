@@ -270,7 +270,10 @@ class WarehouseVectorEnv(VectorEnv):
     observation gains ``"wfa"`` (progress) and the reward the shaping term, as
     :class:`TaskMonitor` would give. ``reset(seed=s)`` gives environment ``i`` the layout of
     ``reset(seed=s + i)``. ``infos`` holds ``env_reward``, ``shaping``, ``stage`` and ``event``
-    (an index into ``WAREHOUSE_EVENTS``, -1 for none) as arrays.
+    (an index into ``WAREHOUSE_EVENTS``, -1 for none) as arrays. ``num_threads`` (default 1)
+    splits the environments over worker threads, 128 at least on each; the results do not
+    depend on it. Threads are spawned per call, so they pay off only with thousands of
+    environments on otherwise idle cores.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["ansi"]}
@@ -293,6 +296,7 @@ class WarehouseVectorEnv(VectorEnv):
         n_actions: int = 6,
         wrong_pickup: str = "terminate",
         layout_seed: Optional[int] = None,
+        num_threads: Optional[int] = None,
     ):
         self.task = None if task is None else _task(task)
         self._core = VecWarehouseCore(
@@ -307,6 +311,7 @@ class WarehouseVectorEnv(VectorEnv):
             shaper=None if self.task is None else _shaper(shaping, r_p, r_c, gamma, scale),
             unknown=unknown,
             terminate_on_done=terminate_on_done,
+            num_threads=num_threads,
         )
         self.num_envs = int(num_envs)
         self.render_mode = render_mode

@@ -283,7 +283,7 @@ fn batch_dict(py: Python<'_>, b: Batch) -> PyResult<Bound<'_, PyDict>> {
 #[pymethods]
 impl VecWarehouseCore {
     #[new]
-    #[pyo3(signature = (num_envs, width = 11, height = 6, max_steps = None, n_actions = 6, wrong_pickup = "terminate", layout_seed = None, task = None, shaper = None, unknown = "raise", terminate_on_done = false))]
+    #[pyo3(signature = (num_envs, width = 11, height = 6, max_steps = None, n_actions = 6, wrong_pickup = "terminate", layout_seed = None, task = None, shaper = None, unknown = "raise", terminate_on_done = false, num_threads = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         num_envs: usize,
@@ -297,6 +297,7 @@ impl VecWarehouseCore {
         shaper: Option<PyRef<'_, PyRewardShaper>>,
         unknown: &str,
         terminate_on_done: bool,
+        num_threads: Option<usize>,
     ) -> PyResult<Self> {
         let config = config(width, height, max_steps, wrong_pickup)?;
         let ignore = match unknown {
@@ -334,7 +335,8 @@ impl VecWarehouseCore {
             check_actions(n_actions)?,
             spec,
         )
-        .map_err(value_error)?;
+        .map_err(value_error)?
+        .with_threads(num_threads.unwrap_or(1));
         Ok(Self { inner })
     }
 

@@ -7,18 +7,11 @@ use std::path::PathBuf;
 
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyBytes;
+use pyo3::types::{PyBytes, PyString};
 use tp2p_host::export::{self, Compiled, EPSILON_TOKENS, HOST_CAPACITY};
 use tp2p_monitor::{Event, Params, RewardShaper as Shaper, StepKind};
 
 use super::chain;
-
-/// An event as Python gives it: a name, an id, or `None` for ε.
-#[derive(FromPyObject)]
-pub(crate) enum EventArg {
-    Name(String),
-    Id(i64),
-}
 
 /// A compiled task: the vocabulary and the accepting WFA of `sigma_max`.
 #[pyclass(frozen, module = "tp2p._tp2p", name = "TaskFile")]
@@ -41,26 +34,37 @@ impl PyTaskFile {
     }
 
     /// Resolves an event with the CLI's rule ([`export::resolve_events`]): a vocabulary name,
-    /// else one of the ε tokens; an id below the vocabulary size; `None` is ε.
-    pub(crate) fn resolve(&self, e: Option<&EventArg>) -> PyResult<Event> {
-        match e {
-            None => Ok(Event::EPSILON),
-            Some(EventArg::Name(name)) => match self.ids.get(name) {
-                Some(&id) => Ok(Event::new(id)),
-                None if EPSILON_TOKENS.contains(&name.as_str()) => Ok(Event::EPSILON),
-                None => Err(self.unknown(name)),
-            },
-            Some(EventArg::Id(id)) => u16::try_from(*id)
-                .ok()
-                .filter(|&i| usize::from(i) < self.task.vocabulary().len())
-                .map(Event::new)
-                .ok_or_else(|| {
-                    PyValueError::new_err(format!(
-                        "event id {id}: expected 0..{} (the vocabulary size) or None for ε",
-                        self.task.vocabulary().len()
-                    ))
-                }),
+    /// else one of the ε tokens; an id below the vocabulary size; `None` is ε. Dispatches on
+    /// the type first: a failed extraction builds a Python exception, which costs microseconds.
+    pub(crate) fn resolve(&self, e: &Bound<'_, PyAny>) -> PyResult<Event> {
+        if e.is_none() {
+            return Ok(Event::EPSILON);
         }
+        if let Ok(s) = e.cast::<PyString>() {
+            let name = s.to_cow()?;
+            let name = name.as_ref();
+            return match self.ids.get(name) {
+                Some(&id) => Ok(Event::new(id)),
+                None if EPSILON_TOKENS.contains(&name) => Ok(Event::EPSILON),
+                None => Err(self.unknown(name)),
+            };
+        }
+        let id: i64 = e.extract().map_err(|_| {
+            PyValueError::new_err(format!(
+                "event {}: expected an event name, an id or None for ε",
+                e.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+            ))
+        })?;
+        u16::try_from(id)
+            .ok()
+            .filter(|&i| usize::from(i) < self.task.vocabulary().len())
+            .map(Event::new)
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "event id {id}: expected 0..{} (the vocabulary size) or None for ε",
+                    self.task.vocabulary().len()
+                ))
+            })
     }
 
     fn unknown(&self, name: &str) -> PyErr {
@@ -191,10 +195,10 @@ impl PyTaskFile {
     }
 
     /// `f(word)` for a word of event names or ids.
-    fn score(&self, word: Vec<Option<EventArg>>) -> PyResult<f64> {
+    fn score(&self, word: Vec<Bound<'_, PyAny>>) -> PyResult<f64> {
         let events = word
             .iter()
-            .map(|e| self.resolve(e.as_ref()))
+            .map(|e| self.resolve(e))
             .collect::<PyResult<Vec<_>>>()?;
         self.task
             .wfa()
@@ -336,8 +340,8 @@ pub(crate) struct PyMonitor {
 impl PyMonitor {
     /// Reads one event (a name, an id, or `None` for ε). On error nothing changes.
     #[pyo3(signature = (event))]
-    fn step(&mut self, event: Option<EventArg>) -> PyResult<PyStep> {
-        let e = self.task.get().resolve(event.as_ref())?;
+    fn step(&mut self, event: &Bound<'_, PyAny>) -> PyResult<PyStep> {
+        let e = self.task.get().resolve(event)?;
         let step = self
             .monitor
             .step(e)
@@ -351,11 +355,11 @@ impl PyMonitor {
     }
 
     /// Reads a word; returns the kinds of its steps.
-    fn run(&mut self, word: Vec<Option<EventArg>>) -> PyResult<Vec<&'static str>> {
+    fn run(&mut self, word: Vec<Bound<'_, PyAny>>) -> PyResult<Vec<&'static str>> {
         let task = self.task.get();
         let events = word
             .iter()
-            .map(|e| task.resolve(e.as_ref()))
+            .map(|e| task.resolve(e))
             .collect::<PyResult<Vec<_>>>()?;
         let mut kinds = Vec::with_capacity(events.len());
         for e in events {

@@ -1,0 +1,100 @@
+"""Speed of tp2p's Python bindings against Python Minigrid 3.2, one run, ratios printed.
+
+    python python/bench/speed.py           # needs minigrid (pip install -r python/requirements-test.txt)
+
+Random actions, episodes reset when they end. Minigrid is the project's reference of the
+warehouse (host/tests/minigrid/warehouse_minigrid.py), stepped as a raw instance, like ours.
+Targets (issue 13): WarehouseEnv.step >= 50x Minigrid's steps/s, the vector env >= 500x,
+Monitor.step from Python <= 1 us.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import time
+from pathlib import Path
+
+import numpy as np
+
+import tp2p
+from tp2p.gym import TaskMonitor, WarehouseEnv, WarehouseVectorEnv, warehouse_task
+
+REFERENCE = Path(__file__).resolve().parents[2] / "host" / "tests" / "minigrid" / "warehouse_minigrid.py"
+
+
+def steps_per_s(env, n: int, seed: int = 0) -> float:
+    rng = np.random.default_rng(seed)
+    acts = [int(a) for a in rng.integers(0, 6, n)]
+    env.reset(seed=seed)
+    step, reset = env.step, env.reset
+    t0 = time.perf_counter()
+    for a in acts:
+        _, _, term, trunc, _ = step(a)
+        if term or trunc:
+            reset()
+    return n / (time.perf_counter() - t0)
+
+
+def vector_steps_per_s(num_envs: int, steps: int, task=None) -> float:
+    v = WarehouseVectorEnv(num_envs, task=task)
+    v.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = rng.integers(0, 6, size=(steps, num_envs), dtype=np.int64)
+    t0 = time.perf_counter()
+    for a in acts:
+        v.step(a)
+    return num_envs * steps / (time.perf_counter() - t0)
+
+
+def monitor_ns(n: int, by_name: bool) -> float:
+    task = warehouse_task()
+    m = task.monitor()
+    rng = np.random.default_rng(0)
+    ids = rng.integers(0, len(task.vocabulary), n)
+    events = [task.vocabulary[i] for i in ids] if by_name else [int(i) for i in ids]
+    step = m.step
+    t0 = time.perf_counter()
+    for e in events:
+        step(e)
+    return (time.perf_counter() - t0) / n * 1e9
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minigrid-steps", type=int, default=20_000)
+    ap.add_argument("--steps", type=int, default=300_000)
+    ap.add_argument("--num-envs", type=int, default=1024)
+    args = ap.parse_args()
+
+    spec = importlib.util.spec_from_file_location("warehouse_minigrid", REFERENCE)
+    ref = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ref)
+    mg = steps_per_s(ref.WarehouseEnv(), args.minigrid_steps)
+    ours = steps_per_s(WarehouseEnv(), args.steps)
+    wrapped = steps_per_s(TaskMonitor(WarehouseEnv(), warehouse_task()), args.steps // 3)
+    vec_steps = max(1, args.steps // args.num_envs) * 4
+    vec = vector_steps_per_s(args.num_envs, vec_steps)
+    vec_task = vector_steps_per_s(args.num_envs, vec_steps, task=warehouse_task())
+    m_id = monitor_ns(1_000_000, by_name=False)
+    m_name = monitor_ns(1_000_000, by_name=True)
+
+    def row(name, sps, target=None):
+        ratio = sps / mg
+        goal = "" if target is None else f"  (target >= {target}x: {'met' if ratio >= target else 'MISSED'})"
+        print(f"{name:<44} {sps:>14,.0f} steps/s  {ratio:>8,.1f}x Minigrid{goal}")
+
+    print(f"tp2p {tp2p.__version__}; random actions, episodes reset when they end")
+    row("Minigrid 3.2 reference warehouse (Python)", mg)
+    row("tp2p WarehouseEnv.step", ours, 50)
+    row("tp2p TaskMonitor(WarehouseEnv).step", wrapped)
+    row(f"tp2p WarehouseVectorEnv ({args.num_envs} envs)", vec, 500)
+    row(f"tp2p WarehouseVectorEnv + monitors ({args.num_envs} envs)", vec_task, 500)
+    verdict = "met" if m_id <= 1000 else "MISSED"
+    print(f"{'tp2p Monitor.step(id) from Python':<44} {m_id:>14,.0f} ns/step  (target <= 1000 ns: {verdict})")
+    verdict = "met" if m_name <= 1000 else "MISSED"
+    print(f"{'tp2p Monitor.step(name) from Python':<44} {m_name:>14,.0f} ns/step  (target <= 1000 ns: {verdict})")
+
+
+if __name__ == "__main__":
+    main()
