@@ -6,15 +6,13 @@ Arguments are vocabulary ids (the order of `tp2p inspect TASK.wfa`).
 """
 
 import argparse
-import os
 import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import iceoryx2 as iox2  # noqa: E402
 
-import tp2p_ipc  # noqa: E402
+from tp2p import ipc as tp2p_ipc  # noqa: E402
 
 
 def main() -> int:

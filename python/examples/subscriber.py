@@ -6,14 +6,12 @@ python/README.md).
 
 import argparse
 import json
-import os
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import iceoryx2 as iox2  # noqa: E402
 
-import tp2p_ipc  # noqa: E402
+from tp2p import ipc as tp2p_ipc  # noqa: E402
 
 
 def main() -> int:

@@ -19,11 +19,10 @@ import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, ".."))
 
 import iceoryx2 as iox2  # noqa: E402
 
-import tp2p_ipc  # noqa: E402
+from tp2p import ipc as tp2p_ipc  # noqa: E402
 
 EXAMPLES = os.path.join(HERE, "..", "examples")
 TIMEOUT = 20

@@ -4,14 +4,16 @@ Mirrors of the two payloads, with the iceoryx2 type names the Rust side uses, an
 open the services with the same quality of service as `tp2p-ipc` (iceoryx2 refuses an opener
 that asks for different settings than the creator's)::
 
-    import iceoryx2 as iox2, tp2p_ipc
+    import iceoryx2 as iox2
+    from tp2p import ipc
     node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
-    pub = tp2p_ipc.EventPublisher(node, "kitchen")
+    pub = ipc.EventPublisher(node, "kitchen")
     pub.emit(0)                                   # vocabulary id 0
-    sub = tp2p_ipc.ProgressSubscriber(node, "kitchen")
-    p = sub.recv(timeout=1.0)                     # a tp2p_ipc.Progress or None
+    sub = ipc.ProgressSubscriber(node, "kitchen")
+    p = sub.recv(timeout=1.0)                     # a tp2p.ipc.Progress or None
 
-Requires `iceoryx2==0.10.0` (the same version as the Rust crate).
+Requires `iceoryx2==0.10.0` (the same version as the Rust crate; `pip install ./python[ipc]`).
+This module was `python/tp2p_ipc.py` before it joined the `tp2p` package.
 """
 
 from __future__ import annotations
