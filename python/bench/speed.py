@@ -4,7 +4,7 @@
 
 Random actions, episodes reset when they end. Minigrid is the project's reference of the
 warehouse (host/tests/minigrid/warehouse_minigrid.py), stepped as a raw instance, like ours.
-Targets (issue 13): WarehouseEnv.step >= 50x Minigrid's steps/s, the vector env >= 500x,
+Each rate is the best of --repeat runs (the machine is shared). Targets (issue 13): WarehouseEnv.step >= 50x Minigrid's steps/s, the vector env >= 500x,
 Monitor.step from Python <= 1 us.
 """
 
@@ -36,8 +36,8 @@ def steps_per_s(env, n: int, seed: int = 0) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def vector_steps_per_s(num_envs: int, steps: int, task=None) -> float:
-    v = WarehouseVectorEnv(num_envs, task=task)
+def vector_steps_per_s(num_envs: int, steps: int, task=None, threads: int = 1) -> float:
+    v = WarehouseVectorEnv(num_envs, task=task, num_threads=threads)
     v.reset(seed=0)
     rng = np.random.default_rng(0)
     acts = rng.integers(0, 6, size=(steps, num_envs), dtype=np.int64)
@@ -65,31 +65,38 @@ def main() -> None:
     ap.add_argument("--minigrid-steps", type=int, default=20_000)
     ap.add_argument("--steps", type=int, default=300_000)
     ap.add_argument("--num-envs", type=int, default=1024)
+    ap.add_argument("--repeat", type=int, default=3, help="best of this many runs of each")
     args = ap.parse_args()
+
+    def best(f, *a, lower=False):
+        runs = [f(*a) for _ in range(args.repeat)]
+        return min(runs) if lower else max(runs)
 
     spec = importlib.util.spec_from_file_location("warehouse_minigrid", REFERENCE)
     ref = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ref)
-    mg = steps_per_s(ref.WarehouseEnv(), args.minigrid_steps)
-    ours = steps_per_s(WarehouseEnv(), args.steps)
-    wrapped = steps_per_s(TaskMonitor(WarehouseEnv(), warehouse_task()), args.steps // 3)
+    mg = best(steps_per_s, ref.WarehouseEnv(), args.minigrid_steps)
+    ours = best(steps_per_s, WarehouseEnv(), args.steps)
+    wrapped = best(steps_per_s, TaskMonitor(WarehouseEnv(), warehouse_task()), args.steps // 3)
     vec_steps = max(1, args.steps // args.num_envs) * 4
-    vec = vector_steps_per_s(args.num_envs, vec_steps)
-    vec_task = vector_steps_per_s(args.num_envs, vec_steps, task=warehouse_task())
-    m_id = monitor_ns(1_000_000, by_name=False)
-    m_name = monitor_ns(1_000_000, by_name=True)
+    vec = best(vector_steps_per_s, args.num_envs, vec_steps)
+    vec_task = best(vector_steps_per_s, args.num_envs, vec_steps, warehouse_task())
+    vec_2 = best(vector_steps_per_s, args.num_envs, vec_steps, None, 2)
+    m_id = best(monitor_ns, 1_000_000, False, lower=True)
+    m_name = best(monitor_ns, 1_000_000, True, lower=True)
 
     def row(name, sps, target=None):
         ratio = sps / mg
         goal = "" if target is None else f"  (target >= {target}x: {'met' if ratio >= target else 'MISSED'})"
         print(f"{name:<44} {sps:>14,.0f} steps/s  {ratio:>8,.1f}x Minigrid{goal}")
 
-    print(f"tp2p {tp2p.__version__}; random actions, episodes reset when they end")
+    print(f"tp2p {tp2p.__version__}; random actions, episodes reset when they end; best of {args.repeat}")
     row("Minigrid 3.2 reference warehouse (Python)", mg)
     row("tp2p WarehouseEnv.step", ours, 50)
     row("tp2p TaskMonitor(WarehouseEnv).step", wrapped)
     row(f"tp2p WarehouseVectorEnv ({args.num_envs} envs)", vec, 500)
     row(f"tp2p WarehouseVectorEnv + monitors ({args.num_envs} envs)", vec_task, 500)
+    row(f"tp2p WarehouseVectorEnv ({args.num_envs} envs, 2 threads)", vec_2, 500)
     verdict = "met" if m_id <= 1000 else "MISSED"
     print(f"{'tp2p Monitor.step(id) from Python':<44} {m_id:>14,.0f} ns/step  (target <= 1000 ns: {verdict})")
     verdict = "met" if m_name <= 1000 else "MISSED"
