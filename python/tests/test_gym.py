@@ -106,8 +106,21 @@ def test_bad_actions_and_arguments_raise_value_error():
         WarehouseEnv(wrong_pickup="explode")
     with pytest.raises(ValueError, match="n_actions"):
         WarehouseEnv(n_actions=5)
-    with pytest.raises(ValueError, match="grid 3x6"):
-        WarehouseEnv(width=3)
+    for kw, field in [
+        ({"width": 3}, "width = 3"),
+        ({"width": 300}, "width = 300"),
+        ({"height": "x"}, "height = 'x'"),
+        ({"max_steps": -1}, "max_steps = -1"),
+        ({"layout_seed": -1}, "layout_seed = -1"),
+        ({"tile_size": 0}, "tile_size = 0"),
+    ]:
+        with pytest.raises(ValueError, match=field):
+            WarehouseEnv(**kw)
+    for kw, field in [({"num_envs": -2}, "num_envs = -2"), ({"num_envs": 2, "num_threads": 0}, "num_threads = 0")]:
+        with pytest.raises(ValueError, match=field):
+            WarehouseVectorEnv(**kw)
+    with pytest.raises(ValueError, match="seed = -3"):
+        WarehouseVectorEnv(2).reset(seed=-3)
     with pytest.raises(ValueError, match="render_mode"):
         WarehouseEnv(render_mode="human")
     v = WarehouseVectorEnv(3)

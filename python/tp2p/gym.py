@@ -49,6 +49,25 @@ _MISSION_CHARS = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789
 _U63 = 2**63
 
 
+def _int(name: str, value, lo: int, hi: int, optional: bool = False):
+    """`value` as an int in [lo, hi], or ValueError naming `name` (instead of Rust's OverflowError)."""
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= int(value) <= hi:
+        raise ValueError(f"{name} = {value!r}: expected an integer in {lo}..={hi}")
+    return int(value)
+
+
+def _sizes(width, height, max_steps, n_actions, layout_seed) -> dict:
+    return dict(
+        width=_int("width", width, 7, 64),
+        height=_int("height", height, 4, 64),
+        max_steps=_int("max_steps", max_steps, 1, 2**32 - 1, optional=True),
+        n_actions=_int("n_actions", n_actions, 6, 7),
+        layout_seed=_int("layout_seed", layout_seed, 0, 2**64 - 1, optional=True),
+    )
+
+
 def _image_space() -> spaces.Box:
     return spaces.Box(low=0, high=255, shape=(VIEW, VIEW, 3), dtype=np.uint8)
 
@@ -89,16 +108,12 @@ class WarehouseEnv(gymnasium.Env):
                 f"render_mode = {render_mode!r}: expected one of {self.metadata['render_modes']} or None"
             )
         self._core = WarehouseCore(
-            width=width,
-            height=height,
-            max_steps=max_steps,
-            n_actions=n_actions,
+            **_sizes(width, height, max_steps, n_actions, layout_seed),
             wrong_pickup=wrong_pickup,
-            layout_seed=layout_seed,
-            mission=mission,
+            mission=bool(mission),
         )
         self.render_mode = render_mode
-        self.tile_size = int(tile_size)
+        self.tile_size = _int("tile_size", tile_size, 1, 256)
         self.action_space = spaces.Discrete(n_actions)
         obs = {"image": _image_space(), "direction": spaces.Discrete(4)}
         if mission:
@@ -300,18 +315,14 @@ class WarehouseVectorEnv(VectorEnv):
     ):
         self.task = None if task is None else _task(task)
         self._core = VecWarehouseCore(
-            num_envs,
-            width=width,
-            height=height,
-            max_steps=max_steps,
-            n_actions=n_actions,
+            _int("num_envs", num_envs, 1, 2**20),
+            **_sizes(width, height, max_steps, n_actions, layout_seed),
             wrong_pickup=wrong_pickup,
-            layout_seed=layout_seed,
             task=self.task,
             shaper=None if self.task is None else _shaper(shaping, r_p, r_c, gamma, scale),
             unknown=unknown,
             terminate_on_done=terminate_on_done,
-            num_threads=num_threads,
+            num_threads=_int("num_threads", num_threads, 1, 1024, optional=True),
         )
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
@@ -331,8 +342,8 @@ class WarehouseVectorEnv(VectorEnv):
         return obs, infos
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
-        if seed is not None and not isinstance(seed, (int, np.integer)):
-            raise ValueError("seed: expected an int (environment i gets seed + i) or None")
+        if seed is not None:
+            seed = _int("seed", seed, 0, 2**63 - 1)  # environment i gets seed + i
         super().reset(seed=seed)
         start = int(seed) if seed is not None else int(self.np_random.integers(_U63))
         return self._split(self._core.reset(start))

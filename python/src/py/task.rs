@@ -397,19 +397,26 @@ impl PyMonitor {
     }
 
     /// Restores a state from `state`.
-    fn set_state(&mut self, state: (u16, u64)) -> PyResult<()> {
+    fn set_state(&mut self, state: (i64, i64)) -> PyResult<()> {
+        let n = self.monitor.len();
+        let progress = u16::try_from(state.0)
+            .ok()
+            .filter(|&k| k <= n)
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "state: progress {} is not in 0..={n} (the task's length)",
+                    state.0
+                ))
+            })?;
+        let deviations = u64::try_from(state.1).map_err(|_| {
+            PyValueError::new_err(format!("state: deviations {} is negative", state.1))
+        })?;
         self.monitor
             .set_state(tp2p_monitor::MonitorState {
-                progress: state.0,
-                deviations: state.1,
+                progress,
+                deviations,
             })
-            .map_err(|_| {
-                PyValueError::new_err(format!(
-                    "state: progress {} is past the task's length {}",
-                    state.0,
-                    self.monitor.len()
-                ))
-            })
+            .map_err(|e| PyValueError::new_err(format!("state: {e}")))
     }
 
     /// Whether `sigma_max` is complete.
