@@ -75,6 +75,7 @@ def test_check_env_task_monitor_on_a_box_env():
     assert set(env.observation_space.spaces) == {"obs", "wfa"}
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*render")  # Corridor has no render modes
+        warnings.filterwarnings("ignore", message=".*different from the unwrapped")
         check_env(env, skip_render_check=True)
     obs, _ = env.reset(seed=1)
     obs, r, term, _, info = env.step(0)
