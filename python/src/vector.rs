@@ -547,7 +547,7 @@ mod tests {
     use super::*;
     use tp2p_host::export::compile_sequence;
     use tp2p_host::warehouse::TRUE_TASK;
-    use tp2p_monitor::Params;
+    use tp2p_monitor::{Params, StepKind};
 
     fn task(ignore: bool, vocab_all: bool) -> Result<TaskSpec, VectorError> {
         let seq: Vec<String> = TRUE_TASK.iter().map(|e| e.name().to_owned()).collect();
@@ -637,9 +637,9 @@ mod tests {
             };
             let kind = m.step(e).unwrap().kind;
             let expect = match kind {
-                tp2p_monitor::StepKind::Advanced => 1.0,
-                tp2p_monitor::StepKind::Deviated => -0.1,
-                tp2p_monitor::StepKind::Epsilon => 0.0,
+                StepKind::Advanced => 1.0,
+                StepKind::Deviated => -0.1,
+                StepKind::Epsilon => 0.0,
             };
             events += usize::from(out.event[0] != NO_EVENT);
             assert_eq!(out.shaping[0], expect);

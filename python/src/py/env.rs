@@ -9,7 +9,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
 use tp2p_host::warehouse::{
-    Action, Config, DoorState, EVENTS, Item, Place, State, VIEW, Warehouse, WrongPickup,
+    Action, Config, DoorState, EVENTS, Event as WarehouseEvent, Item, Place, State, VIEW,
+    Warehouse, WrongPickup,
 };
 
 use super::task::{PyRewardShaper, PyTaskFile};
@@ -149,7 +150,7 @@ impl WarehouseCore {
         let event = self
             .world
             .label(&self.state, a, &t.state)
-            .map(tp2p_host::warehouse::Event::name);
+            .map(WarehouseEvent::name);
         self.state = t.state;
         PyTuple::new(
             py,

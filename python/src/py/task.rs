@@ -9,7 +9,9 @@ use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyString};
 use tp2p_host::export::{self, Compiled, EPSILON_TOKENS, HOST_CAPACITY};
-use tp2p_monitor::{Event, Params, RewardShaper as Shaper, StepKind};
+use tp2p_monitor::{
+    Event, Monitor, MonitorState, ParamError, Params, RewardShaper as Shaper, Step, StepKind,
+};
 
 use super::chain;
 
@@ -118,7 +120,7 @@ impl PyTaskFile {
         };
         let params = Params::new(p, c).map_err(|e| {
             let (field, value) = match e {
-                tp2p_monitor::ParamError::Stationary => ("c", c),
+                ParamError::Stationary => ("c", c),
                 _ => ("p", p),
             };
             PyValueError::new_err(format!("{field} = {value}: {e}"))
@@ -279,7 +281,7 @@ pub(crate) fn kind_name(kind: StepKind) -> &'static str {
 /// One monitor step: what happened, and the monitor after it.
 #[pyclass(frozen, module = "tp2p._tp2p", name = "Step")]
 pub(crate) struct PyStep {
-    step: tp2p_monitor::Step,
+    step: Step,
     /// `n`.
     #[pyo3(get)]
     length: u16,
@@ -332,7 +334,7 @@ impl PyStep {
 /// The monitor of a task: progress `k` and off-task count `m`.
 #[pyclass(module = "tp2p._tp2p", name = "Monitor")]
 pub(crate) struct PyMonitor {
-    monitor: tp2p_monitor::Monitor<HOST_CAPACITY>,
+    monitor: Monitor<HOST_CAPACITY>,
     task: Py<PyTaskFile>,
 }
 
@@ -412,7 +414,7 @@ impl PyMonitor {
             PyValueError::new_err(format!("state: deviations {} is negative", state.1))
         })?;
         self.monitor
-            .set_state(tp2p_monitor::MonitorState {
+            .set_state(MonitorState {
                 progress,
                 deviations,
             })
