@@ -207,3 +207,18 @@ def test_render_modes():
     env.reset(seed=0)
     assert env.render().shape == (48, 88, 3)
     assert WarehouseEnv().render() is None
+
+
+def test_counterfactual_experiences_cover_every_wfa_state():
+    task = tp2p.TaskFile.compile(["end"], events=["left"])
+    env = TaskMonitor(Corridor(), task, label_fn=corridor_label, counterfactual=True)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(0)  # "left": off-task from both states
+    assert info["wfa_counterfactual"] == [(0, 0, -0.1), (1, 1, -0.1)]
+    for _ in range(5):
+        _, _, term, _, info = env.step(1)
+        if term:
+            break
+    # "end": advances from 0, off-task once done; the real step is the k = 0 entry
+    assert info["wfa_counterfactual"] == [(0, 1, 1.0), (1, 1, -0.1)]
+    assert info["wfa_kind"] == "advanced" and info["shaping"] == 1.0

@@ -183,7 +183,10 @@ class TaskMonitor(gymnasium.Wrapper, RecordConstructorArgs):
     The reward is the environment's plus the shaping term; ``info`` reports ``env_reward``,
     ``shaping``, ``wfa_event``, ``wfa_kind`` and ``wfa_progress``. ``terminate_on_done`` ends
     the episode when sigma_max is complete. ``unknown="ignore"`` reads events outside the
-    vocabulary as ε instead of raising ``ValueError``.
+    vocabulary as ε instead of raising ``ValueError``. With ``counterfactual=True``,
+    ``info["wfa_counterfactual"]`` lists ``(k, k', shaping)`` for every WFA state ``k``: what the
+    same event would have done from there (counterfactual experiences for off-policy learners, as
+    in reward machines' CRM).
     """
 
     def __init__(
@@ -199,6 +202,7 @@ class TaskMonitor(gymnasium.Wrapper, RecordConstructorArgs):
         terminate_on_done: bool = False,
         unknown: str = "raise",
         obs_key: str = "wfa",
+        counterfactual: bool = False,
     ):
         RecordConstructorArgs.__init__(
             self,
@@ -212,6 +216,7 @@ class TaskMonitor(gymnasium.Wrapper, RecordConstructorArgs):
             terminate_on_done=terminate_on_done,
             unknown=unknown,
             obs_key=obs_key,
+            counterfactual=counterfactual,
         )
         gymnasium.Wrapper.__init__(self, env)
         self.task = _task(task)
@@ -230,6 +235,8 @@ class TaskMonitor(gymnasium.Wrapper, RecordConstructorArgs):
         self.obs_key = obs_key
         self._known = set(self.task.vocabulary)
         self.monitor = self.task.monitor()
+        self.counterfactual = bool(counterfactual)
+        self._probe = self.task.monitor()
         wfa_space = spaces.Discrete(self.task.n_states)
         inner = env.observation_space
         self._dict_obs = isinstance(inner, spaces.Dict)
@@ -275,7 +282,17 @@ class TaskMonitor(gymnasium.Wrapper, RecordConstructorArgs):
         info["wfa_event"] = event
         info["wfa_kind"] = step.kind
         info["wfa_progress"] = step.progress
+        if self.counterfactual:
+            info["wfa_counterfactual"] = self._counterfactual(event, terminated)
         return self._obs(obs, step.progress), r.total, terminated, truncated, info
+
+    def _counterfactual(self, event, terminated: bool) -> list:
+        out = []
+        for k in range(self.task.n_states):
+            self._probe.set_state((k, 0))
+            s = self._probe.step(event)
+            out.append((k, s.progress, self.shaper.reward(0.0, s, terminated).shaping))
+        return out
 
 
 class WarehouseVectorEnv(VectorEnv):
