@@ -3,6 +3,7 @@
 //! Usage: `cargo run --release -p tp2p-python --example vector_speed [NUM_ENVS] [STEPS]`.
 //! Uniformly random actions (a seeded `ChaCha8Rng`), `NEXT_STEP` autoreset, best of 3 runs.
 
+use std::io::Write as _;
 use std::time::Instant;
 
 use rand_chacha::ChaCha8Rng;
@@ -38,7 +39,15 @@ fn main() -> Result<(), VectorError> {
         for _ in 0..3 {
             best = best.max(rate(num_envs, steps, threads)?);
         }
-        println!("{num_envs} envs, {threads} thread(s): {best:.0} env-steps/s");
+        // A closed pipe (`| head`) ends the report quietly.
+        if writeln!(
+            std::io::stdout(),
+            "{num_envs} envs, {threads} thread(s): {best:.0} env-steps/s"
+        )
+        .is_err()
+        {
+            break;
+        }
     }
     Ok(())
 }
