@@ -321,6 +321,35 @@ struct Slot {
     /// The last step ended the episode: the next one resets.
     needs_reset: bool,
     monitor: Option<Box<Monitor<HOST_CAPACITY>>>,
+    /// The last observation and the state it shows (`None` after a change of world).
+    seen: Option<(State, Observation)>,
+}
+
+impl Slot {
+    /// `world.observe(&state)`, reusing the last observation when the state shows the same
+    /// thing: `observe` is pure and ignores `step_count` and `stage`, and many steps change
+    /// nothing else (a blocked move, a pickup facing nothing: about half of random actions).
+    fn observe(&mut self) -> &Observation {
+        let shown = State {
+            step_count: 0,
+            stage: 0,
+            ..self.state
+        };
+        if self.seen.as_ref().is_some_and(|(s, _)| *s != shown) {
+            self.seen = None;
+        }
+        let (world, state) = (&self.world, &self.state);
+        &self
+            .seen
+            .get_or_insert_with(|| (shown, world.observe(state)))
+            .1
+    }
+
+    /// A new world: the cached observation no longer applies.
+    fn set_world(&mut self, world: Warehouse) {
+        self.world = world;
+        self.seen = None;
+    }
 }
 
 /// `num_envs` warehouses with their monitors.
@@ -360,6 +389,7 @@ impl VecWarehouse {
             rng: ChaCha8Rng::seed_from_u64(0),
             needs_reset: false,
             monitor: task.as_ref().map(|t| Box::new(t.wfa.monitor())),
+            seen: None,
         };
         Ok(Self {
             config,
@@ -415,7 +445,7 @@ impl VecWarehouse {
         let mut cols = out.columns();
         for (i, (slot, world)) in self.slots.iter_mut().zip(worlds).enumerate() {
             slot.rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(i as u64));
-            slot.world = world;
+            slot.set_world(world);
             Self::restart(slot, i, &mut cols);
         }
         out
@@ -428,7 +458,7 @@ impl VecWarehouse {
         if let Some(m) = slot.monitor.as_mut() {
             m.reset();
         }
-        cols.put(i, &slot.world.observe(&slot.state), &Scalars::START);
+        cols.put(i, slot.observe(), &Scalars::START);
     }
 
     /// Checks the actions and converts them.
@@ -505,7 +535,7 @@ impl VecWarehouse {
             if !fixed {
                 let seed = slot.rng.next_u64();
                 if let Ok(w) = Warehouse::from_config_seed(config.clone(), seed) {
-                    slot.world = w;
+                    slot.set_world(w);
                 }
             }
             return Self::restart(slot, i, cols);
@@ -536,7 +566,7 @@ impl VecWarehouse {
             event: event.map_or(NO_EVENT, |e| i16::from(e.index())),
             progress,
         };
-        cols.put(i, &slot.world.observe(&slot.state), &scalars);
+        cols.put(i, slot.observe(), &scalars);
     }
 }
 
