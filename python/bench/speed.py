@@ -4,7 +4,8 @@
 
 Random actions, episodes reset when they end. Minigrid is the project's reference of the
 warehouse (host/tests/minigrid/warehouse_minigrid.py), stepped as a raw instance, like ours.
-Each rate is the best of --repeat runs (the machine is shared). Targets (issue 13): WarehouseEnv.step >= 50x Minigrid's steps/s, the vector env >= 500x,
+Each of our rows is measured right after a Minigrid run, --repeat times; the table shows medians
+of the rates and of the paired ratios (the machine is shared). Targets (issue 13): WarehouseEnv.step >= 50x Minigrid's steps/s, the vector env >= 500x,
 Monitor.step from Python <= 1 us.
 """
 
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import statistics
 import time
 from pathlib import Path
 
@@ -62,45 +64,48 @@ def monitor_ns(n: int, by_name: bool) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--minigrid-steps", type=int, default=20_000)
+    ap.add_argument("--minigrid-steps", type=int, default=10_000)
     ap.add_argument("--steps", type=int, default=300_000)
     ap.add_argument("--num-envs", type=int, default=1024)
-    ap.add_argument("--repeat", type=int, default=3, help="best of this many runs of each")
+    ap.add_argument("--repeat", type=int, default=3, help="pairs of runs per row")
     args = ap.parse_args()
-
-    def best(f, *a, lower=False):
-        runs = [f(*a) for _ in range(args.repeat)]
-        return min(runs) if lower else max(runs)
 
     spec = importlib.util.spec_from_file_location("warehouse_minigrid", REFERENCE)
     ref = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ref)
-    mg = best(steps_per_s, ref.WarehouseEnv(), args.minigrid_steps)
-    ours = best(steps_per_s, WarehouseEnv(), args.steps)
-    wrapped = best(steps_per_s, TaskMonitor(WarehouseEnv(), warehouse_task()), args.steps // 3)
+    minigrid = ref.WarehouseEnv()
+    mg_rates = []
+
+    def paired(f, *a):
+        """Median over `repeat` pairs (Minigrid, then ours right after) of rate and ratio: the
+        machine is shared, and the two runs of a pair see about the same load."""
+        rates, ratios = [], []
+        for _ in range(args.repeat):
+            mg = steps_per_s(minigrid, args.minigrid_steps)
+            mg_rates.append(mg)
+            rates.append(f(*a))
+            ratios.append(rates[-1] / mg)
+        return statistics.median(rates), statistics.median(ratios)
+
     vec_steps = max(1, args.steps // args.num_envs) * 4
-    vec = best(vector_steps_per_s, args.num_envs, vec_steps)
-    vec_task = best(vector_steps_per_s, args.num_envs, vec_steps, warehouse_task())
-    vec_2 = best(vector_steps_per_s, args.num_envs, vec_steps, None, 2)
-    m_id = best(monitor_ns, 1_000_000, False, lower=True)
-    m_name = best(monitor_ns, 1_000_000, True, lower=True)
+    rows = [
+        ("tp2p WarehouseEnv.step", paired(steps_per_s, WarehouseEnv(), args.steps), 50),
+        ("tp2p TaskMonitor(WarehouseEnv).step", paired(steps_per_s, TaskMonitor(WarehouseEnv(), warehouse_task()), args.steps // 3), None),
+        (f"tp2p WarehouseVectorEnv ({args.num_envs} envs)", paired(vector_steps_per_s, args.num_envs, vec_steps), 500),
+        (f"tp2p WarehouseVectorEnv + monitors ({args.num_envs} envs)", paired(vector_steps_per_s, args.num_envs, vec_steps, warehouse_task()), 500),
+        (f"tp2p WarehouseVectorEnv ({args.num_envs} envs, 2 threads)", paired(vector_steps_per_s, args.num_envs, vec_steps, None, 2), 500),
+    ]
+    m_id = min(monitor_ns(1_000_000, False) for _ in range(args.repeat))
+    m_name = min(monitor_ns(1_000_000, True) for _ in range(args.repeat))
 
-    def row(name, sps, target=None):
-        ratio = sps / mg
+    print(f"tp2p {tp2p.__version__}; random actions, episodes reset when they end; medians of {args.repeat} pairs")
+    print(f"{'Minigrid 3.2 reference warehouse (Python)':<52} {statistics.median(mg_rates):>12,.0f} steps/s  (all pairs: {min(mg_rates):,.0f}..{max(mg_rates):,.0f})")
+    for name, (sps, ratio), target in rows:
         goal = "" if target is None else f"  (target >= {target}x: {'met' if ratio >= target else 'MISSED'})"
-        print(f"{name:<44} {sps:>14,.0f} steps/s  {ratio:>8,.1f}x Minigrid{goal}")
-
-    print(f"tp2p {tp2p.__version__}; random actions, episodes reset when they end; best of {args.repeat}")
-    row("Minigrid 3.2 reference warehouse (Python)", mg)
-    row("tp2p WarehouseEnv.step", ours, 50)
-    row("tp2p TaskMonitor(WarehouseEnv).step", wrapped)
-    row(f"tp2p WarehouseVectorEnv ({args.num_envs} envs)", vec, 500)
-    row(f"tp2p WarehouseVectorEnv + monitors ({args.num_envs} envs)", vec_task, 500)
-    row(f"tp2p WarehouseVectorEnv ({args.num_envs} envs, 2 threads)", vec_2, 500)
-    verdict = "met" if m_id <= 1000 else "MISSED"
-    print(f"{'tp2p Monitor.step(id) from Python':<44} {m_id:>14,.0f} ns/step  (target <= 1000 ns: {verdict})")
-    verdict = "met" if m_name <= 1000 else "MISSED"
-    print(f"{'tp2p Monitor.step(name) from Python':<44} {m_name:>14,.0f} ns/step  (target <= 1000 ns: {verdict})")
+        print(f"{name:<52} {sps:>12,.0f} steps/s  {ratio:>7,.1f}x Minigrid{goal}")
+    for name, ns in (("Monitor.step(id)", m_id), ("Monitor.step(name)", m_name)):
+        verdict = "met" if ns <= 1000 else "MISSED"
+        print(f"{'tp2p ' + name + ' from Python (best)':<52} {ns:>12,.0f} ns/step  (target <= 1000 ns: {verdict})")
 
 
 if __name__ == "__main__":
