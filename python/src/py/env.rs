@@ -176,6 +176,11 @@ impl WarehouseCore {
     /// The grid as an `(height·tile, width·tile, 3)` uint8 image (`render_mode="rgb_array"`).
     #[pyo3(signature = (tile = 32))]
     fn render_rgb<'py>(&self, py: Python<'py>, tile: usize) -> PyResult<Bound<'py, PyAny>> {
+        if !(1..=256).contains(&tile) {
+            return Err(PyValueError::new_err(format!(
+                "tile = {tile}: expected 1..=256 pixels"
+            )));
+        }
         let (w, h) = (
             usize::from(self.world.width()),
             usize::from(self.world.height()),
