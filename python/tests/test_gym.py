@@ -222,3 +222,10 @@ def test_counterfactual_experiences_cover_every_wfa_state():
     # "end": advances from 0, off-task once done; the real step is the k = 0 entry
     assert info["wfa_counterfactual"] == [(0, 1, 1.0), (1, 1, -0.1)]
     assert info["wfa_kind"] == "advanced" and info["shaping"] == 1.0
+
+
+def test_the_core_refuses_a_huge_picture():
+    from tp2p._tp2p import WarehouseCore
+
+    with pytest.raises(ValueError, match="tile = 100000"):
+        WarehouseCore().render_rgb(100_000)
