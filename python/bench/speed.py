@@ -3,7 +3,7 @@
     python python/bench/speed.py           # needs minigrid (pip install -r python/requirements-test.txt)
 
 Random actions, episodes reset when they end. Minigrid is the project's reference of the
-warehouse (host/tests/minigrid/warehouse_minigrid.py), stepped as a raw instance, like ours.
+warehouse (host/warehouse/tests/minigrid/warehouse_minigrid.py), stepped as a raw instance, like ours.
 Each of our rows is measured right after a Minigrid run, --repeat times; the table shows medians
 of the rates and of the paired ratios (the machine is shared). Targets (issue 13): WarehouseEnv.step >= 50x Minigrid's steps/s, the vector env >= 500x,
 Monitor.step from Python <= 1 us.
@@ -22,7 +22,7 @@ import numpy as np
 import tp2p
 from tp2p.gym import TaskMonitor, WarehouseEnv, WarehouseVectorEnv, warehouse_task
 
-REFERENCE = Path(__file__).resolve().parents[2] / "host" / "tests" / "minigrid" / "warehouse_minigrid.py"
+REFERENCE = Path(__file__).resolve().parents[2] / "host" / "warehouse" / "tests" / "minigrid" / "warehouse_minigrid.py"
 
 
 def steps_per_s(env, n: int, seed: int = 0) -> float:

@@ -10,7 +10,7 @@
 //! so `cargo test --workspace` needs no Python:
 //!
 //! ```
-//! use tp2p_host::warehouse::Config;
+//! use tp2p_warehouse::Config;
 //! use tp2p_python::vector::{IMAGE_LEN, VecWarehouse};
 //! let mut envs = VecWarehouse::new(4, Config::default(), None, 6, None)?;
 //! let first = envs.reset(0);

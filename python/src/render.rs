@@ -4,7 +4,7 @@
 //! pulling an image crate in for rectangles and a triangle would be more code than this. It is a
 //! picture for people, not an observation: the agent's view is [`Warehouse::observe`].
 
-use tp2p_host::warehouse::{Color, Dir, DoorState, Place, Pos, State, Warehouse};
+use tp2p_warehouse::{Color, Dir, DoorState, Place, Pos, State, Warehouse};
 
 /// Minigrid's `COLORS` for its colour indices.
 fn rgb(c: Color) -> [u8; 3] {

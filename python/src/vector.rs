@@ -14,11 +14,9 @@
 
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
-use tp2p_host::export::HOST_CAPACITY;
-use tp2p_host::warehouse::{
-    Action, Config, EVENTS, Observation, State, VIEW, Warehouse, WarehouseError,
-};
 use tp2p_monitor::{AcceptingWfa, Event, Monitor, RewardShaper};
+use tp2p_task::HOST_CAPACITY;
+use tp2p_warehouse::{Action, Config, EVENTS, Observation, State, VIEW, Warehouse, WarehouseError};
 
 /// Bytes of one observation image (`VIEW × VIEW × 3`).
 pub const IMAGE_LEN: usize = VIEW * VIEW * 3;
@@ -575,9 +573,9 @@ impl VecWarehouse {
 #[allow(clippy::float_cmp)]
 mod tests {
     use super::*;
-    use tp2p_host::export::compile_sequence;
-    use tp2p_host::warehouse::TRUE_TASK;
     use tp2p_monitor::{Params, StepKind};
+    use tp2p_task::compile;
+    use tp2p_warehouse::TRUE_TASK;
 
     fn task(ignore: bool, vocab_all: bool) -> Result<TaskSpec, VectorError> {
         let seq: Vec<String> = TRUE_TASK.iter().map(|e| e.name().to_owned()).collect();
@@ -586,7 +584,7 @@ mod tests {
         } else {
             Vec::new()
         };
-        let c = compile_sequence(&seq, &extra, Params::paper()).unwrap();
+        let c = compile(&seq, &extra, Params::paper()).unwrap();
         TaskSpec::new(
             c.wfa().clone(),
             c.vocabulary(),
@@ -643,7 +641,7 @@ mod tests {
         // Reference: the compiled task's own monitor, stepped with the event's name.
         let seq: Vec<String> = TRUE_TASK.iter().map(|e| e.name().to_owned()).collect();
         let all: Vec<String> = EVENTS.iter().map(|&s| s.to_owned()).collect();
-        let c = compile_sequence(&seq, &all, Params::paper()).unwrap();
+        let c = compile(&seq, &all, Params::paper()).unwrap();
         let mut m = c.wfa().monitor();
         let mut v = VecWarehouse::new(
             1,

@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "examples" / "data"
 # The project's reference of the warehouse on the real Minigrid 3.2.
-MINIGRID_REFERENCE = ROOT / "host" / "tests" / "minigrid" / "warehouse_minigrid.py"
+MINIGRID_REFERENCE = ROOT / "host" / "warehouse" / "tests" / "minigrid" / "warehouse_minigrid.py"
 STRICT = os.environ.get("TP2P_PYTEST_STRICT") == "1"
 
 

@@ -8,7 +8,7 @@ use numpy::ndarray::{Array3, Array4};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
-use tp2p_host::warehouse::{
+use tp2p_warehouse::{
     Action, Config, DoorState, EVENTS, Event as WarehouseEvent, Item, Place, State, VIEW,
     Warehouse, WrongPickup,
 };

@@ -7,9 +7,8 @@ use std::path::PathBuf;
 
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
-use tp2p_host::bt::{FitParams, Method, SummaryOptions};
-use tp2p_host::infer::infer_dataset;
-use tp2p_host::prefs::{Dataset, DatasetError, Format, ReadOptions};
+use tp2p_bt::{FitParams, Method, SummaryOptions, rank};
+use tp2p_prefs::{Dataset, DatasetError, Format, ReadOptions};
 
 use super::chain;
 
@@ -59,8 +58,8 @@ pub(crate) fn infer_json(
             DatasetError::Io { .. } => PyOSError::new_err(chain(&e)),
             _ => PyValueError::new_err(chain(&e)),
         })?;
-        let report = infer_dataset(&dataset, &params, &SummaryOptions::default())
+        let ranking = rank(&dataset, &params, &SummaryOptions::default())
             .map_err(|e| PyValueError::new_err(chain(&e)))?;
-        serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))
+        serde_json::to_string(&ranking).map_err(|e| PyValueError::new_err(e.to_string()))
     })
 }

@@ -9,7 +9,7 @@ mod infer;
 mod task;
 
 use pyo3::prelude::*;
-use tp2p_host::warehouse::{STAGE_NAMES, TRUE_TASK};
+use tp2p_warehouse::{STAGE_NAMES, TRUE_TASK};
 
 /// An error and its sources, `outer: inner: …`, so a Python message says what the CLI says.
 pub(crate) fn chain(e: &dyn std::error::Error) -> String {

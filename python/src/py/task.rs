@@ -8,10 +8,10 @@ use std::path::PathBuf;
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyString};
-use tp2p_host::export::{self, Compiled, EPSILON_TOKENS, HOST_CAPACITY};
 use tp2p_monitor::{
     Event, Monitor, MonitorState, ParamError, Params, RewardShaper as Shaper, Step, StepKind,
 };
+use tp2p_task::{Compiled, EPSILON_TOKENS, HOST_CAPACITY};
 
 use super::chain;
 
@@ -35,7 +35,7 @@ impl PyTaskFile {
         Ok(Self { task, ids, bytes })
     }
 
-    /// Resolves an event with the CLI's rule ([`export::resolve_events`]): a vocabulary name,
+    /// Resolves an event with the CLI's rule ([`Compiled::resolve`]): a vocabulary name,
     /// else one of the ε tokens; an id below the vocabulary size; `None` is ε. Dispatches on
     /// the type first: a failed extraction builds a Python exception, which costs microseconds.
     pub(crate) fn resolve(&self, e: &Bound<'_, PyAny>) -> PyResult<Event> {
@@ -125,7 +125,7 @@ impl PyTaskFile {
             };
             PyValueError::new_err(format!("{field} = {value}: {e}"))
         })?;
-        let task = export::compile_sequence(&names, &extra, params)
+        let task = tp2p_task::compile(&names, &extra, params)
             .map_err(|e| PyValueError::new_err(chain(&e)))?;
         Self::new(task)
     }
@@ -137,7 +137,8 @@ impl PyTaskFile {
 
     /// Writes the task file atomically.
     fn save(&self, path: PathBuf) -> PyResult<()> {
-        export::write_task(&path, &self.task, &[])
+        self.task
+            .write(&path, &[])
             .map(|_| ())
             .map_err(|e| PyOSError::new_err(chain(&e)))
     }
@@ -216,7 +217,7 @@ impl PyTaskFile {
 
     /// The automaton in Graphviz DOT (as `tp2p dot`).
     fn dot(&self) -> String {
-        export::dot(&self.task)
+        tp2p_task::dot(&self.task)
     }
 
     fn __len__(&self) -> usize {
