@@ -41,6 +41,29 @@ def test_infer_equals_the_cli_json(tp2p_bin, name, method, alpha):
     assert [r.item for r in got.ranking] == expected["summary"]["ranking"]
 
 
+def test_skipped_lines_equal_the_cli_json(tp2p_bin, tmp_path):
+    # The skipped-lines warning is the library's text; only the CLI's human table adds a hint.
+    path = tmp_path / "bad.jsonl"
+    good = (DATA / "warehouse_prefs.jsonl").read_text()
+    path.write_text(good + '{"preferred": ["a"]}\nnot json\n')
+    expected = cli_json(tp2p_bin, path, "--skip-invalid")
+    got = tp2p.infer(path, skip_invalid=True)
+    assert got.report == expected
+    assert "2 invalid line(s) were skipped" in got.warnings
+    with pytest.raises(ValueError):
+        tp2p.infer(path)
+
+
+def test_compiled_sigma_max_equals_the_cli_compiler(tp2p_bin, tmp_path):
+    path = DATA / "warehouse_prefs.jsonl"
+    out = tmp_path / "cli.wfa"
+    subprocess.run(
+        [tp2p_bin, "compile", str(path), "--events", "pickup_ball", "-o", str(out)],
+        check=True, capture_output=True,
+    )
+    assert tp2p.infer(path).compile(events=["pickup_ball"]).to_bytes() == out.read_bytes()
+
+
 def test_example2_sigma_max_and_compile():
     r = tp2p.infer(DATA / "paper_example2.jsonl")
     assert r.sigma_max == ["pickup_box", "open_door"]
