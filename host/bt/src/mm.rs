@@ -69,7 +69,28 @@ fn norm2(x: impl Iterator<Item = f64>) -> f64 {
     x.map(|v| v * v).sum::<f64>().sqrt()
 }
 
-/// Runs accelerated MM from θ = 0.
+/// SQUAREM's step length `s = −‖r‖/‖v‖`, with `r = f(θ) − θ` and `v = f(f(θ)) − 2 f(θ) + θ`.
+fn step_length(theta: &[f64], f1: &[f64], f2: &[f64]) -> f64 {
+    let r_norm = norm2(f1.iter().zip(theta).map(|(a, b)| a - b));
+    let v_norm = norm2(
+        f2.iter()
+            .zip(f1)
+            .zip(theta)
+            .map(|((c, b), a)| c - 2.0 * b + a),
+    );
+    -(r_norm / v_norm)
+}
+
+/// SQUAREM's extrapolated point `θ − 2 s r + s² v`, centred, into `cand`.
+fn extrapolate(theta: &[f64], f1: &[f64], f2: &[f64], s: f64, cand: &mut [f64]) {
+    for k in 0..cand.len() {
+        let r = f1[k] - theta[k];
+        let v = f2[k] - 2.0 * f1[k] + theta[k];
+        cand[k] = theta[k] - 2.0 * s * r + s * s * v;
+    }
+    centre(cand);
+}
+
 /// Runs MM/SQUAREM from `start` (θ = 0 for a fit from scratch).
 pub(crate) fn run(
     agg: &Aggregated,
@@ -114,26 +135,14 @@ pub(crate) fn run(
         if let Some(t) = done(map.evals, res2) {
             return Ok((f2, map.evals, t, res2));
         }
-        let r_norm = norm2(f1.iter().zip(&theta).map(|(a, b)| a - b));
-        let v_norm = norm2(
-            f2.iter()
-                .zip(&f1)
-                .zip(&theta)
-                .map(|((c, b), a)| c - 2.0 * b + a),
-        );
-        let s = -(r_norm / v_norm);
+        let s = step_length(&theta, &f1, &f2);
         if !(s.is_finite() && s < -1.0) {
             // Plain MM: theta ← f(theta).
             std::mem::swap(&mut theta, &mut f1);
             std::mem::swap(&mut f1, &mut f2);
             continue;
         }
-        for k in 0..n {
-            let r = f1[k] - theta[k];
-            let v = f2[k] - 2.0 * f1[k] + theta[k];
-            cand[k] = theta[k] - 2.0 * s * r + s * s * v;
-        }
-        centre(&mut cand);
+        extrapolate(&theta, &f1, &f2, s, &mut cand);
         let accepted = cand.iter().all(|x| x.is_finite());
         if accepted {
             let res_c = map.apply(&cand, &mut stab)?;
