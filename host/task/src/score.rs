@@ -69,8 +69,8 @@ pub struct ScoreReport {
 }
 
 impl Compiled {
-    /// The vocabulary for an error message, shortened when long.
-    fn known_events(&self) -> String {
+    /// The vocabulary for an error message, comma-separated and shortened past 20 names.
+    pub fn known_events(&self) -> String {
         const SHOWN: usize = 20;
         let v = self.vocabulary();
         let mut s = v

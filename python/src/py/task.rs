@@ -2,7 +2,6 @@
 //! `sigma_max`, its O(1) monitor (the accepting WFA of Def. 4.3) and the shaping of Def. 4.7.
 
 use std::collections::HashMap;
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use pyo3::exceptions::{PyOSError, PyValueError};
@@ -70,12 +69,7 @@ impl PyTaskFile {
     }
 
     fn unknown(&self, name: &str) -> PyErr {
-        const SHOWN: usize = 20;
-        let v = self.task.vocabulary();
-        let mut known = v.iter().take(SHOWN).cloned().collect::<Vec<_>>().join(", ");
-        if v.len() > SHOWN {
-            let _ = write!(known, ", … ({} more)", v.len() - SHOWN);
-        }
+        let known = self.task.known_events();
         PyValueError::new_err(format!(
             "event {name:?} is not in the task's vocabulary ({known}); None is the empty event ε"
         ))
