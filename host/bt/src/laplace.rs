@@ -13,7 +13,7 @@
 //! `θ_c − θ_top` needed by P(best) and the margin comes from conjugate-gradient solves
 //! `H x = e_c − e_top` with `H v` computed over the compared pairs (`O(#pairs)` memory).
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DMatrixViewMut, DVector};
 
 use super::data::{Aggregated, scatter_pairs, sigmoid};
 use super::{Fit, Method};
@@ -66,14 +66,15 @@ impl<'a> Information<'a> {
         }
     }
 
-    /// Dense `H` (plus `11ᵀ/n` when α = 0).
-    fn dense(&self) -> DMatrix<f64> {
+    /// The lower triangle of dense `H` (plus `11ᵀ/n` when α = 0), all the factorisation reads;
+    /// the upper one is left out (its writes would stride through memory: pairs come sorted by
+    /// `(i, j)`, `i < j`, so the lower entries `(j, i)` of one `i` are adjacent).
+    fn dense_lower(&self) -> DMatrix<f64> {
         let n = self.agg.n_items;
         let mut h = DMatrix::<f64>::from_diagonal(&DVector::from_column_slice(&self.prior));
         for (p, &c) in self.agg.pairs.iter().zip(&self.curv) {
             h[(p.i, p.i)] += c;
             h[(p.j, p.j)] += c;
-            h[(p.i, p.j)] -= c;
             h[(p.j, p.i)] -= c;
         }
         if self.rank_one {
@@ -115,43 +116,62 @@ impl<'a> Information<'a> {
     }
 }
 
-/// Lower Cholesky factor of the SPD matrix `a` (consumed; its upper triangle is zeroed), blocked
-/// so that the trailing updates are GEMMs; `None` if `a` is not positive definite.
-fn cholesky_blocked(mut mat: DMatrix<f64>) -> Option<DMatrix<f64>> {
+/// Overwrites the SPD matrix `mat` with its lower Cholesky factor (upper triangle zeroed),
+/// blocked so that the trailing updates are GEMMs; `None` if `mat` is not positive definite.
+fn cholesky_blocked(mat: &mut DMatrix<f64>) -> Option<()> {
     let size = mat.nrows();
+    // Panel buffers shared by all block columns: fresh pages are slow to touch.
+    let mut panel_buf = vec![0.0; size * BLOCK.min(size)];
+    let mut panel_t_buf = vec![0.0; size * BLOCK.min(size)];
     let mut col = 0;
     while col < size {
         let width = BLOCK.min(size - col);
-        let diag = mat.view((col, col), (width, width)).clone_owned();
-        let l11 = diag.cholesky()?.unpack();
+        let l11 = mat
+            .view((col, col), (width, width))
+            .clone_owned()
+            .cholesky()?
+            .unpack();
         mat.view_mut((col, col), (width, width)).copy_from(&l11);
         let below = col + width;
         let rest = size - below;
         if rest > 0 {
             // Panel: L21 = A21 L11⁻ᵀ.
             let inv_t = inverse_lower(&l11)?.transpose();
-            let mut panel = DMatrix::<f64>::zeros(rest, width);
+            let mut panel = DMatrixViewMut::from_slice(&mut panel_buf[..rest * width], rest, width);
             panel.gemm(1.0, &mat.view((below, col), (rest, width)), &inv_t, 0.0);
             mat.view_mut((below, col), (rest, width)).copy_from(&panel);
-            // Trailing update A22 −= L21 L21ᵀ, lower block columns only.
-            let panel_t = panel.transpose();
-            let mut off = 0;
-            while off < rest {
-                let cols = BLOCK.min(rest - off);
-                mat.view_mut((below + off, below + off), (rest - off, cols))
-                    .gemm(
-                        -1.0,
-                        &panel.view((off, 0), (rest - off, width)),
-                        &panel_t.view((0, off), (width, cols)),
-                        1.0,
-                    );
-                off += cols;
-            }
+            let mut panel_t =
+                DMatrixViewMut::from_slice(&mut panel_t_buf[..rest * width], width, rest);
+            panel.transpose_to(&mut panel_t);
+            trailing_update(mat, below, &panel, &panel_t);
         }
         col = below;
     }
     mat.fill_upper_triangle(0.0, 1);
-    Some(mat)
+    Some(())
+}
+
+/// `A22 −= L21 L21ᵀ` on the lower block columns of `mat` from `below` on (`L21` is `panel`).
+fn trailing_update(
+    mat: &mut DMatrix<f64>,
+    below: usize,
+    panel: &DMatrixViewMut<'_, f64>,
+    panel_t: &DMatrixViewMut<'_, f64>,
+) {
+    let rest = mat.nrows() - below;
+    let width = panel.ncols();
+    let mut off = 0;
+    while off < rest {
+        let cols = BLOCK.min(rest - off);
+        mat.view_mut((below + off, below + off), (rest - off, cols))
+            .gemm(
+                -1.0,
+                &panel.view((off, 0), (rest - off, width)),
+                &panel_t.view((0, off), (width, cols)),
+                1.0,
+            );
+        off += cols;
+    }
 }
 
 /// Inverse of a small lower-triangular block (unblocked).
@@ -159,34 +179,37 @@ fn inverse_lower(l: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     l.solve_lower_triangular(&DMatrix::identity(l.nrows(), l.nrows()))
 }
 
-/// `L⁻¹` of a lower-triangular `l` with non-zero diagonal, by block rows:
-/// `W_ij = −W_ii Σ_{j ≤ k < i} L_ik W_kj`, each sum one GEMM.
-fn inverse_lower_blocked(l: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let n = l.nrows();
-    let mut w = DMatrix::<f64>::zeros(n, n);
+/// Overwrites the lower-triangular `m` (non-zero diagonal) with `W = L⁻¹`, by block rows:
+/// `W_ij = −W_ii Σ_{j ≤ k < i} L_ik W_kj`, each sum one GEMM. In place because, going through
+/// row `i` left to right, `W_ij` only replaces an `L_ij` no later block of the row reads.
+fn invert_lower_blocked(m: &mut DMatrix<f64>) -> Option<()> {
+    let n = m.nrows();
     let starts: Vec<usize> = (0..n).step_by(BLOCK).collect();
+    let mut t_buf = vec![0.0; BLOCK * BLOCK];
     for (bi, &i0) in starts.iter().enumerate() {
         let ib = BLOCK.min(n - i0);
-        let w_ii = inverse_lower(&l.view((i0, i0), (ib, ib)).clone_owned())?;
+        let w_ii = inverse_lower(&m.view((i0, i0), (ib, ib)).clone_owned())?;
         for &j0 in &starts[..bi] {
             let jb = BLOCK.min(n - j0);
-            let mut t = DMatrix::<f64>::zeros(ib, jb);
+            let mut t = DMatrixViewMut::from_slice(&mut t_buf[..ib * jb], ib, jb);
             t.gemm(
                 1.0,
-                &l.view((i0, j0), (ib, i0 - j0)),
-                &w.view((j0, j0), (i0 - j0, jb)),
+                &m.view((i0, j0), (ib, i0 - j0)),
+                &m.view((j0, j0), (i0 - j0, jb)),
                 0.0,
             );
-            w.view_mut((i0, j0), (ib, jb)).gemm(-1.0, &w_ii, &t, 0.0);
+            m.view_mut((i0, j0), (ib, jb)).gemm(-1.0, &w_ii, &t, 0.0);
         }
-        w.view_mut((i0, i0), (ib, ib)).copy_from(&w_ii);
+        m.view_mut((i0, i0), (ib, ib)).copy_from(&w_ii);
     }
-    Some(w)
+    Some(())
 }
 
-/// Dense posterior: `W = L⁻¹` and the centring terms of `Σ = P WᵀW P`.
+/// Dense posterior: `W = L⁻¹`, `K_ii`, and the centring terms of `Σ = P WᵀW P`.
 pub(crate) struct Dense {
     w: DMatrix<f64>,
+    /// `K_ii = ‖W e_i‖²` (column `i` of `W` is zero above row `i`).
+    k_diag: Vec<f64>,
     /// `(K 1)_i / n`.
     row_mean: Vec<f64>,
     /// `1ᵀ K 1 / n²`.
@@ -196,15 +219,19 @@ pub(crate) struct Dense {
 impl Dense {
     /// Factorises `info`; `None` if `H` is not positive definite.
     pub(crate) fn new(info: &Information<'_>) -> Option<Self> {
-        let l = cholesky_blocked(info.dense())?;
-        let w = inverse_lower_blocked(&l)?;
-        drop(l);
+        let mut w = info.dense_lower();
+        cholesky_blocked(&mut w)?;
+        invert_lower_blocked(&mut w)?;
         let n = w.nrows();
+        let k_diag = (0..n)
+            .map(|i| w.view((i, i), (n - i, 1)).norm_squared())
+            .collect();
         let k1 = w.tr_mul(&(&w * DVector::from_element(n, 1.0)));
         let row_mean: Vec<f64> = k1.iter().map(|x| x / n as f64).collect();
         let total_mean = row_mean.iter().sum::<f64>() / n as f64;
         Some(Self {
             w,
+            k_diag,
             row_mean,
             total_mean,
         })
@@ -212,27 +239,36 @@ impl Dense {
 
     /// `Σ_ii`, the centred variance of item `i`'s score.
     pub(crate) fn variance(&self, i: usize) -> f64 {
-        self.w.column(i).norm_squared() - 2.0 * self.row_mean[i] + self.total_mean
+        self.k_diag[i] - 2.0 * self.row_mean[i] + self.total_mean
     }
 
     /// `var(θ_i − θ_top)` for every item `i` (0 for `top`).
     pub(crate) fn diff_variances(&self, top: usize) -> Vec<f64> {
-        let wt = self.w.column(top);
-        let k_t = self.w.tr_mul(&wt);
-        let k_tt = wt.norm_squared();
+        let k_t = self.w.tr_mul(&self.w.column(top));
+        let k_tt = self.k_diag[top];
         (0..self.w.ncols())
-            .map(|i| self.w.column(i).norm_squared() + k_tt - 2.0 * k_t[i])
+            .map(|i| self.k_diag[i] + k_tt - 2.0 * k_t[i])
             .collect()
     }
 
-    /// Covariance matrix of `θ_c − θ_top` over `cands`.
+    /// `var(θ_i − θ_top)` for one item.
+    pub(crate) fn diff_variance(&self, i: usize, top: usize) -> f64 {
+        let k_it = self.w.column(i).dot(&self.w.column(top));
+        self.k_diag[i] + self.k_diag[top] - 2.0 * k_it
+    }
+
+    /// Covariance matrix of `θ_c − θ_top` over `cands`: `GᵀG` with `G = W[:, c] − W[:, top]`.
     pub(crate) fn diff_covariance(&self, cands: &[usize], top: usize) -> DMatrix<f64> {
+        let n = self.w.nrows();
         let wt = self.w.column(top);
-        let g = DMatrix::from_fn(self.w.nrows(), cands.len(), |r, a| {
-            self.w[(r, cands[a])] - wt[r]
-        });
-        // `gᵀ g` through GEMM (`tr_mul` is a loop of dot products).
-        g.transpose() * g
+        let mut g = DMatrix::<f64>::zeros(n, cands.len());
+        for (a, &c) in cands.iter().enumerate() {
+            let mut col = g.column_mut(a);
+            col.copy_from(&self.w.column(c));
+            col -= &wt;
+        }
+        // One GEMM (`tr_mul` is a loop of dot products).
+        g.transpose() * &g
     }
 }
 

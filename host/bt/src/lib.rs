@@ -55,6 +55,7 @@
 //! `d = 0`, so a tie pulls two items together without adding any model parameter.
 
 mod data;
+mod draws;
 mod identifiability;
 mod laplace;
 mod map;

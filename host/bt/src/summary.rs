@@ -27,12 +27,10 @@
 //! by item index, so a symmetric dataset ranks items deterministically.
 
 use nalgebra::DMatrix;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
 use super::data::{Aggregated, aggregate};
+use super::draws::count_best;
 use super::laplace::{Dense, Information, Sparse};
 use super::{
     Comparison, Fit, FitError, FitParams, Identifiability, Method, Termination,
@@ -45,10 +43,6 @@ const TIE_QUANTUM: f64 = 1e-9;
 const Z_CUTOFF: f64 = 8.0;
 /// Cap on the items sampled for P(best).
 const MAX_CANDIDATES: usize = 256;
-/// Posterior draws generated at a time (`DRAW_CHUNK × candidates` normals in memory).
-const DRAW_CHUNK: usize = 1000;
-/// From this many candidates on, each chunk of draws is checked on two threads.
-const PARALLEL_CANDIDATES: usize = 32;
 
 /// Settings of [`summarize`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -236,6 +230,9 @@ pub fn alpha_sensitivity(
     sensitivity_aggregated(&agg, comparisons, params, base)
 }
 
+/// The α-grid refits: `(α, fit)` for every grid point but `params.alpha`, in grid order.
+type Refits = Result<Vec<(f64, Fit)>, FitError>;
+
 /// [`alpha_sensitivity`] on aggregated comparisons.
 fn sensitivity_aggregated(
     agg: &Aggregated,
@@ -243,37 +240,58 @@ fn sensitivity_aggregated(
     params: &FitParams,
     base: &Fit,
 ) -> Result<Sensitivity, FitError> {
-    let base_argmax = ranking(&base.scores).first().copied().unwrap_or(0);
-    let mut points = Vec::new();
-    for alpha in alpha_grid(params.alpha) {
-        let refit;
-        let f = if alpha.to_bits() == params.alpha.to_bits() {
-            base
-        } else {
+    let refits = refit_grid(agg, comparisons, params, Some(&base.scores))?;
+    Ok(sensitivity_from(params, base, &refits))
+}
+
+/// Fits every grid point of [`alpha_grid`] but `params.alpha`, from `start` (or θ = 0).
+fn refit_grid(
+    agg: &Aggregated,
+    comparisons: &[Comparison],
+    params: &FitParams,
+    start: Option<&[f64]>,
+) -> Refits {
+    alpha_grid(params.alpha)
+        .into_iter()
+        .filter(|alpha| alpha.to_bits() != params.alpha.to_bits())
+        .map(|alpha| {
             let at = FitParams { alpha, ..*params };
             at.check()?;
-            refit = fit_aggregated(agg, comparisons, &at, Some(&base.scores))?;
-            &refit
-        };
-        let argmax = ranking(&f.scores).first().copied().unwrap_or(0);
-        points.push(SensitivityPoint {
-            alpha,
-            argmax,
-            top_score: f.scores.get(argmax).copied().unwrap_or(0.0),
-            base_argmax_score: f.scores.get(base_argmax).copied().unwrap_or(0.0),
-            termination: f.termination,
-        });
-    }
+            Ok((alpha, fit_aggregated(agg, comparisons, &at, start)?))
+        })
+        .collect()
+}
+
+/// The sensitivity check from the base fit and the refits of the other grid points.
+fn sensitivity_from(params: &FitParams, base: &Fit, refits: &[(f64, Fit)]) -> Sensitivity {
+    let base_argmax = ranking(&base.scores).first().copied().unwrap_or(0);
+    let points: Vec<SensitivityPoint> = alpha_grid(params.alpha)
+        .into_iter()
+        .map(|alpha| {
+            let f = refits
+                .iter()
+                .find(|(a, _)| a.to_bits() == alpha.to_bits())
+                .map_or(base, |(_, f)| f);
+            let argmax = ranking(&f.scores).first().copied().unwrap_or(0);
+            SensitivityPoint {
+                alpha,
+                argmax,
+                top_score: f.scores.get(argmax).copied().unwrap_or(0.0),
+                base_argmax_score: f.scores.get(base_argmax).copied().unwrap_or(0.0),
+                termination: f.termination,
+            }
+        })
+        .collect();
     let sigma_max_flips = points
         .iter()
         .any(|p| tie_key(p.base_argmax_score) < tie_key(p.top_score));
-    Ok(Sensitivity {
+    Sensitivity {
         method: params.method,
         base_alpha: params.alpha,
         base_argmax,
         points,
         sigma_max_flips,
-    })
+    }
 }
 
 /// The Laplace posterior, dense (standard errors for every item) or sparse (P(best) only).
@@ -382,86 +400,8 @@ fn p_best(
     let Some(chol) = cov.cholesky() else {
         return Err("the covariance of score differences is singular".to_owned());
     };
-    let hits = count_best(&mu, &packed_rows(&chol.l()), options);
+    let hits = count_best(&mu, &chol.l(), options.draws, options.seed);
     Ok((hits as f64 / options.draws as f64, n_cand))
-}
-
-/// The lower triangle of `l`, row after row (row `a` holds `a + 1` entries), so that each
-/// draw's `d_a = μ_a + Σ_b L_ab z_b` reads contiguous memory.
-fn packed_rows(l: &DMatrix<f64>) -> Vec<f64> {
-    let n = l.nrows();
-    let mut out = Vec::with_capacity(n * (n + 1) / 2);
-    for a in 0..n {
-        out.extend((0..=a).map(|b| l[(a, b)]));
-    }
-    out
-}
-
-/// `Σ_b x_b y_b` with sixteen accumulators: a sequential sum is bound by add latency.
-fn dot16(x: &[f64], y: &[f64]) -> f64 {
-    let mut acc = [0.0; 16];
-    let (xc, yc) = (x.chunks_exact(16), y.chunks_exact(16));
-    let tail: f64 = xc
-        .remainder()
-        .iter()
-        .zip(yc.remainder())
-        .map(|(a, b)| a * b)
-        .sum();
-    for (a, b) in xc.zip(yc) {
-        for k in 0..16 {
-            acc[k] += a[k] * b[k];
-        }
-    }
-    acc.iter().sum::<f64>() + tail
-}
-
-/// Draws `z ~ N(0, I)` (all `n` coordinates per draw, in stream order) and counts the draws
-/// where every `d_a = μ_a + (L z)_a` is negative. Draws are made in chunks; with many candidates
-/// each chunk is checked on two threads (the count does not depend on the split, so the result
-/// is the same as one thread's).
-fn count_best(mu: &[f64], rows: &[f64], options: &SummaryOptions) -> usize {
-    let n = mu.len();
-    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let mut z = vec![0.0; DRAW_CHUNK.min(options.draws) * n];
-    let mut hits = 0;
-    let mut left = options.draws;
-    while left > 0 {
-        let k = left.min(DRAW_CHUNK);
-        for zi in &mut z[..k * n] {
-            *zi = StandardNormal.sample(&mut rng);
-        }
-        let chunk = &z[..k * n];
-        hits += if n >= PARALLEL_CANDIDATES {
-            let (first, second) = chunk.split_at(k / 2 * n);
-            std::thread::scope(|scope| {
-                let other = scope.spawn(|| count_chunk(mu, rows, first));
-                count_chunk(mu, rows, second)
-                    + other
-                        .join()
-                        .unwrap_or_else(|e| std::panic::resume_unwind(e))
-            })
-        } else {
-            count_chunk(mu, rows, chunk)
-        };
-        left -= k;
-    }
-    hits
-}
-
-/// Draws of `chunk` (`mu.len()` normals each) in which the top item is best; each draw stops
-/// at its first `d_a ≥ 0`.
-fn count_chunk(mu: &[f64], rows: &[f64], chunk: &[f64]) -> usize {
-    chunk
-        .chunks_exact(mu.len())
-        .filter(|z| {
-            let mut start = 0;
-            mu.iter().enumerate().all(|(a, m)| {
-                let row = &rows[start..=start + a];
-                start += a + 1;
-                m + dot16(row, &z[..=a]) < 0.0
-            })
-        })
-        .count()
 }
 
 /// 1-based position of each item in `order` (the ranking), indexed by item.
@@ -527,7 +467,7 @@ fn item_summaries(
 /// Standard error of `θ_top − θ_r`.
 fn margin_se(posterior: &Posterior<'_>, top: usize, r: usize) -> Option<f64> {
     let var = match posterior {
-        Posterior::Dense(d) => d.diff_variances(top)[r],
+        Posterior::Dense(d) => d.diff_variance(r, top),
         Posterior::Sparse(s) => s.diff_covariance(&[r], top)?[(0, 0)],
     };
     Some(var.max(0.0).sqrt())
@@ -594,8 +534,8 @@ pub fn summarize(
     summarize_aggregated(&agg, comparisons, params, fit, options)
 }
 
-/// [`summarize`] on aggregated comparisons. The α-sensitivity refits run on a second thread
-/// while this one computes the posterior (they share nothing but read-only inputs).
+/// [`summarize`] on aggregated comparisons. The α-sensitivity refits (warm-started from `fit`)
+/// run on a second thread while this one computes the posterior.
 fn summarize_aggregated(
     agg: &Aggregated,
     comparisons: &[Comparison],
@@ -603,45 +543,73 @@ fn summarize_aggregated(
     fit: &Fit,
     options: &SummaryOptions,
 ) -> Result<Summary, FitError> {
-    let n_items = agg.n_items;
-    if fit.scores.len() != n_items {
+    check_summary_inputs(agg, params, fit, options)?;
+    std::thread::scope(|scope| {
+        let refits = options
+            .sensitivity
+            .then(|| scope.spawn(|| refit_grid(agg, comparisons, params, Some(&fit.scores))));
+        summary_with(agg, params, fit, options, || refits.map(join))
+    })
+}
+
+fn join<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
+    handle
+        .join()
+        .unwrap_or_else(|e| std::panic::resume_unwind(e))
+}
+
+fn check_summary_inputs(
+    agg: &Aggregated,
+    params: &FitParams,
+    fit: &Fit,
+    options: &SummaryOptions,
+) -> Result<(), FitError> {
+    if fit.scores.len() != agg.n_items {
         return Err(FitError::ScoresLength {
-            n_items,
+            n_items: agg.n_items,
             scores: fit.scores.len(),
         });
     }
     if options.sensitivity {
         params.check()?;
     }
+    Ok(())
+}
+
+/// The summary of `fit`; `refits` is called once the posterior is done and yields the α-grid
+/// refits (computed meanwhile on another thread) if the check was asked for.
+fn summary_with(
+    agg: &Aggregated,
+    params: &FitParams,
+    fit: &Fit,
+    options: &SummaryOptions,
+    refits: impl FnOnce() -> Option<Refits>,
+) -> Result<Summary, FitError> {
     let scores = &fit.scores;
     let order = ranking(scores);
-    let rank = ranks(&order, n_items);
-    let (items, top, unavailable, sensitivity) = std::thread::scope(|scope| {
-        let refits = options
-            .sensitivity
-            .then(|| scope.spawn(|| sensitivity_aggregated(agg, comparisons, params, fit)));
-        let (posterior, mut unavailable) = posterior_or_reason(agg, fit, options);
-        let items = item_summaries(agg, scores, &rank, posterior.as_ref());
-        let top = top_summary(
-            scores,
-            &order,
-            posterior.as_ref(),
-            options,
-            &mut unavailable,
-        );
-        let sensitivity = refits.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
-        (items, top, unavailable, sensitivity)
-    });
+    let rank = ranks(&order, agg.n_items);
+    let (posterior, mut unavailable) = posterior_or_reason(agg, fit, options);
+    let items = item_summaries(agg, scores, &rank, posterior.as_ref());
+    let top = top_summary(
+        scores,
+        &order,
+        posterior.as_ref(),
+        options,
+        &mut unavailable,
+    );
+    let sensitivity = refits()
+        .transpose()?
+        .map(|fits| sensitivity_from(params, fit, &fits));
     Ok(Summary {
         method: fit.method,
         alpha: fit.alpha,
-        n_items,
+        n_items: agg.n_items,
         termination: fit.termination,
         items,
         ranking: order,
         top,
         uncertainty_unavailable: unavailable,
-        sensitivity: sensitivity.transpose()?,
+        sensitivity,
     })
 }
 
@@ -658,8 +626,22 @@ pub fn infer(
     params.check()?;
     let agg = aggregate(n_items, comparisons)?;
     let identifiability = check_identifiability(n_items, comparisons);
-    let fitted = fit_aggregated(&agg, comparisons, params, None)?;
-    let summary = summarize_aggregated(&agg, comparisons, params, &fitted, options)?;
+    // Newton converges from θ = 0 in about as many steps as from the base fit (7 against 6–7 at
+    // 1,000 items), so MAP refits start at once, beside the base fit; MM converges linearly and
+    // its refits wait for the base fit to start from.
+    let (fitted, summary) = if options.sensitivity && params.method == Method::Map {
+        std::thread::scope(|scope| {
+            let refits = scope.spawn(|| refit_grid(&agg, comparisons, params, None));
+            let fitted = fit_aggregated(&agg, comparisons, params, None)?;
+            check_summary_inputs(&agg, params, &fitted, options)?;
+            let summary = summary_with(&agg, params, &fitted, options, || Some(join(refits)))?;
+            Ok::<_, FitError>((fitted, summary))
+        })?
+    } else {
+        let fitted = fit_aggregated(&agg, comparisons, params, None)?;
+        let summary = summarize_aggregated(&agg, comparisons, params, &fitted, options)?;
+        (fitted, summary)
+    };
     Ok(Inference {
         identifiability,
         fit: fitted,

@@ -71,28 +71,69 @@ pub(super) struct Interner {
 impl Interner {
     /// The item number of the word `events`, adding it if new.
     pub(super) fn word<'s>(&mut self, events: impl IntoIterator<Item = &'s str>) -> usize {
-        self.buf.clear();
-        for name in events {
-            let id = if let Some(&id) = self.event_ids.get(name) {
-                id
-            } else {
-                // More than 2^32 distinct event names cannot fit in memory next to their
-                // judgments; saturating keeps this panic-free regardless.
-                let id = u32::try_from(self.event_names.len()).unwrap_or(u32::MAX);
-                self.event_names.push(name.into());
-                self.event_ids.insert(name.into(), id);
-                id
-            };
-            self.buf.push(id);
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
+        buf.extend(events.into_iter().map(|name| self.event(name)));
+        let item = self.word_of(&buf);
+        self.buf = buf;
+        item
+    }
+
+    /// The id of the event `name`, adding it if new.
+    pub(super) fn event(&mut self, name: &str) -> u32 {
+        if let Some(&id) = self.event_ids.get(name) {
+            return id;
         }
-        if let Some(&item) = self.word_ids.get(self.buf.as_slice()) {
+        // More than 2^32 distinct event names cannot fit in memory next to their judgments;
+        // saturating keeps this panic-free regardless.
+        let id = u32::try_from(self.event_names.len()).unwrap_or(u32::MAX);
+        self.event_names.push(name.into());
+        self.event_ids.insert(name.into(), id);
+        id
+    }
+
+    /// The name of event `id` (empty for an id never given out).
+    pub(super) fn name(&self, id: u32) -> &str {
+        self.event_names.get(id as usize).map_or("", |n| n)
+    }
+
+    /// The item number of the word of event ids `ids`, adding it if new.
+    pub(super) fn word_of(&mut self, ids: &[u32]) -> usize {
+        if let Some(&item) = self.word_ids.get(ids) {
             return item;
         }
         let item = self.words.len();
-        let word: Box<[u32]> = self.buf.as_slice().into();
+        let word: Box<[u32]> = ids.into();
         self.words.push(word.clone());
         self.word_ids.insert(word, item);
         item
+    }
+
+    /// Whether no word was interned yet.
+    pub(super) fn is_empty(&self) -> bool {
+        self.words.is_empty()
+    }
+
+    /// This interner's number for `other`'s item `item`, adding the word if new; `memo` caches
+    /// the answers by `other`'s item number (start with it empty, and keep it for one `other`).
+    pub(super) fn absorb(
+        &mut self,
+        other: &Self,
+        item: usize,
+        memo: &mut Vec<Option<usize>>,
+    ) -> usize {
+        if memo.len() < other.words.len() {
+            memo.resize(other.words.len(), None);
+        }
+        if let Some(Some(mine)) = memo.get(item) {
+            return *mine;
+        }
+        let ids = other.words.get(item).map_or(&[][..], |w| &w[..]);
+        let mine = self.word(ids.iter().map(|&id| other.name(id)));
+        if let Some(slot) = memo.get_mut(item) {
+            *slot = Some(mine);
+        }
+        mine
     }
 
     /// The items as words of event names, in item order.

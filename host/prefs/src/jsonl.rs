@@ -8,7 +8,11 @@ use std::io::BufRead;
 
 use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visitor};
 
-use super::{Builder, DatasetError, Field as Key, Parsed, Problem, char_column, check_event, utf8};
+use super::intern::Interner;
+use super::{
+    Builder, DatasetError, Field as Key, Judgment, Problem, char_column, check_event,
+    self_comparison, utf8,
+};
 
 /// The problem a visitor found; `serde_json`'s error only carries a message and a position, so
 /// the kind travels beside it.
@@ -20,64 +24,242 @@ fn fail<E: de::Error>(slot: &Slot, problem: Problem) -> E {
     E::custom(msg)
 }
 
+/// Files from this size on are parsed on two threads (below it a thread costs more than it
+/// saves: 1 MiB is about 8 ms of parsing).
+const PARALLEL_BYTES: usize = 1 << 20;
+
 /// Reads JSON Lines from `reader` into `b`.
 pub(super) fn read(mut reader: impl BufRead, b: &mut Builder) -> Result<(), DatasetError> {
-    let mut buf = Vec::new();
-    let mut line_no = 0usize;
-    let slot = Slot::new(None);
-    loop {
-        buf.clear();
-        let n = reader.read_until(b'\n', &mut buf).map_err(|e| b.io(e))?;
-        if n == 0 {
-            return Ok(());
+    let mut text = Vec::new();
+    reader.read_to_end(&mut text).map_err(|e| b.io(e))?;
+    let parts = if text.len() >= PARALLEL_BYTES { 2 } else { 1 };
+    read_parts(&text, parts, b)
+}
+
+/// Parses `text` in `parts` runs of whole lines, each on its own thread, then hands the runs'
+/// judgments, retractions and rejections to `b` in file order, so the result (item numbers,
+/// the first error, the skipped lines) is the same as one thread's.
+fn read_parts(text: &[u8], parts: usize, b: &mut Builder) -> Result<(), DatasetError> {
+    let stop_at_error = !b.skip_invalid;
+    let runs = split_lines(text, parts);
+    let chunks: Vec<Chunk> = std::thread::scope(|scope| {
+        let others: Vec<_> = runs
+            .iter()
+            .skip(1)
+            .map(|&run| scope.spawn(move || Chunk::parse(run, false, stop_at_error)))
+            .collect();
+        let first = Chunk::parse(
+            runs.first().copied().unwrap_or_default(),
+            true,
+            stop_at_error,
+        );
+        std::iter::once(first)
+            .chain(
+                others
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))),
+            )
+            .collect()
+    });
+    let mut offset = 0;
+    for chunk in chunks {
+        let lines = chunk.lines;
+        chunk.apply(b, offset)?;
+        offset += lines;
+    }
+    Ok(())
+}
+
+/// `text` cut into at most `parts` runs of whole lines (each cut just after a `\n`).
+fn split_lines(text: &[u8], parts: usize) -> Vec<&[u8]> {
+    let mut runs = Vec::with_capacity(parts);
+    let mut rest = text;
+    for k in (1..parts.max(1)).rev() {
+        let target = rest.len() / (k + 1);
+        let Some(nl) = rest
+            .get(target..)
+            .and_then(|t| t.iter().position(|&c| c == b'\n'))
+        else {
+            break;
+        };
+        let (head, tail) = rest.split_at(target + nl + 1);
+        runs.push(head);
+        rest = tail;
+    }
+    runs.push(rest);
+    runs
+}
+
+/// Lines in `body` (a run without its final `\n`), to size the judgment vector once.
+#[allow(clippy::naive_bytecount)] // auto-vectorised: 0.3 ms for 4 MB, not worth a crate
+fn line_count(body: &[u8]) -> usize {
+    body.iter().filter(|&&c| c == b'\n').count() + 1
+}
+
+/// A line of a run that is not a judgment; line numbers count from the run's start.
+enum Event {
+    Retract {
+        line: usize,
+        id: String,
+    },
+    Reject {
+        line: usize,
+        column: usize,
+        problem: Problem,
+    },
+}
+
+/// One run of lines, parsed: its judgments (line numbers from the run's start, item numbers
+/// the run's own) and its other lines, each after the judgments before it.
+struct Chunk {
+    lines: usize,
+    interner: Interner,
+    judgments: Vec<Judgment>,
+    /// `(judgments before it, event)`.
+    events: Vec<(usize, Event)>,
+    /// The event ids of the line being parsed (its words are ranges of it).
+    ids: Vec<u32>,
+}
+
+impl Chunk {
+    /// Parses the run `text`; `first` if it starts the file (where a byte-order mark may be).
+    /// With `stop_at_error` it stops at its first rejected line, the only one to be reported.
+    fn parse(text: &[u8], first: bool, stop_at_error: bool) -> Self {
+        let body = text.strip_suffix(b"\n").unwrap_or(text);
+        let mut chunk = Self {
+            lines: 0,
+            interner: Interner::default(),
+            judgments: Vec::with_capacity(line_count(body)),
+            events: Vec::new(),
+            ids: Vec::new(),
+        };
+        if text.is_empty() {
+            return chunk;
         }
-        line_no += 1;
-        let mut bytes = buf.as_slice();
-        if let Some(rest) = bytes.strip_suffix(b"\n") {
-            bytes = rest;
+        let slot = Slot::new(None);
+        for bytes in body.split(|&c| c == b'\n') {
+            chunk.lines += 1;
+            let bom = first && chunk.lines == 1;
+            if !chunk.line(bytes, bom, &slot) && stop_at_error {
+                break;
+            }
         }
+        chunk
+    }
+
+    /// Parses line `self.lines`; false if it was rejected.
+    fn line(&mut self, mut bytes: &[u8], bom_allowed: bool, slot: &Slot) -> bool {
+        let line_no = self.lines;
         if let Some(rest) = bytes.strip_suffix(b"\r") {
             bytes = rest;
         }
         let mut bom = 0;
-        if line_no == 1
-            && let Some(rest) = bytes.strip_prefix("\u{feff}".as_bytes())
-        {
+        if bom_allowed && let Some(rest) = bytes.strip_prefix("\u{feff}".as_bytes()) {
             bytes = rest;
             bom = 1;
         }
         let line = match utf8(bytes) {
             Ok(s) => s,
-            Err(column) => {
-                b.reject(line_no, column + bom, Problem::NotUtf8)?;
-                continue;
-            }
+            Err(column) => return self.reject(line_no, column + bom, Problem::NotUtf8),
         };
         if line.trim().is_empty() {
-            continue;
+            return true;
         }
-        if let Some(id) = retraction(line) {
-            b.retract(line_no, id)?;
-            continue;
-        }
-        match parse_line(line, &slot) {
-            Ok(raw) => b.add(Parsed {
-                line: line_no,
-                preferred: &raw.preferred,
-                rejected: &raw.rejected,
-                tie: raw.tie,
-                annotator: raw.annotator.map(Cow::into_owned),
-                time_s: raw.time_s,
-                id: raw.id,
-            })?,
+        self.ids.clear();
+        match parse_line(line, slot, &mut self.interner, &mut self.ids) {
+            Ok(raw) => self.judgment(line_no, &raw),
+            Err(_) if let Some(id) = retraction(line) => {
+                // Tried second: a judgment line never pays for it.
+                self.events
+                    .push((self.judgments.len(), Event::Retract { line: line_no, id }));
+                true
+            }
             Err(e) => {
                 let problem = slot.take().unwrap_or_else(|| Problem::Json {
                     message: strip_position(&e.to_string()),
                 });
                 let column = token_start(line, e.column(), &problem);
-                b.reject(line_no, char_column(line, column) + bom, problem)?;
+                self.reject(line_no, char_column(line, column) + bom, problem)
             }
         }
+    }
+
+    fn judgment(&mut self, line: usize, raw: &Raw<'_>) -> bool {
+        let ids = |r: &std::ops::Range<usize>| self.ids.get(r.clone()).unwrap_or_default();
+        let (pref, rej) = (ids(&raw.preferred), ids(&raw.rejected));
+        if pref == rej {
+            let names: Vec<&str> = pref.iter().map(|&id| self.interner.name(id)).collect();
+            if let Some(problem) = self_comparison(&names, &names) {
+                return self.reject(line, 1, problem);
+            }
+        }
+        let preferred = self.interner.word_of(ids(&raw.preferred));
+        let rejected = self.interner.word_of(ids(&raw.rejected));
+        self.judgments.push(Judgment {
+            line,
+            preferred,
+            rejected,
+            tie: raw.tie,
+            annotator: raw.annotator.as_deref().map(str::to_owned),
+            time_s: raw.time_s,
+            id: raw.id.clone(),
+        });
+        true
+    }
+
+    fn reject(&mut self, line: usize, column: usize, problem: Problem) -> bool {
+        let event = Event::Reject {
+            line,
+            column,
+            problem,
+        };
+        self.events.push((self.judgments.len(), event));
+        false
+    }
+
+    /// Hands the run, whose first line is line `offset + 1` of the file, to `b`. The run's items
+    /// are renumbered into `b`'s on first use, which keeps numbering by first appearance.
+    fn apply(self, b: &mut Builder, offset: usize) -> Result<(), DatasetError> {
+        let Self {
+            interner,
+            mut judgments,
+            events,
+            ..
+        } = self;
+        if b.interner.is_empty() {
+            // No items yet (the file's first run): its numbering is already the file's.
+            b.interner = interner;
+        } else {
+            let mut memo = Vec::new();
+            for j in &mut judgments {
+                j.preferred = b.interner.absorb(&interner, j.preferred, &mut memo);
+                j.rejected = b.interner.absorb(&interner, j.rejected, &mut memo);
+            }
+        }
+        for j in &mut judgments {
+            j.line += offset;
+        }
+        if b.judgments.is_empty() && events.is_empty() {
+            // The common case, taken without copying.
+            b.judgments = judgments;
+            return Ok(());
+        }
+        let mut rest = judgments.into_iter();
+        let mut taken = 0;
+        for (before, event) in events {
+            b.judgments.extend(rest.by_ref().take(before - taken));
+            taken = before;
+            match event {
+                Event::Retract { line, id } => b.retract(line + offset, id)?,
+                Event::Reject {
+                    line,
+                    column,
+                    problem,
+                } => b.reject(line + offset, column, problem)?,
+            }
+        }
+        b.judgments.extend(rest);
+        Ok(())
     }
 }
 
@@ -97,10 +279,22 @@ fn retraction(line: &str) -> Option<String> {
         .map(|r| r.retract)
 }
 
-fn parse_line<'a>(line: &'a str, slot: &Slot) -> Result<Raw<'a>, serde_json::Error> {
+/// Parses one judgment line; its event names are interned into `interner` as they are read,
+/// their ids appended to `ids` (the words are ranges of it).
+fn parse_line<'a>(
+    line: &'a str,
+    slot: &Slot,
+    interner: &mut Interner,
+    ids: &mut Vec<u32>,
+) -> Result<Raw<'a>, serde_json::Error> {
     slot.set(None);
     let mut de = serde_json::Deserializer::from_str(line);
-    let raw = JudgmentSeed { slot }.deserialize(&mut de)?;
+    let raw = JudgmentSeed {
+        slot,
+        interner,
+        ids,
+    }
+    .deserialize(&mut de)?;
     de.end()?;
     Ok(raw)
 }
@@ -132,10 +326,11 @@ fn strip_position(msg: &str) -> String {
     }
 }
 
-/// One judgment line, borrowing event names from the line when they have no escapes.
+/// One judgment line: its words as ranges of the line's event ids, its annotator borrowed from
+/// the line when it has no escapes.
 struct Raw<'a> {
-    preferred: Vec<Cow<'a, str>>,
-    rejected: Vec<Cow<'a, str>>,
+    preferred: std::ops::Range<usize>,
+    rejected: std::ops::Range<usize>,
     tie: bool,
     annotator: Option<Cow<'a, str>>,
     time_s: Option<f64>,
@@ -214,6 +409,8 @@ impl Field<'_> {
 
 struct JudgmentSeed<'s> {
     slot: &'s Slot,
+    interner: &'s mut Interner,
+    ids: &'s mut Vec<u32>,
 }
 
 impl<'de> DeserializeSeed<'de> for JudgmentSeed<'_> {
@@ -244,13 +441,17 @@ impl<'de> Visitor<'de> for JudgmentSeed<'_> {
     reject!('de; bool, num, str, null, seq);
 
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Raw<'de>, A::Error> {
-        let slot = self.slot;
+        let Self {
+            slot,
+            interner,
+            ids,
+        } = self;
         let mut seen = [false; 6];
         let mut preferred = None;
         let mut rejected = None;
         let mut raw = Raw {
-            preferred: Vec::new(),
-            rejected: Vec::new(),
+            preferred: 0..0,
+            rejected: 0..0,
             tie: false,
             annotator: None,
             time_s: None,
@@ -268,8 +469,19 @@ impl<'de> Visitor<'de> for JudgmentSeed<'_> {
                 field: key.name(),
             };
             match key {
-                Key::Preferred => preferred = Some(map.next_value_seed(Events(field))?),
-                Key::Rejected => rejected = Some(map.next_value_seed(Events(field))?),
+                Key::Preferred | Key::Rejected => {
+                    let events = Events {
+                        field,
+                        interner: &mut *interner,
+                        ids: &mut *ids,
+                    };
+                    let range = Some(map.next_value_seed(events)?);
+                    if key == Key::Preferred {
+                        preferred = range;
+                    } else {
+                        rejected = range;
+                    }
+                }
                 Key::Tie => raw.tie = map.next_value_seed(Tie(field))?,
                 Key::Annotator => raw.annotator = map.next_value_seed(Annotator(field))?,
                 Key::TimeS => raw.time_s = map.next_value_seed(TimeS(field))?,
@@ -320,10 +532,14 @@ impl Visitor<'_> for KeySeed<'_> {
 
 // ---------------------------------------------------------------- events
 
-struct Events<'s>(Field<'s>);
+struct Events<'s> {
+    field: Field<'s>,
+    interner: &'s mut Interner,
+    ids: &'s mut Vec<u32>,
+}
 
 impl<'de> DeserializeSeed<'de> for Events<'_> {
-    type Value = Vec<Cow<'de, str>>;
+    type Value = std::ops::Range<usize>;
     fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
         d.deserialize_any(self)
     }
@@ -331,12 +547,12 @@ impl<'de> DeserializeSeed<'de> for Events<'_> {
 
 impl Events<'_> {
     fn wrong<E: de::Error>(&self, found: &str) -> E {
-        self.0.wrong_value("a JSON array of event names", found)
+        self.field.wrong_value("a JSON array of event names", found)
     }
 }
 
 impl<'de> Visitor<'de> for Events<'_> {
-    type Value = Vec<Cow<'de, str>>;
+    type Value = std::ops::Range<usize>;
 
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str("an array of event names")
@@ -345,18 +561,25 @@ impl<'de> Visitor<'de> for Events<'_> {
     reject!('de; bool, num, str, null, map);
 
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
-        let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(4).min(64));
-        while let Some(name) = seq.next_element_seed(EventName(self.0))? {
-            out.push(name);
+        let start = self.ids.len();
+        while let Some(id) = seq.next_element_seed(EventName {
+            field: self.field,
+            interner: &mut *self.interner,
+        })? {
+            self.ids.push(id);
         }
-        Ok(out)
+        Ok(start..self.ids.len())
     }
 }
 
-struct EventName<'s>(Field<'s>);
+/// One event name, checked and interned.
+struct EventName<'s> {
+    field: Field<'s>,
+    interner: &'s mut Interner,
+}
 
 impl<'de> DeserializeSeed<'de> for EventName<'_> {
-    type Value = Cow<'de, str>;
+    type Value = u32;
     fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
         d.deserialize_any(self)
     }
@@ -364,16 +587,12 @@ impl<'de> DeserializeSeed<'de> for EventName<'_> {
 
 impl EventName<'_> {
     fn wrong<E: de::Error>(&self, found: &str) -> E {
-        self.0.wrong_value("an event name (a string)", found)
-    }
-
-    fn check<E: de::Error>(&self, s: &str) -> Result<(), E> {
-        check_event(self.0.field, s).map_err(|p| fail(self.0.slot, p))
+        self.field.wrong_value("an event name (a string)", found)
     }
 }
 
 impl<'de> Visitor<'de> for EventName<'_> {
-    type Value = Cow<'de, str>;
+    type Value = u32;
 
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str("an event name")
@@ -381,14 +600,9 @@ impl<'de> Visitor<'de> for EventName<'_> {
 
     reject!('de; bool, num, null, seq, map);
 
-    fn visit_borrowed_str<E: de::Error>(self, s: &'de str) -> Result<Self::Value, E> {
-        self.check(s)?;
-        Ok(Cow::Borrowed(s))
-    }
-
     fn visit_str<E: de::Error>(self, s: &str) -> Result<Self::Value, E> {
-        self.check(s)?;
-        Ok(Cow::Owned(s.to_string()))
+        check_event(self.field.field, s).map_err(|p| fail(self.field.slot, p))?;
+        Ok(self.interner.event(s))
     }
 }
 
@@ -552,5 +766,82 @@ impl<'de> Visitor<'de> for Id<'_> {
 
     fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
         Ok(None)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Format;
+
+    /// Lines of every kind a run can meet: judgments (new and repeated words, ties, ids),
+    /// retractions (known and unknown), blank and CRLF lines, bad JSON, self-comparisons.
+    fn line(k: u64) -> String {
+        let a = k % 7;
+        let b = (k / 7) % 5;
+        match k % 11 {
+            0 => format!("{{\"retract\": \"q{}\"}}", k.saturating_sub(11)),
+            1 => String::new(),
+            2 => format!("{{\"preferred\": [\"e{a}\"], \"rejected\": [\"e{a}\"]}}"),
+            3 => "{\"preferred\": [\"x\"]".to_owned(),
+            4 => format!(
+                "{{\"preferred\": [\"e{a}\", \"f{b}\"], \"rejected\": [], \"tie\": true}}\r"
+            ),
+            5 => "{\"retract\": \"nobody\"}".to_owned(),
+            _ => format!(
+                "{{\"preferred\": [\"e{a}\"], \"rejected\": [\"f{b}\", \"e{a}\"], \"id\": \"q{k}\"}}"
+            ),
+        }
+    }
+
+    fn read_with(
+        text: &str,
+        parts: usize,
+        skip_invalid: bool,
+    ) -> Result<crate::Dataset, DatasetError> {
+        let mut b = Builder::new("t.jsonl", skip_invalid);
+        read_parts(text.as_bytes(), parts, &mut b)?;
+        b.finish(Format::Jsonl)
+    }
+
+    #[test]
+    fn any_split_reads_like_one_thread() {
+        for lines in [1, 2, 12, 40, 200] {
+            let mut text = String::from("\u{feff}");
+            for k in 0..lines {
+                text.push_str(&line(k * 31 + 7));
+                text.push('\n');
+            }
+            for skip in [true, false] {
+                let one = read_with(&text, 1, skip);
+                for parts in 2..=6 {
+                    let many = read_with(&text, parts, skip);
+                    match (&one, &many) {
+                        (Ok(x), Ok(y)) => assert_eq!(x, y, "{lines} lines, {parts} parts"),
+                        (Err(x), Err(y)) => {
+                            assert_eq!(
+                                x.to_string(),
+                                y.to_string(),
+                                "{lines} lines, {parts} parts"
+                            );
+                        }
+                        _ => panic!("{lines} lines, {parts} parts: {one:?} vs {many:?}"),
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn split_lines_cuts_after_newlines_only() {
+        let text = b"ab\ncd\n\nef";
+        for parts in 1..=6 {
+            let runs = split_lines(text, parts);
+            assert_eq!(runs.concat(), text);
+            assert!(runs.len() <= parts);
+            for r in &runs[..runs.len() - 1] {
+                assert!(r.ends_with(b"\n"), "{parts}: {runs:?}");
+            }
+        }
     }
 }

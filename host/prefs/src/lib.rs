@@ -510,22 +510,8 @@ impl Builder {
     }
 
     fn add<S: AsRef<str>>(&mut self, p: Parsed<'_, S>) -> Result<(), DatasetError> {
-        let same = p.preferred.len() == p.rejected.len()
-            && p.preferred
-                .iter()
-                .zip(p.rejected)
-                .all(|(a, b)| a.as_ref() == b.as_ref());
-        if same {
-            let word = if p.preferred.is_empty() {
-                "the empty word".to_string()
-            } else {
-                p.preferred
-                    .iter()
-                    .map(AsRef::as_ref)
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            };
-            return self.reject(p.line, 1, Problem::SelfComparison { word });
+        if let Some(problem) = self_comparison(p.preferred, p.rejected) {
+            return self.reject(p.line, 1, problem);
         }
         let preferred = self.interner.word(p.preferred.iter().map(AsRef::as_ref));
         let rejected = self.interner.word(p.rejected.iter().map(AsRef::as_ref));
@@ -566,6 +552,29 @@ impl Builder {
             skipped: self.skipped,
         })
     }
+}
+
+/// The rule against comparing a word with itself (which carries no information), shared by
+/// every reader.
+fn self_comparison<S: AsRef<str>>(preferred: &[S], rejected: &[S]) -> Option<Problem> {
+    let same = preferred.len() == rejected.len()
+        && preferred
+            .iter()
+            .zip(rejected)
+            .all(|(a, b)| a.as_ref() == b.as_ref());
+    if !same {
+        return None;
+    }
+    let word = if preferred.is_empty() {
+        "the empty word".to_string()
+    } else {
+        preferred
+            .iter()
+            .map(AsRef::as_ref)
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    Some(Problem::SelfComparison { word })
 }
 
 /// Renumbers items in order of first appearance in `judgments` and drops items no judgment
