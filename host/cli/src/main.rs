@@ -9,12 +9,6 @@ use clap::Parser;
 use tp2p_host::cli::Cli;
 use tp2p_host::exit::{Exit, Output, exit_code, is_broken_pipe};
 
-/// mimalloc keeps freed memory for reuse where glibc returns large blocks to the kernel and
-/// faults fresh pages in again: `tp2p infer` at 1,000 behaviours / 100,000 judgments takes 10%
-/// less wall time with it (`bench/bt_vs_choix.py --infer`).
-#[global_allocator]
-static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 fn main() -> ExitCode {
     // clap prints its own usage errors and exits with 2.
     let cli = Cli::parse();
