@@ -1,6 +1,8 @@
 //! The JSON Lines reader: one judgment object per line, parsed in place with serde visitors
 //! that record *which* rule was broken, so errors carry `serde_json`'s column and our wording.
 
+mod fast;
+
 use std::borrow::Cow;
 use std::cell::Cell;
 use std::fmt;
@@ -166,6 +168,9 @@ impl Chunk {
             return true;
         }
         self.ids.clear();
+        if let Some(raw) = fast::parse(line, &mut self.interner, &mut self.ids) {
+            return self.judgment(line_no, &raw);
+        }
         match parse_line(line, slot, &mut self.interner, &mut self.ids) {
             Ok(raw) => self.judgment(line_no, &raw),
             Err(_) if let Some(id) = retraction(line) => {
