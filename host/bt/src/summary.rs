@@ -624,8 +624,12 @@ pub fn infer(
     options: &SummaryOptions,
 ) -> Result<Inference, FitError> {
     params.check()?;
-    let agg = aggregate(n_items, comparisons)?;
-    let identifiability = check_identifiability(n_items, comparisons);
+    // The beat graph's components (any input is safe there) beside the aggregation.
+    let (agg, identifiability) = std::thread::scope(|scope| {
+        let identifiability = scope.spawn(|| check_identifiability(n_items, comparisons));
+        (aggregate(n_items, comparisons), join(identifiability))
+    });
+    let agg = agg?;
     // Newton converges from θ = 0 in about as many steps as from the base fit (7 against 6–7 at
     // 1,000 items), so MAP refits start at once, beside the base fit; MM converges linearly and
     // its refits wait for the base fit to start from.
