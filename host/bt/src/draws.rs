@@ -7,6 +7,9 @@
 //! Most draws end in the first block (the closest candidates come first); a draw that survives
 //! them all costs about `n²/2` multiply-adds, which in GEMM (`matrixmultiply` through nalgebra,
 //! with the CPU's widest vectors) run several times faster than as dot products in our build.
+//! The draws are made and checked in `f32`, twice the lanes of `f64`: a draw whose sign
+//! rounding could flip lies within about `1e-7` of the boundary, which for 10,000 draws changes
+//! the count with probability about `1e-3` and then by one.
 //!
 //! Streams: the draws come in blocks of [`DRAW_BLOCK`]; block `b` reads `ChaCha8` stream `b` of
 //! the seed (`rand_chacha` promises that stream across versions), so the count is the same
@@ -27,6 +30,12 @@ const PARALLEL_CANDIDATES: usize = 32;
 /// The number of `draws` draws (seeded by `seed`) in which `μ + L z < 0` everywhere; `l` is the
 /// lower Cholesky factor of the covariance of `d`.
 pub(crate) fn count_best(mu: &[f64], l: &DMatrix<f64>, draws: usize, seed: u64) -> usize {
+    #[allow(clippy::cast_possible_truncation)] // f32 on purpose (module docs)
+    let (mu, l) = (
+        mu.iter().map(|&m| m as f32).collect::<Vec<f32>>(),
+        l.map(|x| x as f32),
+    );
+    let (mu, l) = (mu.as_slice(), &l);
     let blocks: Vec<(u64, usize)> = (0..draws.div_ceil(DRAW_BLOCK))
         .map(|b| (b as u64, DRAW_BLOCK.min(draws - b * DRAW_BLOCK)))
         .collect();
@@ -52,9 +61,9 @@ pub(crate) fn count_best(mu: &[f64], l: &DMatrix<f64>, draws: usize, seed: u64) 
 /// Buffers reused across blocks of draws (fresh pages are slow to touch).
 struct Work {
     /// One column per draw, the live draws first.
-    z: DMatrix<f64>,
+    z: DMatrix<f32>,
     /// `L z` for one candidate block.
-    d: DMatrix<f64>,
+    d: DMatrix<f32>,
 }
 
 impl Work {
@@ -68,8 +77,8 @@ impl Work {
     /// The draws of stream `block` (`draws` of them) in which the top item is best.
     fn count(
         &mut self,
-        mu: &[f64],
-        l: &DMatrix<f64>,
+        mu: &[f32],
+        l: &DMatrix<f32>,
         seed: u64,
         block: u64,
         draws: usize,
@@ -102,7 +111,7 @@ impl Work {
 
     /// Moves the draws whose `μ + d` is negative across the block to the front (their first
     /// `rows` normals, all that later blocks read); returns how many there are.
-    fn keep_survivors(&mut self, mu: &[f64], alive: usize, rows: usize) -> usize {
+    fn keep_survivors(&mut self, mu: &[f32], alive: usize, rows: usize) -> usize {
         let n = self.z.nrows();
         let mut kept = 0;
         for col in 0..alive {
@@ -125,8 +134,8 @@ impl Work {
 mod tests {
     use super::*;
 
-    /// The count of the straightforward method: every normal of every draw, `d = μ + L z`
-    /// row by row, on the same streams in the same order of use.
+    /// The count of the straightforward method, `d = μ + L z` row by row in `f64`, on the same
+    /// `f32` normals in the same order of use.
     fn reference(mu: &[f64], l: &DMatrix<f64>, draws: usize, seed: u64) -> usize {
         let n = mu.len();
         let mut hits = 0;
@@ -135,14 +144,15 @@ mod tests {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(b as u64);
             // Same consumption order as `Work::count`: block by block, live draws only.
-            let mut z = vec![vec![0.0; n]; k];
+            let mut z = vec![vec![0.0_f64; n]; k];
             let mut alive: Vec<usize> = (0..k).collect();
             let mut a0 = 0;
             while a0 < n && !alive.is_empty() {
                 let a1 = (a0 + CANDIDATE_BLOCK).min(n);
                 for &c in &alive {
                     for x in &mut z[c][a0..a1] {
-                        *x = StandardNormal.sample(&mut rng);
+                        let normal: f32 = StandardNormal.sample(&mut rng);
+                        *x = f64::from(normal);
                     }
                 }
                 alive.retain(|&c| {
@@ -170,7 +180,9 @@ mod tests {
             let l = lower(n, n as u64);
             let mu: Vec<f64> = (0..n).map(|a| -0.3 - 0.05 * a as f64).collect();
             let got = count_best(&mu, &l, draws, 7);
-            assert_eq!(got, reference(&mu, &l, draws, 7), "n = {n}");
+            let want = reference(&mu, &l, draws, 7);
+            // f32 rounding may move a draw within ~1e-7 of the boundary (module docs).
+            assert!(got.abs_diff(want) <= 1, "n = {n}: {got} vs {want}");
             assert!(got > 0 && got < draws, "n = {n}: {got} of {draws}");
         }
     }
