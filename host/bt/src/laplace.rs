@@ -20,6 +20,8 @@ use super::{Fit, Method};
 
 /// Block size of the dense factorisations (GEMM panels).
 const BLOCK: usize = 96;
+/// From this many candidates on, their covariance is computed on two threads.
+const PARALLEL_COLUMNS: usize = 64;
 /// Relative residual at which the sparse path's CG solves stop.
 const CG_TOL: f64 = 1e-10;
 
@@ -267,8 +269,29 @@ impl Dense {
             col.copy_from(&self.w.column(c));
             col -= &wt;
         }
-        // One GEMM (`tr_mul` is a loop of dot products).
-        g.transpose() * &g
+        let g_t = g.transpose();
+        // One GEMM per half of the columns, on two threads (`tr_mul` is a loop of dot products).
+        let k = cands.len();
+        let mut cov = DMatrix::<f64>::zeros(k, k);
+        let half = k / 2;
+        let (left, right) = cov.as_mut_slice().split_at_mut(half * k);
+        let product = |out: &mut [f64], cols: std::ops::Range<usize>| {
+            let mut out = DMatrixViewMut::from_slice(out, k, cols.len());
+            out.gemm(1.0, &g_t, &g.columns(cols.start, cols.len()), 0.0);
+        };
+        if k < PARALLEL_COLUMNS {
+            product(left, 0..half);
+            product(right, half..k);
+            return cov;
+        }
+        std::thread::scope(|scope| {
+            let other = scope.spawn(|| product(left, 0..half));
+            product(right, half..k);
+            other
+                .join()
+                .unwrap_or_else(|e| std::panic::resume_unwind(e));
+        });
+        cov
     }
 }
 

@@ -14,7 +14,11 @@ use super::Raw;
 
 /// Parses `line` if it is a plain judgment line; its event names go to `interner`, their ids
 /// to `ids` (left as found if the line is given up).
-pub(super) fn parse<'a>(line: &'a str, interner: &mut Interner, ids: &mut Vec<u32>) -> Option<Raw<'a>> {
+pub(super) fn parse<'a>(
+    line: &'a str,
+    interner: &mut Interner,
+    ids: &mut Vec<u32>,
+) -> Option<Raw<'a>> {
     let start = ids.len();
     let raw = Scan { s: line, at: 0 }.judgment(interner, ids);
     if raw.is_none() {
@@ -52,7 +56,9 @@ impl<'a> Scan<'a> {
     fn string(&mut self) -> Option<&'a str> {
         self.eat(b'"')?;
         let rest = self.s.get(self.at..)?;
-        let len = rest.bytes().position(|b| b == b'"' || b == b'\\' || b < 0x20)?;
+        let len = rest
+            .bytes()
+            .position(|b| b == b'"' || b == b'\\' || b < 0x20)?;
         if rest.as_bytes().get(len) != Some(&b'"') {
             return None;
         }
@@ -95,7 +101,9 @@ impl<'a> Scan<'a> {
                     Field::Preferred => preferred = Some(self.events(key, interner, ids)?),
                     Field::Rejected => rejected = Some(self.events(key, interner, ids)?),
                     Field::Tie => raw.tie = self.tie()?,
-                    Field::Annotator => raw.annotator = self.nullable(Self::string)?.map(Cow::Borrowed),
+                    Field::Annotator => {
+                        raw.annotator = self.nullable(Self::string)?.map(Cow::Borrowed)
+                    }
                     Field::TimeS => raw.time_s = self.nullable(Self::seconds)?,
                     Field::Id => raw.id = self.nullable(Self::id)?,
                 }
@@ -114,7 +122,12 @@ impl<'a> Scan<'a> {
         Some(raw)
     }
 
-    fn events(&mut self, key: Field, interner: &mut Interner, ids: &mut Vec<u32>) -> Option<Range<usize>> {
+    fn events(
+        &mut self,
+        key: Field,
+        interner: &mut Interner,
+        ids: &mut Vec<u32>,
+    ) -> Option<Range<usize>> {
         let start = ids.len();
         self.eat(b'[')?;
         if self.peek()? != b']' {
@@ -192,7 +205,10 @@ mod tests {
             return Some(false);
         };
         let names = |i: &Interner, ids: &[u32], r: &Range<usize>| -> Vec<String> {
-            ids[r.clone()].iter().map(|&id| i.name(id).to_owned()).collect()
+            ids[r.clone()]
+                .iter()
+                .map(|&id| i.name(id).to_owned())
+                .collect()
         };
         Some(
             names(&fi, &fids, &fast.preferred) == names(&si, &sids, &slow.preferred)
@@ -244,12 +260,38 @@ mod tests {
     #[test]
     fn accepted_lines_read_as_serde_reads_them() {
         const KEYS: [&str; 8] = [
-            "preferred", "rejected", "tie", "annotator", "time_s", "id", "retract", "pref\\u0065rred",
+            "preferred",
+            "rejected",
+            "tie",
+            "annotator",
+            "time_s",
+            "id",
+            "retract",
+            "pref\\u0065rred",
         ];
         const VALUES: [&str; 22] = [
-            "[]", "[\"a\"]", "[\"a\", \"b\"]", "[\"a b\"]", "[\"\"]", "[\"\\u00e9\"]", "[\"a\",]",
-            "true", "false", "null", "0", "12", "007", "-2", "1.5e3", "2E-2", "1e400", "1+2",
-            "\"x\"", "\"\\n\"", "\"é\"", "18446744073709551616",
+            "[]",
+            "[\"a\"]",
+            "[\"a\", \"b\"]",
+            "[\"a b\"]",
+            "[\"\"]",
+            "[\"\\u00e9\"]",
+            "[\"a\",]",
+            "true",
+            "false",
+            "null",
+            "0",
+            "12",
+            "007",
+            "-2",
+            "1.5e3",
+            "2E-2",
+            "1e400",
+            "1+2",
+            "\"x\"",
+            "\"\\n\"",
+            "\"é\"",
+            "18446744073709551616",
         ];
         let mut state = 0x2545_f491_4f6c_dd1d_u64;
         let mut next = |m: usize| {
@@ -265,7 +307,12 @@ mod tests {
                 format!("\"rejected\": {}", VALUES[next(7)]),
             ];
             for _ in 0..next(4) {
-                fields.push(format!("\"{}\":{}{}", KEYS[next(8)], " ".repeat(next(2)), VALUES[next(22)]));
+                fields.push(format!(
+                    "\"{}\":{}{}",
+                    KEYS[next(8)],
+                    " ".repeat(next(2)),
+                    VALUES[next(22)]
+                ));
             }
             let k = fields.len();
             fields.swap(next(k), next(k));
