@@ -2,7 +2,7 @@
 //! way (the six known keys once each, strings without escapes or control characters, `null`
 //! for absent options). It gives up (`None`) on anything else, and the serde reader, the
 //! reference and the only source of error messages, reads the line instead. Hand-written for
-//! speed: at 100,000 lines it parses four times faster than serde_json with our visitors, and
+//! speed: reading 100,000 plain lines takes 22 ms with it and 27 ms through the visitors alone;
 //! a test checks that on every line it accepts it agrees with the serde reader.
 
 use std::borrow::Cow;
@@ -102,7 +102,7 @@ impl<'a> Scan<'a> {
                     Field::Rejected => rejected = Some(self.events(key, interner, ids)?),
                     Field::Tie => raw.tie = self.tie()?,
                     Field::Annotator => {
-                        raw.annotator = self.nullable(Self::string)?.map(Cow::Borrowed)
+                        raw.annotator = self.nullable(Self::string)?.map(Cow::Borrowed);
                     }
                     Field::TimeS => raw.time_s = self.nullable(Self::seconds)?,
                     Field::Id => raw.id = self.nullable(Self::id)?,
@@ -153,7 +153,8 @@ impl<'a> Scan<'a> {
         }
     }
 
-    /// `null` as `Some(None)`, else `value` wrapped.
+    /// `null` as `Some(None)`, else `value` wrapped (the outer `None`: give the line up).
+    #[allow(clippy::option_option)]
     fn nullable<T>(&mut self, value: impl FnOnce(&mut Self) -> Option<T>) -> Option<Option<T>> {
         if self.peek()? == b'n' {
             return self.literal("null").map(|()| None);
@@ -161,8 +162,8 @@ impl<'a> Scan<'a> {
         value(self).map(Some)
     }
 
-    /// A non-negative number, converted as serde_json converts it (an integer through `u64`,
-    /// anything else by serde_json itself, whose float parsing is not always `str::parse`'s).
+    /// A non-negative number, converted as `serde_json` converts it (an integer through `u64`,
+    /// anything else by `serde_json` itself, whose float parsing is not always `str::parse`'s).
     fn seconds(&mut self) -> Option<f64> {
         let text = self.number_text()?;
         if let Some(int) = plain_integer(text) {
@@ -298,7 +299,7 @@ mod tests {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
-            (state % m as u64) as usize
+            usize::try_from(state % m as u64).unwrap_or(0)
         };
         let mut accepted = 0;
         for _ in 0..100_000 {
