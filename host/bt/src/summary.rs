@@ -20,8 +20,9 @@
 //!
 //! P(top item is best) is estimated by sampling `d = θ_other − θ_top ~ N(μ, C)` and counting
 //! draws where every `d < 0` ([`SummaryOptions::draws`] draws, fixed [`SummaryOptions::seed`],
-//! `rand_chacha`'s `ChaCha8Rng`, whose stream is promised stable across versions). Only items whose z-score against the top item is below 8 (each has
-//! `P(d > 0) < 7e-16` otherwise), at most 256 of them, enter the sample.
+//! `rand_chacha`'s `ChaCha8Rng`, whose stream is promised stable across versions; how the draws
+//! are blocked and checked: `draws.rs`). Only items whose z-score against the top item is below
+//! 8 (each has `P(d > 0) < 7e-16` otherwise), at most 256 of them, enter the sample.
 //!
 //! Ties: scores are compared after rounding to multiples of 1e-9, and equal scores are ordered
 //! by item index, so a symmetric dataset ranks items deterministically.
