@@ -169,6 +169,8 @@ pub struct Ranking {
     pub n_judgments: usize,
     /// Of which ties.
     pub n_ties: usize,
+    /// Can't-tell records read (kept in the dataset, not ranked).
+    pub n_cannot_tell: usize,
     /// Lines skipped while reading.
     pub skipped: Vec<Skipped>,
     /// The word of each item, by item index.
@@ -261,6 +263,7 @@ pub fn rank(
         format: dataset.format(),
         n_judgments: dataset.judgments().len(),
         n_ties: dataset.judgments().iter().filter(|j| j.tie).count(),
+        n_cannot_tell: dataset.cannot_tell().len(),
         skipped: dataset.skipped().to_vec(),
         words,
         identifiability: inference.identifiability,

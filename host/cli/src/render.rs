@@ -37,7 +37,7 @@ impl fmt::Display for RankingTable<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let r = self.ranking;
         let s = &r.summary;
-        writeln!(
+        write!(
             f,
             "{}: {} judgments ({} ties) over {} distinct behaviours",
             r.source,
@@ -45,6 +45,10 @@ impl fmt::Display for RankingTable<'_> {
             r.n_ties,
             r.words.len()
         )?;
+        if r.n_cannot_tell > 0 {
+            write!(f, "; {} can't-tell answer(s), not ranked", r.n_cannot_tell)?;
+        }
+        writeln!(f)?;
         let id = &r.identifiability;
         writeln!(
             f,

@@ -181,7 +181,7 @@ fn a_simulated_session_resumes_where_it_stopped() {
     assert_eq!(o3.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&o3.stderr)
-            .contains("prefs.jsonl:1: a judgment about a word none of the rollouts shows")
+            .contains("prefs.jsonl:1: an answer about a word none of the rollouts shows")
     );
     assert_eq!(std::fs::read_to_string(&out).unwrap(), foreign);
 }

@@ -178,20 +178,22 @@ def main():
 
         # 4. Reload: the tab keeps its question.
         d.go(url)
-        q6, _, _ = wait("the question after reload", lambda: shown(d))
+        q6, l6, r6 = wait("the question after reload", lambda: shown(d))
         assert q6 == q5, (q6, q5)
         if args.screenshot:
             time.sleep(1.5)  # let the replay run a few steps
             d.screenshot(args.screenshot)
 
-        # 5. Skip writes nothing; the next answer is by key again.
+        # 5. Can't tell writes a can't-tell record (no judgment); the next answer is by key again.
         d.key("s")
         q7, l7, r7 = next_question(d, q6)
-        assert len(lines(out)) == 4
+        got = lines(out)
+        assert len(got) == 5 and got[4]["cannot_tell"] == [l6, r6] and got[4]["id"] == q6, got
+        assert got[4]["annotator"] == "tester" and "preferred" not in got[4], got
         d.key(ARROW_LEFT)
         next_question(d, q7)
         got = lines(out)
-        assert len(got) == 5 and got[4]["id"] == q7 and got[4]["preferred"] == l7, got
+        assert len(got) == 6 and got[5]["id"] == q7 and got[5]["preferred"] == l7, got
         progress = d.text("#progress")
         assert progress.startswith("question 5 of 8"), progress
 
@@ -206,9 +208,10 @@ def main():
         assert d.text("#qid") == ""
         got = lines(out)
         live = [l for l in got if "retract" not in l]
-        assert len(got) == 9 and len(live) == 8, got
-        assert len({l["id"] for l in live}) == 8
-        print("browser test: click, keys, equal, undo, reload, skip, budget banner: the file has", len(got), "lines as expected")
+        assert len(got) == 10 and len(live) == 9, got
+        assert len({l["id"] for l in live}) == 9
+        assert sum("cannot_tell" in l for l in live) == 1, live
+        print("browser test: click, keys, equal, undo, reload, can't tell, budget banner: the file has", len(got), "lines as expected")
     finally:
         if d:
             d.quit()

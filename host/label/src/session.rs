@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use crate::posterior::{Outcome, Posterior};
 use crate::rollouts::Behaviour;
-use crate::store::{AnswerRecord, Opened, Record, Retraction, Store, StoreError};
+use crate::store::{AnswerRecord, CannotTellRecord, Opened, Record, Retraction, Store, StoreError};
 use crate::strategy::{Context, Strategy, ordered};
 
 /// How a session asks and when it stops.
@@ -62,7 +62,8 @@ pub enum Verdict {
     Right,
     /// Equally good (a tie).
     Equal,
-    /// Can't tell: no line is written, but the question counts against the budget.
+    /// Can't tell: a can't-tell record is written (no judgment), and the question counts
+    /// against the budget.
     Skip,
 }
 
@@ -94,7 +95,7 @@ pub enum Stop {
 pub struct Status {
     /// Judgments in the file (retracted ones excluded).
     pub answered: usize,
-    /// Skipped questions in this run.
+    /// Can't-tell answers in the file (retracted ones excluded).
     pub skipped: usize,
     /// The budget.
     pub budget: usize,
@@ -129,9 +130,12 @@ pub enum SessionError {
     },
 }
 
+/// An answer in the file: a judgment, or "can't tell" about `outcome`'s two words (left as
+/// winner).
 #[derive(Debug, Clone)]
 struct Given {
     outcome: Outcome,
+    judged: bool,
     id: String,
     annotator: Option<String>,
 }
@@ -157,7 +161,6 @@ pub struct Session {
     posterior: Posterior,
     p_best: Vec<f64>,
     live: Vec<Given>,
-    skipped: usize,
     next_q: usize,
     next_lease: u64,
     leases: Vec<Lease>,
@@ -211,7 +214,6 @@ impl Session {
             posterior: Posterior::new(n),
             p_best: Vec::new(),
             live: Vec::new(),
-            skipped: 0,
             next_q: 1,
             next_lease: 1,
             leases: Vec::new(),
@@ -232,48 +234,50 @@ impl Session {
             line,
             message,
         };
-        match record {
+        let (words, tie, judged, id, annotator) = match record {
             Record::Retract(r) => {
                 let Some(i) = self.live.iter().rposition(|g| g.id == r.retract) else {
                     return Err(bad(format!(
-                        "retraction of {:?}, which no earlier judgment has",
+                        "retraction of {:?}, which no earlier answer has",
                         r.retract
                     )));
                 };
                 self.live.remove(i);
+                return Ok(());
             }
-            Record::Answer(a) => {
-                let find = |w: &[String]| self.words.iter().position(|x| x.as_slice() == w);
-                let (Some(p), Some(q)) = (find(&a.preferred), find(&a.rejected)) else {
-                    return Err(bad(
-                        "a judgment about a word none of the rollouts shows (another rollouts file?)"
-                            .to_owned(),
-                    ));
-                };
-                let id = a.id.unwrap_or_default();
-                if let Some((k, l, r)) = parse_id(&id) {
-                    self.next_q = self.next_q.max(k + 1);
-                    *self.shown.entry(l).or_default() += 1;
-                    *self.shown.entry(r).or_default() += 1;
-                }
-                self.live.push(Given {
-                    outcome: Outcome {
-                        winner: p,
-                        loser: q,
-                        tie: a.tie,
-                    },
-                    id,
-                    annotator: a.annotator,
-                });
-            }
+            Record::Answer(a) => ((a.preferred, a.rejected), a.tie, true, a.id, a.annotator),
+            Record::CannotTell(c) => (c.cannot_tell, false, false, c.id, c.annotator),
+        };
+        let find = |w: &[String]| self.words.iter().position(|x| x.as_slice() == w);
+        let (Some(p), Some(q)) = (find(&words.0), find(&words.1)) else {
+            return Err(bad(
+                "an answer about a word none of the rollouts shows (another rollouts file?)"
+                    .to_owned(),
+            ));
+        };
+        let id = id.unwrap_or_default();
+        if let Some((k, l, r)) = parse_id(&id) {
+            self.next_q = self.next_q.max(k + 1);
+            *self.shown.entry(l).or_default() += 1;
+            *self.shown.entry(r).or_default() += 1;
         }
+        self.live.push(Given {
+            outcome: Outcome {
+                winner: p,
+                loser: q,
+                tie,
+            },
+            judged,
+            id,
+            annotator,
+        });
         Ok(())
     }
 
     /// Rebuilds the posterior from the live answers (after undo or resume).
     fn refit(&mut self) {
-        self.posterior =
-            Posterior::from_outcomes(self.words.len(), self.live.iter().map(|g| g.outcome));
+        let judged = self.live.iter().filter(|g| g.judged).map(|g| g.outcome);
+        self.posterior = Posterior::from_outcomes(self.words.len(), judged);
         self.p_best = self.posterior.p_best();
     }
 
@@ -302,9 +306,14 @@ impl Session {
         &self.posterior
     }
 
-    /// Questions used: answers in the file plus skips.
+    /// Questions used: judgments and can't-tells in the file.
     fn used(&self) -> usize {
-        self.live.len() + self.skipped
+        self.live.len()
+    }
+
+    /// Judgments in the file.
+    fn answered(&self) -> usize {
+        self.live.iter().filter(|g| g.judged).count()
     }
 
     /// The leader's word index and P(best).
@@ -316,7 +325,7 @@ impl Session {
     /// Why no more questions are asked, if so.
     pub fn stop(&self) -> Option<Stop> {
         let (_, p) = self.leader();
-        if self.config.strategy.stops_early() && !self.live.is_empty() && p >= self.config.stop_at {
+        if self.config.strategy.stops_early() && self.answered() > 0 && p >= self.config.stop_at {
             Some(Stop::Confident)
         } else if self.used() >= self.config.budget {
             Some(Stop::Budget)
@@ -329,8 +338,8 @@ impl Session {
     pub fn status(&self) -> Status {
         let (i, p) = self.leader();
         Status {
-            answered: self.live.len(),
-            skipped: self.skipped,
+            answered: self.answered(),
+            skipped: self.used() - self.answered(),
             budget: self.config.budget,
             leader: self.words.get(i).cloned().unwrap_or_default(),
             p_best: p,
@@ -435,8 +444,8 @@ impl Session {
         pool.choose(&mut self.rng).copied()
     }
 
-    /// Records the answer to the question of `lease`; for a judgment the line is on disk when
-    /// this returns.
+    /// Records the answer to the question of `lease` (a judgment or a can't-tell); its line is
+    /// on disk when this returns.
     ///
     /// # Errors
     /// [`SessionError::UnknownLease`] for a lease not open, [`SessionError::Store`] if the
@@ -462,7 +471,8 @@ impl Session {
             return Err(SessionError::UnknownLease(lease));
         };
         let outcome = match verdict {
-            Verdict::Left => Outcome {
+            // A can't-tell keeps its two words left first, as a judgment for the left one does.
+            Verdict::Left | Verdict::Skip => Outcome {
                 winner: wl,
                 loser: wr,
                 tie: false,
@@ -477,36 +487,49 @@ impl Session {
                 loser: wr,
                 tie: true,
             },
-            Verdict::Skip => {
-                self.leases.remove(i);
-                self.skipped += 1;
-                return Ok(self.status());
-            }
         };
+        let judged = verdict != Verdict::Skip;
         let id = format!("q{}:r{}-r{}", q.q, q.left, q.right);
         let word = |w: usize| self.words.get(w).cloned().unwrap_or_default();
-        let record = AnswerRecord {
-            preferred: word(outcome.winner),
-            rejected: word(outcome.loser),
-            tie: outcome.tie,
-            annotator: annotator.map(str::to_owned),
-            time_s: time_s.filter(|t| t.is_finite() && *t >= 0.0),
-            id: Some(id.clone()),
+        let (annotator, time_s) = (
+            annotator.map(str::to_owned),
+            time_s.filter(|t| t.is_finite() && *t >= 0.0),
+        );
+        let record = if judged {
+            Record::Answer(AnswerRecord {
+                preferred: word(outcome.winner),
+                rejected: word(outcome.loser),
+                tie: outcome.tie,
+                annotator: annotator.clone(),
+                time_s,
+                id: Some(id.clone()),
+            })
+        } else {
+            Record::CannotTell(CannotTellRecord {
+                cannot_tell: (word(wl), word(wr)),
+                annotator: annotator.clone(),
+                time_s,
+                id: Some(id.clone()),
+            })
         };
-        self.store.append(&Record::Answer(record))?;
+        self.store.append(&record)?;
         self.leases.remove(i);
         self.live.push(Given {
             outcome,
+            judged,
             id,
-            annotator: annotator.map(str::to_owned),
+            annotator,
         });
-        self.posterior.update(outcome);
-        self.p_best = self.posterior.p_best();
+        if judged {
+            self.posterior.update(outcome);
+            self.p_best = self.posterior.p_best();
+        }
         Ok(self.status())
     }
 
-    /// Withdraws `annotator`'s latest judgment (a retraction line, synced) and hands its
-    /// question back to `client` as the next one to show. `Ok(false)` if there is none.
+    /// Withdraws `annotator`'s latest answer, judgment or can't-tell (a retraction line, synced),
+    /// and hands its question back to `client` as the next one to show. `Ok(false)` if there is
+    /// none.
     ///
     /// # Errors
     /// [`SessionError::Store`] if the retraction could not be made durable.
@@ -692,6 +715,70 @@ mod tests {
         let mut r = Session::new(&behaviours(4), opened, config).unwrap();
         assert_eq!(r.posterior(), s.posterior());
         assert!(r.questions("t", 0.0)[0].q > again.q - 1);
+    }
+
+    /// The records a memory store holds, as a resume would read them.
+    fn written(s: &Session) -> Vec<(usize, Record)> {
+        let bytes = s.store().memory_bytes().unwrap().to_vec();
+        std::str::from_utf8(&bytes)
+            .unwrap()
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, crate::store::tests_parse(l)))
+            .collect()
+    }
+
+    #[test]
+    fn cannot_tell_is_written_survives_a_restart_and_can_be_undone() {
+        let config = SessionConfig {
+            strategy: Strategy::Random,
+            prefetch: 1,
+            budget: 10,
+            ..SessionConfig::default()
+        };
+        let mut s = session(4, config);
+        let q1 = s.questions("t", 0.0).remove(0);
+        s.answer(q1.lease, Verdict::Left, Some("ann"), Some(1.0))
+            .unwrap();
+        let q2 = s.questions("t", 1.0).remove(0);
+        let st = s
+            .answer(q2.lease, Verdict::Skip, Some("ann"), Some(2.0))
+            .unwrap();
+        assert_eq!((st.answered, st.skipped), (1, 1));
+        // The skip is a line of its own, which the dataset reader keeps and does not rank.
+        let bytes = s.store().memory_bytes().unwrap().to_vec();
+        let d = tp2p_prefs::Dataset::read(
+            &bytes[..],
+            "a",
+            tp2p_prefs::Format::Jsonl,
+            &tp2p_prefs::ReadOptions::default(),
+        )
+        .unwrap();
+        let words = |id: usize| s.words()[s.word_of(id).unwrap()].clone();
+        assert_eq!(d.judgments().len(), 1);
+        let c = &d.cannot_tell()[0];
+        assert_eq!(
+            (c.left.clone(), c.right.clone()),
+            (words(q2.left), words(q2.right))
+        );
+        assert_eq!(
+            c.id.as_deref(),
+            Some(format!("q{}:r{}-r{}", q2.q, q2.left, q2.right).as_str())
+        );
+        // A restart counts it: the budget is not handed out again.
+        let opened = Opened {
+            store: Store::memory(),
+            records: written(&s),
+            torn: None,
+        };
+        let r = Session::new(&behaviours(4), opened, config).unwrap();
+        assert_eq!((r.status().answered, r.status().skipped), (1, 1));
+        assert_eq!(r.posterior(), s.posterior());
+        // Undo withdraws the skip (the latest answer) and asks the same rollouts again.
+        assert!(s.undo("t", Some("ann"), 3.0).unwrap());
+        assert_eq!((s.status().answered, s.status().skipped), (1, 0));
+        let again = s.questions("t", 3.0).remove(0);
+        assert_eq!((again.left, again.right), (q2.left, q2.right));
     }
 
     #[test]

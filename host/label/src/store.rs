@@ -1,7 +1,9 @@
 //! The durable answer file: the preference dataset (`tp2p_prefs` JSON Lines, what
 //! `tp2p infer` reads), appended one line per answer and fsynced before the answer is
-//! acknowledged. Undo appends a retraction record `{"retract": "<id>"}`, which every dataset
-//! reader honours; an acknowledged line is never changed.
+//! acknowledged. "Can't tell" appends a can't-tell record `{"cannot_tell": [left, right], ...}`
+//! the same way (kept by the dataset readers, ignored by the ranking), so no answer is lost on a
+//! restart. Undo appends a retraction record `{"retract": "<id>"}`, which every dataset reader
+//! honours; an acknowledged line is never changed.
 //!
 //! On resume every complete line is parsed (an unreadable line is an error and nothing is
 //! touched). A last line without its newline is what a crash during the write leaves: if it
@@ -36,7 +38,24 @@ pub struct AnswerRecord {
     pub id: Option<String>,
 }
 
-/// A retraction record: withdraws the latest earlier judgment with this id.
+/// A can't-tell record: the person saw the two words and could not tell which is better.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CannotTellRecord {
+    /// The left word, then the right word.
+    pub cannot_tell: (Vec<String>, Vec<String>),
+    /// Who looked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub annotator: Option<String>,
+    /// Seconds the person took.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_s: Option<f64>,
+    /// `q<k>:r<left>-r<right>`, as for a judgment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<String>,
+}
+
+/// A retraction record: withdraws the latest earlier judgment (or can't-tell) with this id.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Retraction {
@@ -49,6 +68,8 @@ pub struct Retraction {
 pub enum Record {
     /// A judgment.
     Answer(AnswerRecord),
+    /// "Can't tell".
+    CannotTell(CannotTellRecord),
     /// An undo.
     Retract(Retraction),
 }
@@ -74,8 +95,8 @@ pub enum StoreError {
         #[source]
         source: io::Error,
     },
-    /// A complete line is neither a judgment nor a retraction.
-    #[error("{path}:{line}: expected a judgment or a retraction record: {message}")]
+    /// A complete line is neither a judgment, a can't-tell nor a retraction.
+    #[error("{path}:{line}: expected a judgment, a can't-tell or a retraction record: {message}")]
     Line {
         /// The file.
         path: String,
@@ -131,6 +152,9 @@ pub struct Opened {
 fn parse_record(line: &str) -> Result<Record, String> {
     if let Ok(r) = serde_json::from_str::<Retraction>(line) {
         return Ok(Record::Retract(r));
+    }
+    if let Ok(c) = serde_json::from_str::<CannotTellRecord>(line) {
+        return Ok(Record::CannotTell(c));
     }
     serde_json::from_str::<AnswerRecord>(line)
         .map(Record::Answer)
@@ -274,6 +298,7 @@ impl Store {
         self.repair()?;
         let mut line = match record {
             Record::Answer(a) => serde_json::to_vec(a),
+            Record::CannotTell(c) => serde_json::to_vec(c),
             Record::Retract(r) => serde_json::to_vec(r),
         }
         .map_err(|e| StoreError::Io {

@@ -130,6 +130,14 @@ pub enum Problem {
         /// The id.
         id: String,
     },
+    /// A can't-tell record that is malformed.
+    #[error(
+        "malformed can't-tell record ({message}); expected {{\"cannot_tell\": [[events], [events]]}} with optional annotator, time_s, id"
+    )]
+    CannotTell {
+        /// What was wrong.
+        message: String,
+    },
     /// The CSV parser failed (csv's message).
     #[error("invalid CSV: {message}")]
     Csv {

@@ -12,7 +12,7 @@ use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visit
 
 use super::intern::Interner;
 use super::{
-    Builder, DatasetError, Field as Key, Judgment, Problem, char_column, check_event,
+    Builder, CannotTell, DatasetError, Field as Key, Judgment, Problem, char_column, check_event,
     self_comparison, utf8,
 };
 
@@ -104,6 +104,7 @@ enum Event {
         line: usize,
         id: String,
     },
+    CannotTell(CannotTell),
     Reject {
         line: usize,
         column: usize,
@@ -183,6 +184,9 @@ impl Chunk {
                 let problem = slot.take().unwrap_or_else(|| Problem::Json {
                     message: strip_position(&e.to_string()),
                 });
+                if matches!(&problem, Problem::UnknownField { field } if field == "cannot_tell") {
+                    return self.cannot_tell(line_no, line);
+                }
                 let column = token_start(line, e.column(), &problem);
                 self.reject(line_no, char_column(line, column) + bom, problem)
             }
@@ -210,6 +214,19 @@ impl Chunk {
             id: raw.id.clone(),
         });
         true
+    }
+
+    /// A line whose first unknown field is `cannot_tell`: a can't-tell record, or malformed.
+    fn cannot_tell(&mut self, line_no: usize, line: &str) -> bool {
+        match cannot_tell(line) {
+            Ok(mut c) => {
+                c.line = line_no;
+                self.events
+                    .push((self.judgments.len(), Event::CannotTell(c)));
+                true
+            }
+            Err(message) => self.reject(line_no, 1, Problem::CannotTell { message }),
+        }
     }
 
     fn reject(&mut self, line: usize, column: usize, problem: Problem) -> bool {
@@ -256,6 +273,10 @@ impl Chunk {
             taken = before;
             match event {
                 Event::Retract { line, id } => b.retract(line + offset, id)?,
+                Event::CannotTell(mut c) => {
+                    c.line += offset;
+                    b.cannot_tell.push(c);
+                }
                 Event::Reject {
                     line,
                     column,
@@ -266,6 +287,44 @@ impl Chunk {
         b.judgments.extend(rest);
         Ok(())
     }
+}
+
+/// A can't-tell record, `{"cannot_tell": [left, right], "annotator"?, "time_s"?, "id"?}` (module
+/// docs of [`super`]), checked by the judgment rules (event names, seconds, ids); its line is 0.
+fn cannot_tell(line: &str) -> Result<CannotTell, String> {
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Record {
+        cannot_tell: (Vec<String>, Vec<String>),
+        #[serde(default)]
+        annotator: Option<String>,
+        #[serde(default)]
+        time_s: Option<f64>,
+        #[serde(default)]
+        id: Option<serde_json::Value>,
+    }
+    let r: Record = serde_json::from_str(line).map_err(|e| strip_position(&e.to_string()))?;
+    let (left, right) = r.cannot_tell;
+    for name in left.iter().chain(&right) {
+        check_event("cannot_tell", name).map_err(|p| p.to_string())?;
+    }
+    if r.time_s.is_some_and(|t| t < 0.0) {
+        return Err(format!("time_s must be {SECONDS}"));
+    }
+    let id = match r.id {
+        None | Some(serde_json::Value::Null) => None,
+        Some(serde_json::Value::String(s)) => Some(s),
+        Some(serde_json::Value::Number(n)) if n.is_i64() || n.is_u64() => Some(n.to_string()),
+        Some(other) => return Err(format!("id must be a string or an integer, found {other}")),
+    };
+    Ok(CannotTell {
+        line: 0,
+        left,
+        right,
+        annotator: r.annotator,
+        time_s: r.time_s,
+        id,
+    })
 }
 
 /// The id of a retraction record, `{"retract": "<id>"}` (an undo: see the module docs of
@@ -784,8 +843,10 @@ mod tests {
     fn line(k: u64) -> String {
         let a = k % 7;
         let b = (k / 7) % 5;
-        match k % 11 {
-            0 => format!("{{\"retract\": \"q{}\"}}", k.saturating_sub(11)),
+        match k % 13 {
+            0 => format!("{{\"retract\": \"q{}\"}}", k.saturating_sub(13)),
+            11 => format!("{{\"cannot_tell\": [[\"e{a}\"], []], \"id\": \"q{k}\"}}"),
+            12 => "{\"cannot_tell\": [[\"e\"]]}".to_owned(),
             1 => String::new(),
             2 => format!("{{\"preferred\": [\"e{a}\"], \"rejected\": [\"e{a}\"]}}"),
             3 => "{\"preferred\": [\"x\"]".to_owned(),

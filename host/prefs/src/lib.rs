@@ -52,6 +52,11 @@
 //!   earlier judgment whose `id` is that string, as if its line were not there (an undo in
 //!   `tp2p label`, which never rewrites a line it wrote). Items are numbered as if the
 //!   retracted line were absent; a retraction naming no such judgment is a malformed line.
+//! - **Can't-tell records** (JSON Lines only): a line
+//!   `{"cannot_tell": [["pickup_key"], ["open_door"]], "annotator": "ann", "time_s": 3.1, "id": "q4:r2-r9"}`
+//!   says the person saw those two words (left, right) and could not tell which is better. It is
+//!   not a judgment (Bradley–Terry ignores it) but is kept in [`Dataset::cannot_tell`], so no
+//!   answer is thrown away; a retraction naming its id withdraws it, as it does a judgment.
 //! - A malformed line is an error naming `file:line:column`; nothing is half-accepted unless
 //!   [`ReadOptions::skip_invalid`] is set, in which case [`Dataset::skipped`] says which lines
 //!   were dropped and why. A UTF-8 byte-order mark at the start of the file is ignored.
@@ -190,6 +195,24 @@ pub struct Judgment {
     pub id: Option<String>,
 }
 
+/// A question the person saw and could not answer: a can't-tell record (JSON Lines only). Not a
+/// judgment, and ignored by Bradley–Terry, but kept so that nothing the person said is lost.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CannotTell {
+    /// 1-based line of the record in the file.
+    pub line: usize,
+    /// The word shown on the left.
+    pub left: Vec<String>,
+    /// The word shown on the right.
+    pub right: Vec<String>,
+    /// Who looked.
+    pub annotator: Option<String>,
+    /// Seconds the person took.
+    pub time_s: Option<f64>,
+    /// The question's id (integers are kept as their decimal text).
+    pub id: Option<String>,
+}
+
 /// A judgment dropped under [`ReadOptions::skip_invalid`].
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct Skipped {
@@ -208,6 +231,7 @@ pub struct Dataset {
     format: Format,
     items: Vec<Vec<String>>,
     judgments: Vec<Judgment>,
+    cannot_tell: Vec<CannotTell>,
     skipped: Vec<Skipped>,
 }
 
@@ -261,6 +285,11 @@ impl Dataset {
         &self.judgments
     }
 
+    /// The can't-tell records (questions the person could not answer), in file order.
+    pub fn cannot_tell(&self) -> &[CannotTell] {
+        &self.cannot_tell
+    }
+
     /// The judgments dropped under [`ReadOptions::skip_invalid`], in file order.
     pub fn skipped(&self) -> &[Skipped] {
         &self.skipped
@@ -289,40 +318,81 @@ impl Dataset {
     }
 
     /// Writes the judgments as canonical JSON Lines: fields in the order `preferred, rejected,
-    /// tie, annotator, time_s, id`, `tie` only when true, absent options omitted, ids as strings.
-    /// Reading the output back gives the same items and judgments (up to line numbers).
+    /// tie, annotator, time_s, id`, `tie` only when true, absent options omitted, ids as strings;
+    /// can't-tell records among them in file order. Reading the output back gives the same items,
+    /// judgments and can't-tell records (up to line numbers).
     ///
     /// # Errors
     /// Any error of `w`.
     pub fn write_jsonl(&self, mut w: impl Write) -> io::Result<()> {
-        #[derive(Serialize)]
-        struct Line<'a> {
-            preferred: &'a [String],
-            rejected: &'a [String],
-            #[serde(skip_serializing_if = "std::ops::Not::not")]
-            tie: bool,
-            #[serde(skip_serializing_if = "Option::is_none")]
-            annotator: Option<&'a str>,
-            #[serde(skip_serializing_if = "Option::is_none")]
-            time_s: Option<f64>,
-            #[serde(skip_serializing_if = "Option::is_none")]
-            id: Option<&'a str>,
-        }
-        let empty: Vec<String> = Vec::new();
-        let word = |i: usize| self.items.get(i).unwrap_or(&empty).as_slice();
+        let mut cannot = self.cannot_tell.iter().peekable();
         for j in &self.judgments {
-            let line = Line {
-                preferred: word(j.preferred),
-                rejected: word(j.rejected),
-                tie: j.tie,
-                annotator: j.annotator.as_deref(),
-                time_s: j.time_s,
-                id: j.id.as_deref(),
-            };
-            serde_json::to_writer(&mut w, &line).map_err(io::Error::other)?;
-            w.write_all(b"\n")?;
+            while let Some(c) = cannot.next_if(|c| c.line < j.line) {
+                write_line(&mut w, &CannotTellLine::of(c))?;
+            }
+            write_line(&mut w, &JudgmentLine::of(self, j))?;
+        }
+        for c in cannot {
+            write_line(&mut w, &CannotTellLine::of(c))?;
         }
         w.flush()
+    }
+}
+
+fn write_line(mut w: impl Write, line: &impl Serialize) -> io::Result<()> {
+    serde_json::to_writer(&mut w, line).map_err(io::Error::other)?;
+    w.write_all(b"\n")
+}
+
+/// A judgment as [`Dataset::write_jsonl`] writes it.
+#[derive(Serialize)]
+struct JudgmentLine<'a> {
+    preferred: &'a [String],
+    rejected: &'a [String],
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    tie: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    annotator: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    time_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    id: Option<&'a str>,
+}
+
+impl<'a> JudgmentLine<'a> {
+    fn of(d: &'a Dataset, j: &'a Judgment) -> Self {
+        let word = |i: usize| d.items.get(i).map_or(&[][..], Vec::as_slice);
+        Self {
+            preferred: word(j.preferred),
+            rejected: word(j.rejected),
+            tie: j.tie,
+            annotator: j.annotator.as_deref(),
+            time_s: j.time_s,
+            id: j.id.as_deref(),
+        }
+    }
+}
+
+/// A can't-tell record as [`Dataset::write_jsonl`] writes it (and `tp2p label` appends it).
+#[derive(Serialize)]
+struct CannotTellLine<'a> {
+    cannot_tell: (&'a [String], &'a [String]),
+    #[serde(skip_serializing_if = "Option::is_none")]
+    annotator: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    time_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    id: Option<&'a str>,
+}
+
+impl<'a> CannotTellLine<'a> {
+    fn of(c: &'a CannotTell) -> Self {
+        Self {
+            cannot_tell: (&c.left, &c.right),
+            annotator: c.annotator.as_deref(),
+            time_s: c.time_s,
+            id: c.id.as_deref(),
+        }
     }
 }
 
@@ -436,6 +506,7 @@ struct Builder {
     skip_invalid: bool,
     interner: Interner,
     judgments: Vec<Judgment>,
+    cannot_tell: Vec<CannotTell>,
     skipped: Vec<Skipped>,
     first_problem: Option<Problem>,
     retracted: bool,
@@ -448,25 +519,33 @@ impl Builder {
             skip_invalid,
             interner: Interner::default(),
             judgments: Vec::new(),
+            cannot_tell: Vec::new(),
             skipped: Vec::new(),
             first_problem: None,
             retracted: false,
         }
     }
 
-    /// Withdraws the latest judgment with `id` (a retraction record at `line`).
+    /// Withdraws the latest judgment or can't-tell record with `id` (a retraction record at
+    /// `line`).
     fn retract(&mut self, line: usize, id: String) -> Result<(), DatasetError> {
-        match self
-            .judgments
-            .iter()
-            .rposition(|j| j.id.as_deref() == Some(id.as_str()))
-        {
-            Some(i) => {
+        let has = |x: &Option<String>| x.as_deref() == Some(id.as_str());
+        let judgment = self.judgments.iter().rposition(|j| has(&j.id));
+        let cannot = self.cannot_tell.iter().rposition(|c| has(&c.id));
+        // Of the two, the later line (`None` orders first).
+        let judgment_line = judgment.and_then(|i| self.judgments.get(i)).map(|j| j.line);
+        let cannot_line = cannot.and_then(|i| self.cannot_tell.get(i)).map(|c| c.line);
+        match (judgment, cannot) {
+            (Some(i), _) if judgment_line > cannot_line => {
                 self.judgments.remove(i);
                 self.retracted = true;
                 Ok(())
             }
-            None => self.reject(line, 1, Problem::UnknownRetraction { id }),
+            (_, Some(i)) => {
+                self.cannot_tell.remove(i);
+                Ok(())
+            }
+            _ => self.reject(line, 1, Problem::UnknownRetraction { id }),
         }
     }
 
@@ -549,6 +628,7 @@ impl Builder {
             format,
             items,
             judgments,
+            cannot_tell: self.cannot_tell,
             skipped: self.skipped,
         })
     }

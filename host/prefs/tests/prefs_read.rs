@@ -258,6 +258,7 @@ fn json_dump() {
             "items": [["a"], []],
             "judgments": [{"line": 1, "preferred": 0, "rejected": 1, "tie": true,
                            "annotator": null, "time_s": null, "id": null}],
+            "cannot_tell": [],
             "skipped": []
         })
     );
