@@ -72,7 +72,7 @@ pub use identifiability::{Identifiability, check_identifiability};
 pub use report::{CONFIDENT_P_BEST, RankError, Ranking, Warning, comparisons, rank};
 pub use summary::{
     Inference, ItemSummary, Sensitivity, SensitivityPoint, Summary, SummaryOptions, TopSummary,
-    alpha_grid, alpha_sensitivity, infer, summarize,
+    Unavailable, alpha_grid, alpha_sensitivity, infer, summarize,
 };
 
 /// One pairwise outcome between items (indices into the dataset's item list).

@@ -166,9 +166,52 @@ pub struct Summary {
     /// The top item.
     pub top: TopSummary,
     /// Why `se` / `p_best` / `margin_se` are `None`, if they are.
-    pub uncertainty_unavailable: Option<String>,
+    pub uncertainty_unavailable: Option<Unavailable>,
     /// α-sensitivity check (when requested).
     pub sensitivity: Option<Sensitivity>,
+}
+
+/// Why part of the uncertainty is not given (serialised as its message).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Unavailable {
+    /// More items than the dense covariance handles: no standard errors (P(best) and the
+    /// margin come from sparse solves).
+    DenseLimit {
+        /// Items of the fit.
+        n_items: usize,
+        /// [`SummaryOptions::dense_limit`].
+        limit: usize,
+    },
+    /// The information matrix is not positive definite at the fit: nothing is given.
+    NotPositiveDefinite,
+    /// The covariance of the candidates' differences to the top item is singular: no P(best).
+    SingularCovariance,
+}
+
+impl std::fmt::Display for Unavailable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::DenseLimit { n_items, limit } => write!(
+                f,
+                "n_items = {n_items} exceeds the dense covariance limit {limit}: no standard \
+                 errors (P(best) and the margin use sparse solves)"
+            ),
+            Self::NotPositiveDefinite => f.write_str(
+                "the information matrix is not positive definite at the fit (scores are not \
+                 identified; use alpha > 0)",
+            ),
+            Self::SingularCovariance => {
+                f.write_str("the covariance of score differences is singular")
+            }
+        }
+    }
+}
+
+impl Serialize for Unavailable {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
 }
 
 /// Identifiability, fit and summary together (what `tp2p infer` prints).
@@ -311,30 +354,24 @@ impl Posterior<'_> {
     }
 
     /// `var(θ_i − θ_top)` for every `i`: exact (dense) or an upper bound (sparse).
-    fn screening_variances(&self, top: usize) -> Result<Vec<f64>, String> {
+    fn screening_variances(&self, top: usize) -> Result<Vec<f64>, Unavailable> {
         match self {
             Self::Dense(d) => Ok(d.diff_variances(top)),
             Self::Sparse(s) => s
                 .diff_variance_bounds(top)
-                .ok_or_else(not_positive_definite),
+                .ok_or(Unavailable::NotPositiveDefinite),
         }
     }
 
     /// Covariance of `θ_c − θ_top` over `cands`.
-    fn diff_covariance(&self, cands: &[usize], top: usize) -> Result<DMatrix<f64>, String> {
+    fn diff_covariance(&self, cands: &[usize], top: usize) -> Result<DMatrix<f64>, Unavailable> {
         match self {
             Self::Dense(d) => Ok(d.diff_covariance(cands, top)),
             Self::Sparse(s) => s
                 .diff_covariance(cands, top)
-                .ok_or_else(not_positive_definite),
+                .ok_or(Unavailable::NotPositiveDefinite),
         }
     }
-}
-
-fn not_positive_definite() -> String {
-    "the information matrix is not positive definite at the fit (scores are not identified; \
-     use alpha > 0)"
-        .to_owned()
 }
 
 /// z-score of `θ_top − θ_i` given its variance (∞ for a sure gap, 0 for a sure tie).
@@ -368,7 +405,7 @@ fn candidate_block(
     scores: &[f64],
     posterior: &Posterior<'_>,
     top: usize,
-) -> Result<(Vec<usize>, DMatrix<f64>), String> {
+) -> Result<(Vec<usize>, DMatrix<f64>), Unavailable> {
     let var_d = posterior.screening_variances(top)?;
     let idx = candidates(scores, &var_d, top);
     let cov = posterior.diff_covariance(&idx, top)?;
@@ -391,7 +428,7 @@ fn p_best(
     posterior: &Posterior<'_>,
     top: usize,
     options: &SummaryOptions,
-) -> Result<(f64, usize), String> {
+) -> Result<(f64, usize), Unavailable> {
     let (idx, cov) = candidate_block(scores, posterior, top)?;
     let n_cand = idx.len();
     if n_cand == 0 || options.draws == 0 {
@@ -399,7 +436,7 @@ fn p_best(
     }
     let mu: Vec<f64> = idx.iter().map(|&i| scores[i] - scores[top]).collect();
     let Some(chol) = cov.cholesky() else {
-        return Err("the covariance of score differences is singular".to_owned());
+        return Err(Unavailable::SingularCovariance);
     };
     let hits = count_best(&mu, &chol.l(), options.draws, options.seed);
     Ok((hits as f64 / options.draws as f64, n_cand))
@@ -421,22 +458,21 @@ fn posterior_or_reason<'a>(
     agg: &'a Aggregated,
     fit: &Fit,
     options: &SummaryOptions,
-) -> (Option<Posterior<'a>>, Option<String>) {
+) -> (Option<Posterior<'a>>, Option<Unavailable>) {
     let n_items = agg.n_items;
     let info = Information::new(agg, fit);
     if n_items > options.dense_limit {
         (
             Some(Posterior::Sparse(Sparse::new(info))),
-            Some(format!(
-                "n_items = {n_items} exceeds the dense covariance limit {}: no standard errors \
-                 (P(best) and the margin use sparse solves)",
-                options.dense_limit
-            )),
+            Some(Unavailable::DenseLimit {
+                n_items,
+                limit: options.dense_limit,
+            }),
         )
     } else {
         match Dense::new(&info) {
             Some(d) => (Some(Posterior::Dense(d)), None),
-            None => (None, Some(not_positive_definite())),
+            None => (None, Some(Unavailable::NotPositiveDefinite)),
         }
     }
 }
@@ -481,7 +517,7 @@ fn top_summary(
     order: &[usize],
     posterior: Option<&Posterior<'_>>,
     options: &SummaryOptions,
-    unavailable: &mut Option<String>,
+    unavailable: &mut Option<Unavailable>,
 ) -> TopSummary {
     let top = order.first().copied().unwrap_or(0);
     let runner_up = order.get(1).copied();

@@ -405,7 +405,19 @@ fn dense_limit_drops_only_standard_errors() {
     let d = summarize(3, &data, &p, &f, &dense).unwrap();
     assert!(s.items.iter().all(|i| i.se.is_none()));
     assert!(s.top.se.is_none());
-    assert!(s.uncertainty_unavailable.unwrap().contains("exceeds"));
+    assert!(matches!(
+        s.uncertainty_unavailable,
+        Some(tp2p_bt::Unavailable::DenseLimit {
+            n_items: 3,
+            limit: 2
+        })
+    ));
+    assert!(
+        s.uncertainty_unavailable
+            .unwrap()
+            .to_string()
+            .contains("exceeds")
+    );
     assert!(d.uncertainty_unavailable.is_none());
     // P(best) and the margin come from sparse solves: the same numbers as the dense path.
     assert_eq!(s.top.p_best_candidates, d.top.p_best_candidates);

@@ -127,8 +127,7 @@ impl RankingTable<'_> {
                 f,
                 "  P(best) not computed: {}",
                 s.uncertainty_unavailable
-                    .as_deref()
-                    .unwrap_or("unavailable")
+                    .map_or_else(|| "unavailable".to_owned(), |u| u.to_string())
             )?,
         }
         if t.p_best.is_some()

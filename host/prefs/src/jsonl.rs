@@ -392,6 +392,7 @@ fn strip_position(msg: &str) -> String {
 
 /// One judgment line: its words as ranges of the line's event ids, its annotator borrowed from
 /// the line when it has no escapes.
+#[derive(Default)]
 struct Raw<'a> {
     preferred: std::ops::Range<usize>,
     rejected: std::ops::Range<usize>,
@@ -513,14 +514,7 @@ impl<'de> Visitor<'de> for JudgmentSeed<'_> {
         let mut seen = [false; 6];
         let mut preferred = None;
         let mut rejected = None;
-        let mut raw = Raw {
-            preferred: 0..0,
-            rejected: 0..0,
-            tie: false,
-            annotator: None,
-            time_s: None,
-            id: None,
-        };
+        let mut raw = Raw::default();
         while let Some(key) = map.next_key_seed(KeySeed { slot })? {
             let seen_before = seen
                 .get_mut(key as usize)

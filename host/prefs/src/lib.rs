@@ -344,6 +344,17 @@ fn write_line(mut w: impl Write, line: &impl Serialize) -> io::Result<()> {
     w.write_all(b"\n")
 }
 
+/// The optional fields a judgment and a can't-tell record share, as written.
+#[derive(Serialize)]
+struct Who<'a> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    annotator: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    time_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    id: Option<&'a str>,
+}
+
 /// A judgment as [`Dataset::write_jsonl`] writes it.
 #[derive(Serialize)]
 struct JudgmentLine<'a> {
@@ -351,12 +362,8 @@ struct JudgmentLine<'a> {
     rejected: &'a [String],
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     tie: bool,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    annotator: Option<&'a str>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    time_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    id: Option<&'a str>,
+    #[serde(flatten)]
+    who: Who<'a>,
 }
 
 impl<'a> JudgmentLine<'a> {
@@ -366,9 +373,11 @@ impl<'a> JudgmentLine<'a> {
             preferred: word(j.preferred),
             rejected: word(j.rejected),
             tie: j.tie,
-            annotator: j.annotator.as_deref(),
-            time_s: j.time_s,
-            id: j.id.as_deref(),
+            who: Who {
+                annotator: j.annotator.as_deref(),
+                time_s: j.time_s,
+                id: j.id.as_deref(),
+            },
         }
     }
 }
@@ -377,21 +386,19 @@ impl<'a> JudgmentLine<'a> {
 #[derive(Serialize)]
 struct CannotTellLine<'a> {
     cannot_tell: (&'a [String], &'a [String]),
-    #[serde(skip_serializing_if = "Option::is_none")]
-    annotator: Option<&'a str>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    time_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    id: Option<&'a str>,
+    #[serde(flatten)]
+    who: Who<'a>,
 }
 
 impl<'a> CannotTellLine<'a> {
     fn of(c: &'a CannotTell) -> Self {
         Self {
             cannot_tell: (&c.left, &c.right),
-            annotator: c.annotator.as_deref(),
-            time_s: c.time_s,
-            id: c.id.as_deref(),
+            who: Who {
+                annotator: c.annotator.as_deref(),
+                time_s: c.time_s,
+                id: c.id.as_deref(),
+            },
         }
     }
 }

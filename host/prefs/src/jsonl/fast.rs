@@ -82,14 +82,7 @@ impl<'a> Scan<'a> {
         self.eat(b'{')?;
         let mut seen = [false; 6];
         let (mut preferred, mut rejected) = (None, None);
-        let mut raw = Raw {
-            preferred: 0..0,
-            rejected: 0..0,
-            tie: false,
-            annotator: None,
-            time_s: None,
-            id: None,
-        };
+        let mut raw = Raw::default();
         if self.peek()? != b'}' {
             loop {
                 let key = Field::from_name(self.string()?)?;
