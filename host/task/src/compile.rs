@@ -95,6 +95,9 @@ impl fmt::Display for CapacityWarning {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Compiled {
     vocabulary: Vec<String>,
+    /// `vocabulary` inverted, so that naming an event costs one lookup (`Monitor.step` in
+    /// Python resolves a name per event).
+    ids: HashMap<String, u16>,
     wfa: AcceptingWfa<HOST_CAPACITY>,
 }
 
@@ -160,20 +163,33 @@ pub fn compile(
         })
         .collect::<Result<Vec<_>, _>>()?;
     let wfa = AcceptingWfa::new(&events, n_events, params).map_err(CompileError::Build)?;
-    Ok(Compiled { vocabulary, wfa })
+    Ok(Compiled::from_parts(vocabulary, wfa))
 }
 
 impl Compiled {
+    /// The task of `vocabulary` (ids below `HOST_CAPACITY`, so they fit `u16`) and `wfa`.
+    fn from_parts(vocabulary: Vec<String>, wfa: AcceptingWfa<HOST_CAPACITY>) -> Self {
+        let ids = (0u16..)
+            .zip(&vocabulary)
+            .map(|(i, n)| (n.clone(), i))
+            .collect();
+        Self {
+            vocabulary,
+            ids,
+            wfa,
+        }
+    }
+
     /// Decodes a task file with the monitor's own loader.
     ///
     /// # Errors
     /// The monitor's [`LoadError`].
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, LoadError> {
         let task = HostTask::load(bytes)?;
-        Ok(Self {
-            vocabulary: task.vocabulary().iter().map(|&s| s.to_owned()).collect(),
-            wfa: task.wfa().clone(),
-        })
+        Ok(Self::from_parts(
+            task.vocabulary().iter().map(|&s| s.to_owned()).collect(),
+            task.wfa().clone(),
+        ))
     }
 
     /// The task as the monitor's [`TaskFile`] type, borrowing the names.
@@ -243,8 +259,7 @@ impl Compiled {
 
     /// The id of the event called `name`.
     pub fn event(&self, name: &str) -> Option<Event> {
-        let i = self.vocabulary.iter().position(|n| n == name)?;
-        u16::try_from(i).ok().map(Event::new)
+        self.ids.get(name).copied().map(Event::new)
     }
 
     /// `n`, the length of `sigma_max`.

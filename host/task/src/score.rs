@@ -95,19 +95,20 @@ impl Compiled {
             .iter()
             .enumerate()
             .map(|(i, tok)| {
-                self.event(tok)
-                    .or_else(|| {
-                        EPSILON_TOKENS
-                            .contains(&tok.as_str())
-                            .then_some(Event::EPSILON)
-                    })
-                    .ok_or_else(|| UnknownEvent {
-                        name: tok.clone(),
-                        position: i + 1,
-                        known: self.known_events(),
-                    })
+                self.resolve_name(tok).ok_or_else(|| UnknownEvent {
+                    name: tok.clone(),
+                    position: i + 1,
+                    known: self.known_events(),
+                })
             })
             .collect()
+    }
+
+    /// The one event-name rule of [`Compiled::resolve`] for one token: a vocabulary name is that
+    /// event, `-`, `eps` and `ε` are ε, anything else is `None` (unknown).
+    pub fn resolve_name(&self, token: &str) -> Option<Event> {
+        self.event(token)
+            .or_else(|| EPSILON_TOKENS.contains(&token).then_some(Event::EPSILON))
     }
 
     /// Runs the monitor over the events named by `tokens` (see [`Compiled::resolve`]).

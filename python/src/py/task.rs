@@ -1,7 +1,6 @@
 //! `tp2p.TaskFile`, `tp2p.Monitor`, `tp2p.Step`, `tp2p.RewardShaper`: the task file of
 //! `sigma_max`, its O(1) monitor (the accepting WFA of Def. 4.3) and the shaping of Def. 4.7.
 
-use std::collections::HashMap;
 use std::path::PathBuf;
 
 use pyo3::exceptions::{PyOSError, PyValueError};
@@ -10,7 +9,7 @@ use pyo3::types::{PyBytes, PyString};
 use tp2p_monitor::{
     Event, Monitor, MonitorState, ParamError, Params, RewardShaper as Shaper, Step, StepKind,
 };
-use tp2p_task::{Compiled, EPSILON_TOKENS, HOST_CAPACITY};
+use tp2p_task::{Compiled, HOST_CAPACITY};
 
 use super::chain;
 
@@ -18,7 +17,6 @@ use super::chain;
 #[pyclass(frozen, module = "tp2p._tp2p", name = "TaskFile")]
 pub(crate) struct PyTaskFile {
     pub(crate) task: Compiled,
-    ids: HashMap<String, u16>,
     bytes: Vec<u8>,
 }
 
@@ -27,14 +25,10 @@ impl PyTaskFile {
         let bytes = task
             .to_bytes()
             .map_err(|e| PyValueError::new_err(chain(&e)))?;
-        let ids = (0u16..)
-            .zip(task.vocabulary())
-            .map(|(i, n)| (n.clone(), i))
-            .collect();
-        Ok(Self { task, ids, bytes })
+        Ok(Self { task, bytes })
     }
 
-    /// Resolves an event with the CLI's rule ([`Compiled::resolve`]): a vocabulary name,
+    /// Resolves an event with the CLI's rule ([`Compiled::resolve_name`]): a vocabulary name,
     /// else one of the ε tokens; an id below the vocabulary size; `None` is ε. Dispatches on
     /// the type first: a failed extraction builds a Python exception, which costs microseconds.
     pub(crate) fn resolve(&self, e: &Bound<'_, PyAny>) -> PyResult<Event> {
@@ -44,11 +38,10 @@ impl PyTaskFile {
         if let Ok(s) = e.cast::<PyString>() {
             let name = s.to_cow()?;
             let name = name.as_ref();
-            return match self.ids.get(name) {
-                Some(&id) => Ok(Event::new(id)),
-                None if EPSILON_TOKENS.contains(&name) => Ok(Event::EPSILON),
-                None => Err(self.unknown(name)),
-            };
+            return self
+                .task
+                .resolve_name(name)
+                .ok_or_else(|| self.unknown(name));
         }
         let id: i64 = e.extract().map_err(|_| {
             PyValueError::new_err(format!(
@@ -188,7 +181,7 @@ impl PyTaskFile {
 
     /// The id of `name`, or `None`.
     fn event_id(&self, name: &str) -> Option<u16> {
-        self.ids.get(name).copied()
+        self.task.event(name).map(Event::id)
     }
 
     /// `f(word)` for a word of event names or ids.
