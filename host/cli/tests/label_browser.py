@@ -3,6 +3,10 @@
 the standard library): answers by click and by key, undoes, reloads, and checks the answer file
 line by line; also checks that requests without the token or with a foreign Host header get 403.
 
+Then plays recorded videos: it records two short WebM clips in the same browser (MediaRecorder
+on a canvas, so no encoder is needed), labels two rollouts that name them, and checks that both
+`<video>` elements play, pause, step and replay on the page's one clock.
+
 Usage: label_browser.py TP2P_BINARY [--screenshot PNG]   (runs `TP2P_BINARY label ...`)
 Needs `chromium` and `chromedriver` (Debian: chromium, chromium-driver) on PATH.
 """
@@ -69,6 +73,9 @@ class Driver:
 
     def script(self, js):
         return self.s("POST", "/execute/sync", {"script": js, "args": []})
+
+    def script_async(self, js, *args):
+        return self.s("POST", "/execute/async", {"script": js, "args": list(args)})
 
     def screenshot(self, path):
         with open(path, "wb") as f:
@@ -212,10 +219,98 @@ def main():
         assert len({l["id"] for l in live}) == 9
         assert sum("cannot_tell" in l for l in live) == 1, live
         print("browser test: click, keys, equal, undo, reload, can't tell, budget banner: the file has", len(got), "lines as expected")
+        video_sync(args.binary, d, tmp)
     finally:
         if d:
             d.quit()
         driver.kill()
+        server.kill()
+        server.wait()
+
+
+RECORD_JS = """
+const [seconds, hue, done] = arguments;
+const c = document.createElement("canvas");
+c.width = 64; c.height = 48;
+const ctx = c.getContext("2d");
+const rec = new MediaRecorder(c.captureStream(10), {mimeType: "video/webm;codecs=vp8"});
+const chunks = [];
+rec.ondataavailable = (e) => chunks.push(e.data);
+rec.onstop = async () => {
+  const bytes = new Uint8Array(await new Blob(chunks).arrayBuffer());
+  let s = "";
+  for (let i = 0; i < bytes.length; i += 8192) s += String.fromCharCode(...bytes.subarray(i, i + 8192));
+  done(btoa(s));
+};
+let f = 0;
+const draw = () => { ctx.fillStyle = `hsl(${hue + 10 * f++}, 80%, 50%)`; ctx.fillRect(0, 0, 64, 48); };
+draw();
+const timer = setInterval(draw, 100);
+rec.start(100);
+setTimeout(() => { clearInterval(timer); rec.stop(); }, seconds * 1000);
+"""
+
+VIDEOS_JS = """return ['left', 'right'].map((side) => {
+  const v = document.getElementById(side + '-video');
+  return {hidden: v.hidden, paused: v.paused, t: v.currentTime, ready: v.readyState,
+          canvas_hidden: document.getElementById(side + '-canvas').hidden, clock: clock.t};
+});"""
+
+
+def video_sync(binary, d, tmp):
+    """Two rollouts with recorded videos: both play, pause, step and replay on one clock."""
+    with open(ROLLOUTS) as f:
+        rollouts = [json.loads(line) for line in f if line.strip()]
+    picked, words = [], set()
+    for r in rollouts:
+        if tuple(r["word"]) not in words:
+            words.add(tuple(r["word"]))
+            picked.append(r)
+        if len(picked) == 2:
+            break
+    for i, r in enumerate(picked):
+        clip = d.script_async(RECORD_JS, 3, 120 * i)
+        with open(os.path.join(tmp, f"clip{i}.webm"), "wb") as f:
+            f.write(base64.b64decode(clip))
+        r["video"] = f"clip{i}.webm"
+    path = os.path.join(tmp, "rollouts_video.jsonl")
+    with open(path, "w") as f:
+        f.writelines(json.dumps(r) + "\n" for r in picked)
+    out = os.path.join(tmp, "prefs_video.jsonl")
+    server = subprocess.Popen([binary, "label", path, "--out", out, "--budget", "1"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = server.stdout.readline().strip().split()[-1]
+        d.go(url)
+        wait("the question", lambda: shown(d))
+        ready = lambda: all(not v["hidden"] and v["canvas_hidden"] and v["ready"] >= 2
+                            for v in d.script(VIDEOS_JS))
+        wait("both videos loaded", ready)
+        # Playing: both advance, within the page's 0.15 s tolerance of the clock (plus a frame).
+        wait("both videos playing", lambda: all(not v["paused"] and v["t"] > 0.8 for v in d.script(VIDEOS_JS)))
+        left, right = d.script(VIDEOS_JS)
+        assert abs(left["t"] - right["t"]) < 0.35 and abs(left["t"] - left["clock"]) < 0.35, (left, right)
+        # Pause: both stop at the clock's time, and stay there.
+        d.click("#play")
+        wait("both paused at the clock", lambda: all(
+            v["paused"] and abs(v["t"] - v["clock"]) <= 0.02 for v in d.script(VIDEOS_JS)))
+        before = d.script(VIDEOS_JS)
+        time.sleep(0.5)
+        after = d.script(VIDEOS_JS)
+        assert [v["t"] for v in after] == [v["t"] for v in before], (before, after)
+        # Step: the clock goes to the next step (a quarter second), both paused videos show it.
+        d.click("#step")
+        target = (int(before[0]["clock"] * 4 + 1e-9) + 1) / 4
+        wait("both videos at the next step", lambda: all(
+            v["paused"] and v["clock"] == target and abs(v["t"] - target) < 0.03 for v in d.script(VIDEOS_JS)))
+        # Replay: back to the start, both playing again.
+        d.key("r")
+        wait("both videos replaying from 0", lambda: all(
+            not v["paused"] and v["t"] < 1.0 and v["clock"] < 1.0 for v in d.script(VIDEOS_JS)))
+        d.key(ARROW_LEFT)
+        wait("the answer on disk", lambda: os.path.exists(out) and len(lines(out)) == 1)
+        print("browser test: two recorded videos play, pause, step and replay in sync")
+    finally:
         server.kill()
         server.wait()
 

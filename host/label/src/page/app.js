@@ -153,7 +153,10 @@ function draw() {
     const v = $(side + "-video");
     if (!v.hidden) {
       v.playbackRate = Number($("speed").value);
-      if (Math.abs(v.currentTime - clock.t) > 0.15 && clock.t <= (v.duration || 0)) v.currentTime = clock.t;
+      // Playing, a video drifts a little and is sought back past 0.15 s; paused (after a step or
+      // a pause) it shows the clock's time exactly.
+      const tolerance = clock.playing ? 0.15 : 0.02;
+      if (Math.abs(v.currentTime - clock.t) > tolerance && clock.t <= (v.duration || 0)) v.currentTime = clock.t;
     } else {
       const frame = r.frames[Math.min(step, r.frames.length - 1)];
       drawGrid($(side + "-canvas"), r.env, frame.state);
