@@ -1,6 +1,7 @@
 //! The Laplace posterior against independent references: standard errors and the margin's
 //! standard error against nalgebra's plain dense inverse of the information matrix (built here
-//! from the fitted scores), and the sparse path's P(best) against the dense path's.
+//! from the fitted scores), the sparse path's P(best) against the dense path's, and P(best)
+//! against plain Monte Carlo over the whole reference posterior.
 
 #![allow(clippy::many_single_char_names)] // the names of the formulas (H, K, P, θ, i, j)
 
@@ -133,5 +134,60 @@ fn sparse_p_best_matches_dense() {
         );
         assert!((pd - ps).abs() <= 2.0 / 2000.0, "seed {seed}: {pd} vs {ps}");
         assert!((d.top.margin_se.unwrap() - s.top.margin_se.unwrap()).abs() < 1e-7);
+    }
+}
+
+/// P(best) against plain Monte Carlo on the whole reference posterior: draw every score
+/// `θ ~ N(θ̂, P H⁻¹ P)` (nalgebra's Cholesky of the reference covariance, another random stream)
+/// and count the draws whose argmax is the top item. `summarize` screens candidates, blocks the
+/// draws and checks them in f32; none of that may move the estimate beyond Monte Carlo error.
+#[test]
+fn p_best_matches_plain_monte_carlo_on_the_full_posterior() {
+    use rand_distr::{Distribution, StandardNormal};
+    // 48 items with few comparisons: many close competitors (more than one candidate block).
+    for (n, m, seed) in [(48, 500, 11)] {
+        let data = random_data(n, m, seed);
+        let params = FitParams::default();
+        let f = fit(n, &data, &params).unwrap();
+        let opts = SummaryOptions {
+            sensitivity: false,
+            draws: 40_000,
+            ..SummaryOptions::default()
+        };
+        let s = summarize(n, &data, &params, &f, &opts).unwrap();
+        let got = s.top.p_best.unwrap();
+        assert!(
+            s.top.p_best_candidates > 32,
+            "{n}: only {} candidates",
+            s.top.p_best_candidates
+        );
+        // The centred covariance is singular along 1; add a tiny ridge (it moves every score
+        // alike, which cannot change an argmax).
+        let sigma = reference_covariance(n, &data, &f) + DMatrix::from_element(n, n, 1e-9);
+        let l = (sigma + DMatrix::<f64>::identity(n, n) * 1e-12)
+            .cholesky()
+            .unwrap()
+            .l();
+        let mut rng = ChaCha8Rng::seed_from_u64(99);
+        let draws = 60_000;
+        let mut hits = 0;
+        for _ in 0..draws {
+            let z = nalgebra::DVector::<f64>::from_fn(n, |_, _| StandardNormal.sample(&mut rng));
+            let theta = &l * z;
+            let best = (0..n)
+                .max_by(|&a, &b| (f.scores[a] + theta[a]).total_cmp(&(f.scores[b] + theta[b])))
+                .unwrap();
+            hits += usize::from(best == s.top.item);
+        }
+        let want = hits as f64 / draws as f64;
+        let se = (want * (1.0 - want) * (1.0 / draws as f64 + 1.0 / 40_000.0)).sqrt();
+        assert!(
+            want > 0.05 && want < 0.95,
+            "{n}: P(best) = {want} tests little"
+        );
+        assert!(
+            (got - want).abs() < 4.0 * se,
+            "{n}: P(best) {got} vs plain Monte Carlo {want} (se {se})"
+        );
     }
 }
