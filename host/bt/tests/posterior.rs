@@ -169,7 +169,7 @@ fn p_best_matches_plain_monte_carlo_on_the_full_posterior() {
             .unwrap()
             .l();
         let mut rng = ChaCha8Rng::seed_from_u64(99);
-        let draws = 60_000;
+        let draws = 60_000_usize;
         let mut hits = 0;
         for _ in 0..draws {
             let z = nalgebra::DVector::<f64>::from_fn(n, |_, _| StandardNormal.sample(&mut rng));
