@@ -382,16 +382,36 @@ impl<'a> Sparse<'a> {
         )
     }
 
-    /// Covariance matrix of `θ_c − θ_top` over `cands`: one CG solve per candidate.
+    /// Covariance matrix of `θ_c − θ_top` over `cands`: one CG solve per candidate, the
+    /// independent solves shared over two threads.
     pub(crate) fn diff_covariance(&self, cands: &[usize], top: usize) -> Option<DMatrix<f64>> {
         let n = self.diag.len();
-        let mut cols = Vec::with_capacity(cands.len());
-        for &c in cands {
-            let mut b = vec![0.0; n];
-            b[c] += 1.0;
-            b[top] -= 1.0;
-            cols.push(self.solve(&b)?);
-        }
+        let solve_all = |part: &[usize]| -> Option<Vec<Vec<f64>>> {
+            part.iter()
+                .map(|&c| {
+                    let mut b = vec![0.0; n];
+                    b[c] += 1.0;
+                    b[top] -= 1.0;
+                    self.solve(&b)
+                })
+                .collect()
+        };
+        let cols = if cands.len() < 2 {
+            solve_all(cands)?
+        } else {
+            let (first, second) = cands.split_at(cands.len() / 2);
+            let (mut a, b) = std::thread::scope(|scope| {
+                let other = scope.spawn(|| solve_all(first));
+                let mine = solve_all(second);
+                let theirs = other
+                    .join()
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e));
+                (theirs, mine)
+            });
+            let mut cols = a.take()?;
+            cols.extend(b?);
+            cols
+        };
         Some(DMatrix::from_fn(cands.len(), cands.len(), |a, b| {
             let (x, y) = (&cols[a], &cols[b]);
             0.5 * ((x[cands[b]] - x[top]) + (y[cands[a]] - y[top]))
