@@ -20,6 +20,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use super::par::both;
+
 /// Draws per random stream.
 const DRAW_BLOCK: usize = 1000;
 /// Candidates checked per GEMM.
@@ -45,17 +47,10 @@ pub(crate) fn count_best(mu: &[f64], l: &DMatrix<f64>, draws: usize, seed: u64) 
             .map(|&(b, k)| work.count(mu, l, seed, b, k))
             .sum()
     };
-    if mu.len() < PARALLEL_CANDIDATES || blocks.len() < 2 {
-        return count(&blocks);
-    }
     let (first, second) = blocks.split_at(blocks.len() / 2);
-    std::thread::scope(|scope| {
-        let other = scope.spawn(|| count(first));
-        count(second)
-            + other
-                .join()
-                .unwrap_or_else(|e| std::panic::resume_unwind(e))
-    })
+    let parallel = mu.len() >= PARALLEL_CANDIDATES && !first.is_empty();
+    let (a, b) = both(parallel, || count(first), || count(second));
+    a + b
 }
 
 /// Buffers reused across blocks of draws (fresh pages are slow to touch).

@@ -16,6 +16,7 @@
 use nalgebra::{DMatrix, DMatrixViewMut, DVector};
 
 use super::data::{Aggregated, scatter_pairs, sigmoid};
+use super::par::both;
 use super::{Fit, Method};
 
 /// Block size of the dense factorisations (GEMM panels).
@@ -279,18 +280,11 @@ impl Dense {
             let mut out = DMatrixViewMut::from_slice(out, k, cols.len());
             out.gemm(1.0, &g_t, &g.columns(cols.start, cols.len()), 0.0);
         };
-        if k < PARALLEL_COLUMNS {
-            product(left, 0..half);
-            product(right, half..k);
-            return cov;
-        }
-        std::thread::scope(|scope| {
-            let other = scope.spawn(|| product(left, 0..half));
-            product(right, half..k);
-            other
-                .join()
-                .unwrap_or_else(|e| std::panic::resume_unwind(e));
-        });
+        both(
+            k >= PARALLEL_COLUMNS,
+            || product(left, 0..half),
+            || product(right, half..k),
+        );
         cov
     }
 }
@@ -396,22 +390,10 @@ impl<'a> Sparse<'a> {
                 })
                 .collect()
         };
-        let cols = if cands.len() < 2 {
-            solve_all(cands)?
-        } else {
-            let (first, second) = cands.split_at(cands.len() / 2);
-            let (mut a, b) = std::thread::scope(|scope| {
-                let other = scope.spawn(|| solve_all(first));
-                let mine = solve_all(second);
-                let theirs = other
-                    .join()
-                    .unwrap_or_else(|e| std::panic::resume_unwind(e));
-                (theirs, mine)
-            });
-            let mut cols = a.take()?;
-            cols.extend(b?);
-            cols
-        };
+        let (first, second) = cands.split_at(cands.len() / 2);
+        let (head, tail) = both(!first.is_empty(), || solve_all(first), || solve_all(second));
+        let mut cols = head?;
+        cols.extend(tail?);
         Some(DMatrix::from_fn(cands.len(), cands.len(), |a, b| {
             let (x, y) = (&cols[a], &cols[b]);
             0.5 * ((x[cands[b]] - x[top]) + (y[cands[a]] - y[top]))

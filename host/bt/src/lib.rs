@@ -60,6 +60,7 @@ mod identifiability;
 mod laplace;
 mod map;
 mod mm;
+mod par;
 mod report;
 mod summary;
 

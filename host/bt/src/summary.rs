@@ -33,6 +33,7 @@ use serde::Serialize;
 use super::data::{Aggregated, aggregate};
 use super::draws::count_best;
 use super::laplace::{Dense, Information, Sparse};
+use super::par::{both, join};
 use super::{
     Comparison, Fit, FitError, FitParams, Identifiability, Method, Termination,
     check_identifiability, fit_aggregated,
@@ -589,12 +590,6 @@ fn summarize_aggregated(
     })
 }
 
-fn join<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
-    handle
-        .join()
-        .unwrap_or_else(|e| std::panic::resume_unwind(e))
-}
-
 fn check_summary_inputs(
     agg: &Aggregated,
     params: &FitParams,
@@ -662,10 +657,11 @@ pub fn infer(
 ) -> Result<Inference, FitError> {
     params.check()?;
     // The beat graph's components (any input is safe there) beside the aggregation.
-    let (agg, identifiability) = std::thread::scope(|scope| {
-        let identifiability = scope.spawn(|| check_identifiability(n_items, comparisons));
-        (aggregate(n_items, comparisons), join(identifiability))
-    });
+    let (identifiability, agg) = both(
+        true,
+        || check_identifiability(n_items, comparisons),
+        || aggregate(n_items, comparisons),
+    );
     let agg = agg?;
     // Newton converges from θ = 0 in about as many steps as from the base fit (7 against 6–7 at
     // 1,000 items), so MAP refits start at once, beside the base fit; MM converges linearly and
