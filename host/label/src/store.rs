@@ -15,6 +15,7 @@ use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+pub use tp2p_prefs::CannotTellRecord;
 
 /// One judgment line, in the dataset's canonical field order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -34,23 +35,6 @@ pub struct AnswerRecord {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_s: Option<f64>,
     /// `q<k>:r<left>-r<right>`: the question number and the two rollouts, left first.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub id: Option<String>,
-}
-
-/// A can't-tell record: the person saw the two words and could not tell which is better.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CannotTellRecord {
-    /// The left word, then the right word.
-    pub cannot_tell: (Vec<String>, Vec<String>),
-    /// Who looked.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub annotator: Option<String>,
-    /// Seconds the person took.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time_s: Option<f64>,
-    /// `q<k>:r<left>-r<right>`, as for a judgment.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub id: Option<String>,
 }

@@ -12,8 +12,8 @@ use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visit
 
 use super::intern::Interner;
 use super::{
-    Builder, CannotTell, DatasetError, Field as Key, Judgment, Problem, char_column, check_event,
-    self_comparison, utf8,
+    Builder, CannotTell, CannotTellRecord, DatasetError, Field as Key, Judgment, Problem,
+    char_column, check_event, self_comparison, utf8,
 };
 
 /// The problem a visitor found; `serde_json`'s error only carries a message and a position, so
@@ -289,21 +289,11 @@ impl Chunk {
     }
 }
 
-/// A can't-tell record, `{"cannot_tell": [left, right], "annotator"?, "time_s"?, "id"?}` (module
-/// docs of [`super`]), checked by the judgment rules (event names, seconds, ids); its line is 0.
+/// A can't-tell record ([`CannotTellRecord`]), checked by the judgment rules (event names,
+/// seconds); its line is 0.
 fn cannot_tell(line: &str) -> Result<CannotTell, String> {
-    #[derive(serde::Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct Record {
-        cannot_tell: (Vec<String>, Vec<String>),
-        #[serde(default)]
-        annotator: Option<String>,
-        #[serde(default)]
-        time_s: Option<f64>,
-        #[serde(default)]
-        id: Option<serde_json::Value>,
-    }
-    let r: Record = serde_json::from_str(line).map_err(|e| strip_position(&e.to_string()))?;
+    let r: CannotTellRecord =
+        serde_json::from_str(line).map_err(|e| strip_position(&e.to_string()))?;
     let (left, right) = r.cannot_tell;
     for name in left.iter().chain(&right) {
         check_event("cannot_tell", name).map_err(|p| p.to_string())?;
@@ -311,19 +301,13 @@ fn cannot_tell(line: &str) -> Result<CannotTell, String> {
     if r.time_s.is_some_and(|t| t < 0.0) {
         return Err(format!("time_s must be {SECONDS}"));
     }
-    let id = match r.id {
-        None | Some(serde_json::Value::Null) => None,
-        Some(serde_json::Value::String(s)) => Some(s),
-        Some(serde_json::Value::Number(n)) if n.is_i64() || n.is_u64() => Some(n.to_string()),
-        Some(other) => return Err(format!("id must be a string or an integer, found {other}")),
-    };
     Ok(CannotTell {
         line: 0,
         left,
         right,
         annotator: r.annotator,
         time_s: r.time_s,
-        id,
+        id: r.id,
     })
 }
 

@@ -328,12 +328,12 @@ impl Dataset {
         let mut cannot = self.cannot_tell.iter().peekable();
         for j in &self.judgments {
             while let Some(c) = cannot.next_if(|c| c.line < j.line) {
-                write_line(&mut w, &CannotTellLine::of(c))?;
+                write_line(&mut w, &CannotTellRecord::from(c))?;
             }
             write_line(&mut w, &JudgmentLine::of(self, j))?;
         }
         for c in cannot {
-            write_line(&mut w, &CannotTellLine::of(c))?;
+            write_line(&mut w, &CannotTellRecord::from(c))?;
         }
         w.flush()
     }
@@ -344,17 +344,6 @@ fn write_line(mut w: impl Write, line: &impl Serialize) -> io::Result<()> {
     w.write_all(b"\n")
 }
 
-/// The optional fields a judgment and a can't-tell record share, as written.
-#[derive(Serialize)]
-struct Who<'a> {
-    #[serde(skip_serializing_if = "Option::is_none")]
-    annotator: Option<&'a str>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    time_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    id: Option<&'a str>,
-}
-
 /// A judgment as [`Dataset::write_jsonl`] writes it.
 #[derive(Serialize)]
 struct JudgmentLine<'a> {
@@ -362,8 +351,12 @@ struct JudgmentLine<'a> {
     rejected: &'a [String],
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     tie: bool,
-    #[serde(flatten)]
-    who: Who<'a>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    annotator: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    time_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    id: Option<&'a str>,
 }
 
 impl<'a> JudgmentLine<'a> {
@@ -373,33 +366,58 @@ impl<'a> JudgmentLine<'a> {
             preferred: word(j.preferred),
             rejected: word(j.rejected),
             tie: j.tie,
-            who: Who {
-                annotator: j.annotator.as_deref(),
-                time_s: j.time_s,
-                id: j.id.as_deref(),
-            },
+            annotator: j.annotator.as_deref(),
+            time_s: j.time_s,
+            id: j.id.as_deref(),
         }
     }
 }
 
-/// A can't-tell record as [`Dataset::write_jsonl`] writes it (and `tp2p label` appends it).
-#[derive(Serialize)]
-struct CannotTellLine<'a> {
-    cannot_tell: (&'a [String], &'a [String]),
-    #[serde(flatten)]
-    who: Who<'a>,
+/// A can't-tell record as a JSON Lines line, the one shape the readers parse, `write_jsonl`
+/// writes and `tp2p label` appends:
+/// `{"cannot_tell": [left, right], "annotator"?, "time_s"?, "id"?}` (module docs). An integer
+/// `id` is read as its decimal text, as for a judgment.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CannotTellRecord {
+    /// The word shown on the left, then the one on the right.
+    pub cannot_tell: (Vec<String>, Vec<String>),
+    /// Who looked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub annotator: Option<String>,
+    /// Seconds the person took.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_s: Option<f64>,
+    /// The question's id.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "id_text"
+    )]
+    pub id: Option<String>,
 }
 
-impl<'a> CannotTellLine<'a> {
-    fn of(c: &'a CannotTell) -> Self {
+impl From<&CannotTell> for CannotTellRecord {
+    fn from(c: &CannotTell) -> Self {
         Self {
-            cannot_tell: (&c.left, &c.right),
-            who: Who {
-                annotator: c.annotator.as_deref(),
-                time_s: c.time_s,
-                id: c.id.as_deref(),
-            },
+            cannot_tell: (c.left.clone(), c.right.clone()),
+            annotator: c.annotator.clone(),
+            time_s: c.time_s,
+            id: c.id.clone(),
         }
+    }
+}
+
+/// A string or an integer (kept as its decimal text), or `null`.
+fn id_text<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, D::Error> {
+    use serde::Deserialize;
+    match Option::<serde_json::Value>::deserialize(d)? {
+        None | Some(serde_json::Value::Null) => Ok(None),
+        Some(serde_json::Value::String(s)) => Ok(Some(s)),
+        Some(serde_json::Value::Number(n)) if n.is_i64() || n.is_u64() => Ok(Some(n.to_string())),
+        Some(other) => Err(serde::de::Error::custom(format!(
+            "id must be a string or an integer, found {other}"
+        ))),
     }
 }
 
