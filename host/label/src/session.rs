@@ -700,16 +700,9 @@ mod tests {
         assert_eq!(s.status().answered, 1);
         assert_ne!(s.posterior(), &before);
         // Resuming from the written lines gives the same posterior and continues numbering.
-        let bytes = s.store().memory_bytes().unwrap().to_vec();
-        let records: Vec<(usize, Record)> = std::str::from_utf8(&bytes)
-            .unwrap()
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, crate::store::tests_parse(l)))
-            .collect();
         let opened = Opened {
             store: Store::memory(),
-            records,
+            records: written(&s),
             torn: None,
         };
         let mut r = Session::new(&behaviours(4), opened, config).unwrap();

@@ -13,7 +13,7 @@ use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visit
 use super::intern::Interner;
 use super::{
     Builder, CannotTell, CannotTellRecord, DatasetError, Field as Key, Judgment, Problem,
-    char_column, check_event, self_comparison, utf8,
+    char_column, check_event, self_comparison_of, utf8,
 };
 
 /// The problem a visitor found; `serde_json`'s error only carries a message and a position, so
@@ -170,10 +170,10 @@ impl Chunk {
         }
         self.ids.clear();
         if let Some(raw) = fast::parse(line, &mut self.interner, &mut self.ids) {
-            return self.judgment(line_no, &raw);
+            return self.judgment(line_no, raw);
         }
         match parse_line(line, slot, &mut self.interner, &mut self.ids) {
-            Ok(raw) => self.judgment(line_no, &raw),
+            Ok(raw) => self.judgment(line_no, raw),
             Err(_) if let Some(id) = retraction(line) => {
                 // Tried second: a judgment line never pays for it.
                 self.events
@@ -193,25 +193,24 @@ impl Chunk {
         }
     }
 
-    fn judgment(&mut self, line: usize, raw: &Raw<'_>) -> bool {
-        let ids = |r: &std::ops::Range<usize>| self.ids.get(r.clone()).unwrap_or_default();
-        let (pref, rej) = (ids(&raw.preferred), ids(&raw.rejected));
+    fn judgment(&mut self, line: usize, raw: Raw<'_>) -> bool {
+        let ids = |r: std::ops::Range<usize>| self.ids.get(r).unwrap_or_default();
+        let (pref, rej) = (ids(raw.preferred), ids(raw.rejected));
+        // Same event ids, same names: the rule of `self_comparison`, without the strings.
         if pref == rej {
-            let names: Vec<&str> = pref.iter().map(|&id| self.interner.name(id)).collect();
-            if let Some(problem) = self_comparison(&names, &names) {
-                return self.reject(line, 1, problem);
-            }
+            let problem = self_comparison_of(pref.iter().map(|&id| self.interner.name(id)));
+            return self.reject(line, 1, problem);
         }
-        let preferred = self.interner.word_of(ids(&raw.preferred));
-        let rejected = self.interner.word_of(ids(&raw.rejected));
+        let preferred = self.interner.word_of(pref);
+        let rejected = self.interner.word_of(rej);
         self.judgments.push(Judgment {
             line,
             preferred,
             rejected,
             tie: raw.tie,
-            annotator: raw.annotator.as_deref().map(str::to_owned),
+            annotator: raw.annotator.map(Cow::into_owned),
             time_s: raw.time_s,
-            id: raw.id.clone(),
+            id: raw.id,
         });
         true
     }

@@ -667,19 +667,18 @@ fn self_comparison<S: AsRef<str>>(preferred: &[S], rejected: &[S]) -> Option<Pro
             .iter()
             .zip(rejected)
             .all(|(a, b)| a.as_ref() == b.as_ref());
-    if !same {
-        return None;
-    }
-    let word = if preferred.is_empty() {
+    same.then(|| self_comparison_of(preferred.iter().map(AsRef::as_ref)))
+}
+
+/// The problem of a judgment comparing `word` (its event names) with itself.
+fn self_comparison_of<'a>(word: impl Iterator<Item = &'a str>) -> Problem {
+    let word: Vec<&str> = word.collect();
+    let word = if word.is_empty() {
         "the empty word".to_string()
     } else {
-        preferred
-            .iter()
-            .map(AsRef::as_ref)
-            .collect::<Vec<_>>()
-            .join(" ")
+        word.join(" ")
     };
-    Some(Problem::SelfComparison { word })
+    Problem::SelfComparison { word }
 }
 
 /// Renumbers items in order of first appearance in `judgments` and drops items no judgment
