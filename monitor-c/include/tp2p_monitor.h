@@ -217,22 +217,24 @@ typedef uint8_t tp2p_step_kind;
 #endif // __cplusplus
 
 /**
- * Storage for one monitor (see `tp2p_monitor_init`): the task's automaton and the progress
- * through it. It copies what it needs from the task, so the task and its bytes may go away
- * after `tp2p_monitor_init`.
- */
-typedef struct {
-  uint64_t _opaque[TP2P_MONITOR_WORDS];
-} tp2p_monitor;
-
-/**
  * Storage for one loaded task file (see `tp2p_task_load`). Declare it anywhere (stack, static,
  * inside a struct); its contents are private. It borrows the file's bytes: they must stay
- * valid and unchanged while the task is used.
+ * valid and unchanged while the task is used. Zeroed storage (a static, `= {0}`) reads as not
+ * loaded; a copy (`=`, `memcpy`) is the same task.
  */
 typedef struct {
   uint64_t _opaque[TP2P_TASK_WORDS];
 } tp2p_task;
+
+/**
+ * Storage for one monitor (see `tp2p_monitor_init`): the task's automaton and the progress
+ * through it. It copies what it needs from the task, so the task and its bytes may go away
+ * after `tp2p_monitor_init`. Plain data: a copy (`=`, `memcpy`) is a snapshot of its state
+ * (for example to restore it later). Use it only after `tp2p_monitor_init` succeeded.
+ */
+typedef struct {
+  uint64_t _opaque[TP2P_MONITOR_WORDS];
+} tp2p_monitor;
 
 /**
  * One step of a monitor: what happened and the progress before and after.
@@ -276,6 +278,71 @@ typedef struct {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+/**
+ * Loads and checks a task file (the output of `tp2p compile`, format in docs/format.md) into
+ * `task`. No allocation: the names stay in `bytes`, which must stay valid and unchanged while
+ * `task` (not the monitors made from it) is used. On failure the task is left unloaded and every
+ * other call on it returns `TP2P_ERR_NOT_LOADED` (or 0). Never reads outside `bytes[0..len)`,
+ * whatever they contain.
+ *
+ * Returns `TP2P_OK`, `TP2P_ERR_NULL`, or the first problem found in the file, checked in this
+ * order: `TP2P_ERR_TRUNCATED`, `TP2P_ERR_BAD_MAGIC`, `TP2P_ERR_UNSUPPORTED_VERSION`,
+ * `TP2P_ERR_UNSUPPORTED_KIND`, `TP2P_ERR_TOO_MANY_EVENTS`, `TP2P_ERR_SEQUENCE_TOO_LONG`,
+ * `TP2P_ERR_MALFORMED`, `TP2P_ERR_LENGTH_MISMATCH`, `TP2P_ERR_TRAILING_BYTES`,
+ * `TP2P_ERR_BAD_PARAMS`, `TP2P_ERR_INVALID_TASK`, `TP2P_ERR_EMPTY_NAME`,
+ * `TP2P_ERR_DUPLICATE_NAME`.
+ *
+ * # Safety
+ * `task` is NULL or points to writable `tp2p_task` storage; `bytes` is NULL or points to `len`
+ * readable bytes.
+ */
+tp2p_status tp2p_task_load(tp2p_task *task, const uint8_t *bytes, size_t len);
+
+/**
+ * Looks up the event called `name` (`name_len` bytes, no NUL needed; case-sensitive) and
+ * writes its id to `*event`. Returns `TP2P_OK`, `TP2P_ERR_NULL`, `TP2P_ERR_NOT_LOADED`, or
+ * `TP2P_ERR_UNKNOWN_NAME` (then `*event` is unchanged).
+ *
+ * # Safety
+ * `task` is NULL or a `tp2p_task`; `name` is NULL or points to `name_len` readable bytes;
+ * `event` is NULL or points to a writable `uint16_t`.
+ */
+tp2p_status tp2p_task_event(const tp2p_task *task,
+                            const char *name,
+                            size_t name_len,
+                            uint16_t *event);
+
+/**
+ * The name of event `event`: writes a pointer into the task file's bytes to `*name` and its
+ * length to `*name_len` (not NUL-terminated: print with `"%.*s"`). Returns `TP2P_OK`,
+ * `TP2P_ERR_NULL`, `TP2P_ERR_NOT_LOADED`, or `TP2P_ERR_UNKNOWN_EVENT` for `TP2P_EPSILON` and ids
+ * outside the vocabulary.
+ *
+ * # Safety
+ * `task` is NULL or a `tp2p_task`; `name` and `name_len` are NULL or writable.
+ */
+tp2p_status tp2p_task_name(const tp2p_task *task,
+                           uint16_t event,
+                           const char **name,
+                           size_t *name_len);
+
+/**
+ * `n`, the number of events in `sigma_max`; 0 for NULL or a task that is not loaded.
+ *
+ * # Safety
+ * `task` is NULL or a `tp2p_task`.
+ */
+uint16_t tp2p_task_len(const tp2p_task *task);
+
+/**
+ * The vocabulary size (event ids are `0 .. tp2p_task_n_events(task) - 1`); 0 for NULL or a task
+ * that is not loaded.
+ *
+ * # Safety
+ * `task` is NULL or a `tp2p_task`.
+ */
+uint16_t tp2p_task_n_events(const tp2p_task *task);
 
 /**
  * Sets `monitor` to the start of `task`'s `sigma_max` (progress 0, no deviation). The monitor
@@ -408,71 +475,6 @@ tp2p_reward tp2p_shaper_reward(const tp2p_shaper *shaper,
  * is not a `tp2p_status` gives "unknown status").
  */
 const char *tp2p_status_str(tp2p_status status);
-
-/**
- * Loads and checks a task file (the output of `tp2p compile`, format in docs/format.md) into
- * `task`. No allocation: the names stay in `bytes`, which must stay valid and unchanged while
- * `task` (not the monitors made from it) is used. On failure the task is left unloaded and every
- * other call on it returns `TP2P_ERR_NOT_LOADED` (or 0). Never reads outside `bytes[0..len)`,
- * whatever they contain.
- *
- * Returns `TP2P_OK`, `TP2P_ERR_NULL`, or the first problem found in the file, checked in this
- * order: `TP2P_ERR_TRUNCATED`, `TP2P_ERR_BAD_MAGIC`, `TP2P_ERR_UNSUPPORTED_VERSION`,
- * `TP2P_ERR_UNSUPPORTED_KIND`, `TP2P_ERR_TOO_MANY_EVENTS`, `TP2P_ERR_SEQUENCE_TOO_LONG`,
- * `TP2P_ERR_MALFORMED`, `TP2P_ERR_LENGTH_MISMATCH`, `TP2P_ERR_TRAILING_BYTES`,
- * `TP2P_ERR_BAD_PARAMS`, `TP2P_ERR_INVALID_TASK`, `TP2P_ERR_EMPTY_NAME`,
- * `TP2P_ERR_DUPLICATE_NAME`.
- *
- * # Safety
- * `task` is NULL or points to writable `tp2p_task` storage; `bytes` is NULL or points to `len`
- * readable bytes.
- */
-tp2p_status tp2p_task_load(tp2p_task *task, const uint8_t *bytes, size_t len);
-
-/**
- * Looks up the event called `name` (`name_len` bytes, no NUL needed; case-sensitive) and
- * writes its id to `*event`. Returns `TP2P_OK`, `TP2P_ERR_NULL`, `TP2P_ERR_NOT_LOADED`, or
- * `TP2P_ERR_UNKNOWN_NAME` (then `*event` is unchanged).
- *
- * # Safety
- * `task` is NULL or a `tp2p_task`; `name` is NULL or points to `name_len` readable bytes;
- * `event` is NULL or points to a writable `uint16_t`.
- */
-tp2p_status tp2p_task_event(const tp2p_task *task,
-                            const char *name,
-                            size_t name_len,
-                            uint16_t *event);
-
-/**
- * The name of event `event`: writes a pointer into the task file's bytes to `*name` and its
- * length to `*name_len` (not NUL-terminated: print with `"%.*s"`). Returns `TP2P_OK`,
- * `TP2P_ERR_NULL`, `TP2P_ERR_NOT_LOADED`, or `TP2P_ERR_UNKNOWN_EVENT` for `TP2P_EPSILON` and ids
- * outside the vocabulary.
- *
- * # Safety
- * `task` is NULL or a `tp2p_task`; `name` and `name_len` are NULL or writable.
- */
-tp2p_status tp2p_task_name(const tp2p_task *task,
-                           uint16_t event,
-                           const char **name,
-                           size_t *name_len);
-
-/**
- * `n`, the number of events in `sigma_max`; 0 for NULL or a task that is not loaded.
- *
- * # Safety
- * `task` is NULL or a `tp2p_task`.
- */
-uint16_t tp2p_task_len(const tp2p_task *task);
-
-/**
- * The vocabulary size (event ids are `0 .. tp2p_task_n_events(task) - 1`); 0 for NULL or a task
- * that is not loaded.
- *
- * # Safety
- * `task` is NULL or a `tp2p_task`.
- */
-uint16_t tp2p_task_n_events(const tp2p_task *task);
 
 #ifdef __cplusplus
 }  // extern "C"

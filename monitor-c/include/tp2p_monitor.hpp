@@ -10,8 +10,8 @@
  *   tp2p::Monitor monitor(task);            // copies what it needs from the task
  *   tp2p::Shaper shaper = tp2p::Shaper::paper(1.0, 0.1);
  *   if (!task || !monitor || !shaper) return tp2p_status_str(task.status());
- *   if (auto step = monitor.step(task.event("pickup_box").value_or(TP2P_EPSILON))) {
- *       double r = tp2p::total(shaper.reward(0.0, *step, monitor.len(), false));
+ *   if (auto step = monitor.step(task.resolve("pickup_box").value_or(TP2P_EPSILON))) {
+ *       double r = tp2p::total(shaper.reward(0.0, *step, monitor.len(), TP2P_EPISODE_RUNNING));
  *   }
  *
  * License: MIT OR Apache-2.0. Reference: docs/c.md.
@@ -51,6 +51,14 @@ class Task {
     std::optional<std::uint16_t> event(std::string_view name) const noexcept {
         std::uint16_t id = TP2P_EPSILON;
         if (tp2p_task_event(&task_, name.data(), name.size(), &id) != TP2P_OK) return std::nullopt;
+        return id;
+    }
+    /* The event `name` stands for under `rule` (tp2p_task_resolve): its id, TP2P_OTHER or
+     * TP2P_EPSILON; nothing when refused. */
+    std::optional<std::uint16_t> resolve(std::string_view name,
+                                         tp2p_unknown_event rule = TP2P_UNKNOWN_OFF_TASK) const noexcept {
+        std::uint16_t id = TP2P_EPSILON;
+        if (tp2p_task_resolve(&task_, name.data(), name.size(), rule, &id) != TP2P_OK) return std::nullopt;
         return id;
     }
     /* The name of `event` (a view into the file's bytes), or empty for eps and unknown ids. */
@@ -130,8 +138,8 @@ class Shaper {
 
     /* The shaped reward of one step of a task of `n` events (shaping NaN unless ok()). */
     tp2p_reward reward(double env, const tp2p_step &step, std::uint16_t n,
-                       bool terminal) const noexcept {
-        return tp2p_shaper_reward(&shaper_, env, &step, n, terminal);
+                       tp2p_episode_end end) const noexcept {
+        return tp2p_shaper_reward(&shaper_, env, &step, n, end);
     }
 
   private:

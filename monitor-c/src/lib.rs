@@ -32,18 +32,21 @@
     clippy::todo
 )]
 
+// In the header's order.
+mod storage;
+mod task;
 mod monitor;
 mod shaper;
 mod status;
-mod storage;
-mod task;
 
 pub use monitor::{
     tp2p_monitor_deviations, tp2p_monitor_done, tp2p_monitor_expected, tp2p_monitor_init,
     tp2p_monitor_len, tp2p_monitor_log_score, tp2p_monitor_progress, tp2p_monitor_reset,
     tp2p_monitor_score, tp2p_monitor_step,
 };
-pub use shaper::{tp2p_shaper_paper, tp2p_shaper_potential, tp2p_shaper_reward};
+pub use shaper::{
+    tp2p_episode_end_from_flags, tp2p_shaper_paper, tp2p_shaper_potential, tp2p_shaper_reward,
+};
 pub use status::{StatusCode, tp2p_status, tp2p_status_str};
 pub use storage::{
     TP2P_ALIGN, TP2P_MAX_EVENTS, TP2P_MAX_SEQUENCE, TP2P_MONITOR_SIZE, TP2P_MONITOR_WORDS,
@@ -56,7 +59,12 @@ pub use task::{
 
 /// The empty event ε ("nothing happened this step"): stepping it never changes the monitor.
 pub const TP2P_EPSILON: u16 = 0xFFFF;
+/// An event outside the task's vocabulary ("the robot did something the task has no name
+/// for"): every monitor reads it as off-task (`TP2P_STEP_DEVIATED`, the score falls by c).
+/// `tp2p_task_resolve` gives it for unknown names under `TP2P_UNKNOWN_OFF_TASK`.
+pub const TP2P_OTHER: u16 = 0xFFFE;
 const _: () = assert!(TP2P_EPSILON == ::tp2p_monitor::Event::EPSILON.id());
+const _: () = assert!(TP2P_OTHER == ::tp2p_monitor::Event::OTHER.id());
 
 /// What one event did to the monitor.
 #[repr(u8)]
@@ -89,6 +97,46 @@ pub struct tp2p_step {
     /// Progress after the event.
     pub to: u16,
 }
+
+/// How an episode step ended, for `tp2p_shaper_reward` (Gymnasium's two flags as one value:
+/// `tp2p_episode_end_from_flags`).
+#[repr(u8)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(non_camel_case_types, reason = "C names")]
+pub enum tp2p_episode_end {
+    /// The episode goes on.
+    TP2P_EPISODE_RUNNING = 0,
+    /// It ended in a terminal state of the environment (success or failure): the potential
+    /// rule takes `Phi = 0` after this step.
+    TP2P_EPISODE_TERMINATED = 1,
+    /// It was cut off (a time limit) in a state that is not terminal: shaped as if running
+    /// (Pardo et al. 2018), so a learner that bootstraps time-outs keeps policy invariance.
+    TP2P_EPISODE_TRUNCATED = 2,
+}
+
+/// A `tp2p_episode_end` as C passes it: a `uint8_t`, which C may set to any value.
+#[repr(transparent)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EpisodeEndCode(u8);
+
+/// What `tp2p_task_resolve` does with a name outside the task's vocabulary: the project's one
+/// rule for unknown event names (`tp2p_monitor::UnknownEvent`).
+#[repr(u8)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(non_camel_case_types, reason = "C names")]
+pub enum tp2p_unknown_event {
+    /// `TP2P_OTHER`: an off-task event (a deviation). The default.
+    TP2P_UNKNOWN_OFF_TASK = 0,
+    /// `TP2P_EPSILON`: as if nothing happened.
+    TP2P_UNKNOWN_IGNORE = 1,
+    /// Refused: `TP2P_ERR_UNKNOWN_NAME`.
+    TP2P_UNKNOWN_ERROR = 2,
+}
+
+/// A `tp2p_unknown_event` as C passes it: a `uint8_t`, which C may set to any value.
+#[repr(transparent)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct UnknownEventCode(u8);
 
 /// A shaped reward, in two parts so a learner can log both: the total is `env + shaping`.
 #[repr(C)]

@@ -1,9 +1,9 @@
 //! Reward shaping from the monitor's steps (Def. 4.7, or potential-based): `tp2p_monitor::RewardShaper`.
 
-use ::tp2p_monitor::{RewardShaper, Step};
+use ::tp2p_monitor::{EpisodeEnd, RewardShaper, Step};
 
 use crate::storage::{self, tp2p_shaper};
-use crate::{tp2p_reward, tp2p_status, tp2p_step};
+use crate::{EpisodeEndCode, tp2p_episode_end, tp2p_reward, tp2p_status, tp2p_step};
 
 /// Sets `shaper` to Def. 4.7: shaping `+r_p` when a step advanced, `-r_c` when it deviated, 0
 /// for ε. Use it when the monitor's task is the objective. Returns `TP2P_OK`, `TP2P_ERR_NULL`,
@@ -57,10 +57,10 @@ unsafe fn set(
 }
 
 /// The shaped reward for one step of a monitor whose task has `n` events
-/// (`tp2p_monitor_len`): `env` as given, and the shaping term. `terminal` marks the last
-/// transition of an episode (the potential rule then takes `Phi = 0`). The shaping term is NaN if
-/// `shaper` or `step` is NULL, the shaper is not set up, or `step->kind` is not a
-/// `tp2p_step_kind`: never a silent 0.
+/// (`tp2p_monitor_len`): `env` as given, and the shaping term. `end` says whether the episode
+/// ended with this step (the potential rule takes `Phi = 0` only at `TP2P_EPISODE_TERMINATED`).
+/// The shaping term is NaN if `shaper` or `step` is NULL, the shaper is not set up, or
+/// `step->kind` or `end` is not one of its enum's values: never a silent 0.
 ///
 /// # Safety
 /// `shaper` is NULL or a `tp2p_shaper`; `step` is NULL or points to a readable `tp2p_step`.
@@ -70,7 +70,7 @@ pub unsafe extern "C" fn tp2p_shaper_reward(
     env: f64,
     step: *const tp2p_step,
     n: u16,
-    terminal: bool,
+    end: EpisodeEndCode,
 ) -> tp2p_reward {
     let nan = tp2p_reward {
         env,
@@ -85,7 +85,7 @@ pub unsafe extern "C" fn tp2p_shaper_reward(
     let Some(step) = (unsafe { step.as_ref() }) else {
         return nan;
     };
-    let Some(kind) = step.kind.kind() else {
+    let (Some(kind), Some(end)) = (step.kind.kind(), end.end()) else {
         return nan;
     };
     let step = Step {
@@ -93,9 +93,33 @@ pub unsafe extern "C" fn tp2p_shaper_reward(
         from: step.from,
         to: step.to,
     };
-    let r = shaper.reward(env, &step, n, terminal);
+    let r = shaper.reward(env, &step, n, end);
     tp2p_reward {
         env: r.env,
         shaping: r.shaping,
+    }
+}
+
+/// Gymnasium's two flags as one value: `TP2P_EPISODE_TERMINATED` if `terminated` (it wins when
+/// both are set: the state is terminal whatever the clock says), else `TP2P_EPISODE_TRUNCATED`
+/// if `truncated`, else `TP2P_EPISODE_RUNNING`.
+#[unsafe(no_mangle)]
+pub extern "C" fn tp2p_episode_end_from_flags(terminated: bool, truncated: bool) -> tp2p_episode_end {
+    match EpisodeEnd::from_flags(terminated, truncated) {
+        EpisodeEnd::Running => tp2p_episode_end::TP2P_EPISODE_RUNNING,
+        EpisodeEnd::Terminated => tp2p_episode_end::TP2P_EPISODE_TERMINATED,
+        EpisodeEnd::Truncated => tp2p_episode_end::TP2P_EPISODE_TRUNCATED,
+    }
+}
+
+impl EpisodeEndCode {
+    /// The end this code stands for, or `None` for a value C made up.
+    const fn end(self) -> Option<EpisodeEnd> {
+        match self.0 {
+            0 => Some(EpisodeEnd::Running),
+            1 => Some(EpisodeEnd::Terminated),
+            2 => Some(EpisodeEnd::Truncated),
+            _ => None,
+        }
     }
 }

@@ -39,7 +39,8 @@ pub const TP2P_SHAPER_WORDS: usize = TP2P_SHAPER_SIZE / 8;
 
 /// Storage for one loaded task file (see `tp2p_task_load`). Declare it anywhere (stack, static,
 /// inside a struct); its contents are private. It borrows the file's bytes: they must stay
-/// valid and unchanged while the task is used.
+/// valid and unchanged while the task is used. Zeroed storage (a static, `= {0}`) reads as not
+/// loaded; a copy (`=`, `memcpy`) is the same task.
 #[repr(C)]
 #[allow(non_camel_case_types, reason = "C names")]
 pub struct tp2p_task {
@@ -48,7 +49,8 @@ pub struct tp2p_task {
 
 /// Storage for one monitor (see `tp2p_monitor_init`): the task's automaton and the progress
 /// through it. It copies what it needs from the task, so the task and its bytes may go away
-/// after `tp2p_monitor_init`.
+/// after `tp2p_monitor_init`. Plain data: a copy (`=`, `memcpy`) is a snapshot of its state
+/// (for example to restore it later). Use it only after `tp2p_monitor_init` succeeded.
 #[repr(C)]
 #[allow(non_camel_case_types, reason = "C names")]
 pub struct tp2p_monitor {

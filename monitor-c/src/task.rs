@@ -1,9 +1,9 @@
 //! Task files: `tp2p_task_load` and the vocabulary (names ↔ event ids).
 
-use ::tp2p_monitor::{Event, TaskFile};
+use ::tp2p_monitor::{Event, TaskFile, UnknownEvent};
 
 use crate::storage::{self, tp2p_task};
-use crate::tp2p_status;
+use crate::{UnknownEventCode, tp2p_status};
 
 /// Loads and checks a task file (the output of `tp2p compile`, format in docs/format.md) into
 /// `task`. No allocation: the names stay in `bytes`, which must stay valid and unchanged while
@@ -78,6 +78,52 @@ pub unsafe extern "C" fn tp2p_task_event(
     // SAFETY: `event` is non-NULL and writable.
     unsafe { event.write(found.id()) };
     tp2p_status::TP2P_OK
+}
+
+/// The event `name` stands for under `rule`, the project's one rule for names outside the task's
+/// vocabulary: its id if the task has the name, else `TP2P_OTHER` (`TP2P_UNKNOWN_OFF_TASK`),
+/// `TP2P_EPSILON` (`TP2P_UNKNOWN_IGNORE`), or `TP2P_ERR_UNKNOWN_NAME` (`TP2P_UNKNOWN_ERROR`, or a
+/// `rule` that is not a `tp2p_unknown_event`; then `*event` is unchanged). Also returns
+/// `TP2P_ERR_NULL` and `TP2P_ERR_NOT_LOADED` as `tp2p_task_event` does.
+///
+/// # Safety
+/// As `tp2p_task_event`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn tp2p_task_resolve(
+    task: *const tp2p_task,
+    name: *const core::ffi::c_char,
+    name_len: usize,
+    rule: UnknownEventCode,
+    event: *mut u16,
+) -> tp2p_status {
+    let mut found = Event::EPSILON.id();
+    // SAFETY: the caller's contract for `task` and `name`; `found` is a valid `uint16_t`.
+    let known = match unsafe { tp2p_task_event(task, name, name_len, &raw mut found) } {
+        tp2p_status::TP2P_OK => Some(Event::new(found)),
+        tp2p_status::TP2P_ERR_UNKNOWN_NAME => None,
+        status => return status,
+    };
+    if event.is_null() {
+        return tp2p_status::TP2P_ERR_NULL;
+    }
+    let Some(e) = rule.rule().and_then(|r| r.resolve(known)) else {
+        return tp2p_status::TP2P_ERR_UNKNOWN_NAME;
+    };
+    // SAFETY: `event` is non-NULL and writable (the caller's contract).
+    unsafe { event.write(e.id()) };
+    tp2p_status::TP2P_OK
+}
+
+impl UnknownEventCode {
+    /// The rule this code stands for, or `None` for a value C made up.
+    const fn rule(self) -> Option<UnknownEvent> {
+        match self.0 {
+            0 => Some(UnknownEvent::OffTask),
+            1 => Some(UnknownEvent::Ignore),
+            2 => Some(UnknownEvent::Error),
+            _ => None,
+        }
+    }
 }
 
 /// The name of event `event`: writes a pointer into the task file's bytes to `*name` and its

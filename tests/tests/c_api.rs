@@ -16,7 +16,7 @@ use std::sync::OnceLock;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tp2p_monitor::{Event, Params, RewardShaper, StepKind, TaskFile};
+use tp2p_monitor::{EpisodeEnd, Event, Params, RewardShaper, StepKind, TaskFile};
 
 const CAPACITY: usize = 64;
 type Task<'a> = TaskFile<'a, CAPACITY, CAPACITY>;
@@ -33,7 +33,9 @@ fn static_lib() -> &'static Path {
         let dir = crate_dir();
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         run(Command::new(cargo)
-            .args(["build", "--release", "--locked", "--quiet"])
+            // `rustc --crate-type staticlib`: cargo applies the profile's LTO only when the
+            // static library is the one crate type it builds.
+            .args(["rustc", "--release", "--locked", "--quiet", "--crate-type", "staticlib"])
             .current_dir(&dir)
             .env("CARGO_TARGET_DIR", dir.join("target"))
             .env_remove("RUSTFLAGS")
@@ -132,10 +134,15 @@ fn word_case(out: &mut String, which: &str, task: &Task<'_>, rng: &mut ChaCha8Rn
             40..55 => m.expected().unwrap_or(Event::EPSILON),
             55..60 => Event::new(rng.random_range(k..k + 3)),
             60..62 => Event::new(rng.random_range(u16::MAX - 2..u16::MAX)),
+            62..67 => Event::OTHER,
             _ => Event::new(rng.random_range(0..k)),
         };
-        let terminal = i + 1 == len;
-        let end = if terminal { "terminated" } else { "running" };
+        // The last step ends the episode, either way; now and then one ends early.
+        let end = match (i + 1 == len, rng.random_range(0..20)) {
+            (true, 0..10) | (false, 0) => EpisodeEnd::Terminated,
+            (true, _) | (false, 1) => EpisodeEnd::Truncated,
+            _ => EpisodeEnd::Running,
+        };
         match m.step(e) {
             Ok(s) => {
                 let kind = match s.kind {
@@ -143,11 +150,11 @@ fn word_case(out: &mut String, which: &str, task: &Task<'_>, rng: &mut ChaCha8Rn
                     StepKind::Deviated => "Deviated",
                     StepKind::Epsilon => "Epsilon",
                 };
-                let r_paper = paper.reward(0.0, &s, m.len(), terminal).shaping;
-                let r_pot = potential.reward(0.0, &s, m.len(), terminal).shaping;
+                let r_paper = paper.reward(0.0, &s, m.len(), end).shaping;
+                let r_pot = potential.reward(0.0, &s, m.len(), end).shaping;
                 let _ = writeln!(
                     out,
-                    "S {} {end} {kind} {} {} {} {}",
+                    "S {} {end:?} {kind} {} {} {} {}",
                     e.id(),
                     s.from,
                     s.to,
@@ -156,7 +163,7 @@ fn word_case(out: &mut String, which: &str, task: &Task<'_>, rng: &mut ChaCha8Rn
                 );
             }
             Err(err) => {
-                let _ = writeln!(out, "S {} {end} {err:?} - - - -", e.id());
+                let _ = writeln!(out, "S {} {end:?} {err:?} - - - -", e.id());
             }
         }
     }
@@ -261,7 +268,7 @@ fn c_suite_under_sanitizers_agrees_with_the_rust_monitor() {
         .arg(&cases_path)
         .env("ASAN_OPTIONS", "detect_leaks=1:abort_on_error=0"));
     println!("{out}");
-    assert!(out.contains("c-suite: 16 passed, 0 failed"), "{out}");
+    assert!(out.contains("c-suite: 18 passed, 0 failed"), "{out}");
 }
 
 #[test]

@@ -397,6 +397,53 @@ static const char *corrupted_never_crash(const checks_inputs *in) {
     return NULL;
 }
 
+/* ---- events outside the vocabulary ---- */
+
+static const char *other_is_off_task(const checks_inputs *in) {
+    tp2p_task task;
+    tp2p_monitor m;
+    tp2p_step s;
+    int k;
+    const char *err = load(&task, in->golden, in->golden_len);
+    if (err) return err;
+    CHECK(tp2p_monitor_init(&m, &task) == TP2P_OK, "monitor_init");
+    for (k = 0; k <= 2; k++) {
+        uint64_t before = tp2p_monitor_deviations(&m);
+        double score = tp2p_monitor_score(&m);
+        CHECK(tp2p_monitor_step(&m, TP2P_OTHER, &s) == TP2P_OK, "TP2P_OTHER is accepted");
+        CHECK(s.kind == TP2P_STEP_DEVIATED && s.from == k && s.to == k, "TP2P_OTHER deviates");
+        CHECK(tp2p_monitor_deviations(&m) == before + 1, "and counts as off-task");
+        CHECK(tp2p_monitor_score(&m) == score * 0.75, "the score falls by c");
+        if (k < 2) CHECK(tp2p_monitor_step(&m, (uint16_t)k, &s) == TP2P_OK, "advance");
+    }
+    return NULL;
+}
+
+static const char *resolve_names(const checks_inputs *in) {
+    tp2p_task task;
+    uint16_t id = 7;
+    const char *err = load(&task, in->golden, in->golden_len);
+    if (err) return err;
+    CHECK(tp2p_task_resolve(&task, "open_door", 9, TP2P_UNKNOWN_ERROR, &id) == TP2P_OK && id == 1,
+          "a known name is its id under every rule");
+    CHECK(tp2p_task_resolve(&task, "wave", 4, TP2P_UNKNOWN_OFF_TASK, &id) == TP2P_OK &&
+              id == TP2P_OTHER,
+          "off-task: TP2P_OTHER");
+    CHECK(tp2p_task_resolve(&task, "wave", 4, TP2P_UNKNOWN_IGNORE, &id) == TP2P_OK &&
+              id == TP2P_EPSILON,
+          "ignore: TP2P_EPSILON");
+    id = 7;
+    CHECK(tp2p_task_resolve(&task, "wave", 4, TP2P_UNKNOWN_ERROR, &id) == TP2P_ERR_UNKNOWN_NAME &&
+              id == 7,
+          "error: refused, *event unchanged");
+    CHECK(tp2p_task_resolve(&task, "wave", 4, (tp2p_unknown_event)9, &id) == TP2P_ERR_UNKNOWN_NAME,
+          "a rule that is not a tp2p_unknown_event");
+    CHECK(tp2p_task_resolve(&task, "wave", 4, TP2P_UNKNOWN_OFF_TASK, NULL) == TP2P_ERR_NULL, "NULL out");
+    CHECK(tp2p_task_resolve(NULL, "wave", 4, TP2P_UNKNOWN_OFF_TASK, &id) == TP2P_ERR_NULL, "NULL task");
+    CHECK(tp2p_task_resolve(&task, NULL, 4, TP2P_UNKNOWN_OFF_TASK, &id) == TP2P_ERR_NULL, "NULL name");
+    return NULL;
+}
+
 /* ---- errors, NULL, statuses ---- */
 
 static const char *step_errors(const checks_inputs *in) {
@@ -466,9 +513,9 @@ static const char *null_arguments(const checks_inputs *in) {
     CHECK(tp2p_shaper_paper(NULL, 1.0, 0.1) == TP2P_ERR_NULL, "paper: NULL");
     CHECK(tp2p_shaper_potential(NULL, 0.9, 1.0) == TP2P_ERR_NULL, "potential: NULL");
     CHECK(tp2p_shaper_paper(&sh, 1.0, 0.1) == TP2P_OK, "paper");
-    CHECK(isnan(tp2p_shaper_reward(NULL, 0.5, &s, 2, false).shaping), "reward: shaper");
-    CHECK(isnan(tp2p_shaper_reward(&sh, 0.5, NULL, 2, false).shaping), "reward: step");
-    CHECK(tp2p_shaper_reward(&sh, 0.5, NULL, 2, false).env == 0.5, "reward: env as given");
+    CHECK(isnan(tp2p_shaper_reward(NULL, 0.5, &s, 2, TP2P_EPISODE_RUNNING).shaping), "reward: shaper");
+    CHECK(isnan(tp2p_shaper_reward(&sh, 0.5, NULL, 2, TP2P_EPISODE_RUNNING).shaping), "reward: step");
+    CHECK(tp2p_shaper_reward(&sh, 0.5, NULL, 2, TP2P_EPISODE_RUNNING).env == 0.5, "reward: env as given");
     return NULL;
 }
 
@@ -484,7 +531,7 @@ static const char *not_loaded(const checks_inputs *in) {
     CHECK(tp2p_task_len(&zeroed_task) == 0, "zeroed task: len 0");
     CHECK(tp2p_task_event(&zeroed_task, "open_door", 9, &id) == TP2P_ERR_NOT_LOADED, "event");
     CHECK(tp2p_monitor_init(&m, &zeroed_task) == TP2P_ERR_NOT_LOADED, "init from zeroed task");
-    CHECK(isnan(tp2p_shaper_reward(&zeroed_shaper, 0.0, &s, 2, false).shaping), "zeroed shaper");
+    CHECK(isnan(tp2p_shaper_reward(&zeroed_shaper, 0.0, &s, 2, TP2P_EPISODE_RUNNING).shaping), "zeroed shaper");
     CHECK(tp2p_task_load(&task, in->golden, 3) == TP2P_ERR_TRUNCATED, "reload fails");
     CHECK(tp2p_task_event(&task, "open_door", 9, &id) == TP2P_ERR_NOT_LOADED, "after failed load");
     CHECK(tp2p_task_load(&task, NULL, 49) == TP2P_ERR_NULL, "NULL bytes");
@@ -535,13 +582,13 @@ static const char *shaper_paper(const checks_inputs *in) {
     if (err) return err;
     CHECK(tp2p_shaper_paper(&sh, 1.0, 0.1) == TP2P_OK, "paper shaper");
     for (i = 0; i < 4; i++) {
-        tp2p_reward r = tp2p_shaper_reward(&sh, 0.5, &steps[i], 2, false);
+        tp2p_reward r = tp2p_shaper_reward(&sh, 0.5, &steps[i], 2, TP2P_EPISODE_RUNNING);
         CHECK(r.env == 0.5 && r.shaping == want[i], "Def. 4.7: +r_p, -r_c, 0, +r_p");
         total += r.shaping;
     }
     CHECK(close_to(total, 1.9), "sum of shaping terms = 1.9");
     steps[0].kind = 3;
-    CHECK(isnan(tp2p_shaper_reward(&sh, 0.5, &steps[0], 2, false).shaping), "kind 3: NaN");
+    CHECK(isnan(tp2p_shaper_reward(&sh, 0.5, &steps[0], 2, TP2P_EPISODE_RUNNING).shaping), "kind 3: NaN");
     return NULL;
 }
 
@@ -556,12 +603,25 @@ static const char *shaper_potential(const checks_inputs *in) {
     if (err) return err;
     CHECK(tp2p_shaper_potential(&sh, 0.9, 2.0) == TP2P_OK, "potential shaper");
     for (i = 0; i < 4; i++) {
-        tp2p_reward r = tp2p_shaper_reward(&sh, 0.25, &steps[i], 2, i == 3);
+        tp2p_episode_end end = i == 3 ? TP2P_EPISODE_TERMINATED : TP2P_EPISODE_RUNNING;
+        tp2p_reward r = tp2p_shaper_reward(&sh, 0.25, &steps[i], 2, end);
         CHECK(r.env == 0.25 && close_to(r.shaping, want[i]), "F = gamma Phi(k') - Phi(k)");
     }
+    /* Cut off by a time limit at the last step: not terminal, so gamma Phi(2) - Phi(1). */
+    CHECK(close_to(tp2p_shaper_reward(&sh, 0.0, &steps[3], 2, TP2P_EPISODE_TRUNCATED).shaping, 0.8),
+          "truncated: shaped as running");
+    CHECK(isnan(tp2p_shaper_reward(&sh, 0.0, &steps[3], 2, (tp2p_episode_end)7).shaping),
+          "an end that is not a tp2p_episode_end: NaN");
+    CHECK(tp2p_episode_end_from_flags(true, true) == TP2P_EPISODE_TERMINATED &&
+              tp2p_episode_end_from_flags(false, true) == TP2P_EPISODE_TRUNCATED &&
+              tp2p_episode_end_from_flags(false, false) == TP2P_EPISODE_RUNNING,
+          "from_flags: terminated wins");
     /* gamma = 1: the terms telescope to -Phi(k_0) = 0 over an episode that terminates. */
     CHECK(tp2p_shaper_potential(&sh, 1.0, 2.0) == TP2P_OK, "potential shaper");
-    for (i = 0; i < 4; i++) sum += tp2p_shaper_reward(&sh, 0.0, &steps[i], 2, i == 3).shaping;
+    for (i = 0; i < 4; i++) {
+        tp2p_episode_end end = tp2p_episode_end_from_flags(i == 3, false);
+        sum += tp2p_shaper_reward(&sh, 0.0, &steps[i], 2, end).shaping;
+    }
     CHECK(sum == 0.0, "undiscounted potential shaping telescopes to 0");
     return NULL;
 }
@@ -571,7 +631,7 @@ static const char *shaper_rejections(const checks_inputs *in) {
     tp2p_step s = {TP2P_STEP_ADVANCED, 0, 1};
     (void)in;
     CHECK(tp2p_shaper_paper(&sh, -1.0, 0.0) == TP2P_ERR_BAD_BONUS, "r_p < 0");
-    CHECK(isnan(tp2p_shaper_reward(&sh, 0.0, &s, 2, false).shaping), "a refused shaper is unset");
+    CHECK(isnan(tp2p_shaper_reward(&sh, 0.0, &s, 2, TP2P_EPISODE_RUNNING).shaping), "a refused shaper is unset");
     CHECK(tp2p_shaper_paper(&sh, 1.0, nan("")) == TP2P_ERR_BAD_BONUS, "r_c NaN");
     CHECK(tp2p_shaper_potential(&sh, 0.0, 1.0) == TP2P_ERR_BAD_GAMMA, "gamma 0");
     CHECK(tp2p_shaper_potential(&sh, 1.1, 1.0) == TP2P_ERR_BAD_GAMMA, "gamma > 1");
@@ -595,6 +655,8 @@ static const struct {
     {"corrupted_bytes_each_status", corrupted_each_error},
     {"corrupted_bytes_never_crash", corrupted_never_crash},
     {"step_errors_change_nothing", step_errors},
+    {"other_event_is_off_task", other_is_off_task},
+    {"unknown_names_follow_the_rule", resolve_names},
     {"null_arguments_are_errors", null_arguments},
     {"not_loaded_storage_is_refused", not_loaded},
     {"status_strings", statuses},

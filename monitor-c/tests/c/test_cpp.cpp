@@ -49,11 +49,14 @@ int main(int argc, char **argv) {
     const std::uint16_t word[] = {*pickup_box, *pickup_box, TP2P_EPSILON, *open_door};
     for (std::uint16_t e : word) {
         const std::optional<tp2p_step> step = monitor.step(e);
-        if (step) total += tp2p::total(shaper.reward(0.0, *step, monitor.len(), false));
+        if (step) total += tp2p::total(shaper.reward(0.0, *step, monitor.len(), TP2P_EPISODE_RUNNING));
     }
     check(monitor.score() == 1.171875, "f_pickup_box_pickup_box_open_door_is_1_171875");
     check(std::fabs(total - 1.9) < 1e-12, "paper_shaping_sums_to_1_9");
     check(!monitor.step(7) && monitor.progress() == 2, "unknown_id_changes_nothing");
+    const auto waved = task.resolve("wave", TP2P_UNKNOWN_OFF_TASK);
+    check(waved == TP2P_OTHER && monitor.step(*waved)->kind == TP2P_STEP_DEVIATED, "unknown_name_off_task");
+    check(!task.resolve("wave", TP2P_UNKNOWN_ERROR), "unknown_name_refused");
 
     // Failures are values, not exceptions: a bad file, a monitor of it, a bad shaper.
     const tp2p::Task bad(file, 3);
@@ -64,7 +67,7 @@ int main(int argc, char **argv) {
     const tp2p::Shaper wrong = tp2p::Shaper::potential(1.5, 1.0);
     tp2p_step any{};
     check(!wrong && wrong.status() == TP2P_ERR_BAD_GAMMA &&
-              std::isnan(wrong.reward(0.0, any, 2, false).shaping),
+              std::isnan(wrong.reward(0.0, any, 2, TP2P_EPISODE_RUNNING).shaping),
           "bad_shaper_is_an_error");
     check(std::strcmp(tp2p::to_string(TP2P_ERR_TRUNCATED), "task file is truncated") == 0, "status_text");
 

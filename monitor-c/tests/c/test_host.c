@@ -136,13 +136,15 @@ static void step_case(FILE *f, long line, tp2p_monitor *m, const tp2p_shaper sh[
     unsigned id;
     tp2p_step s = {TP2P_STEP_EPSILON, 999, 999};
     tp2p_status st;
-    bool terminal;
+    tp2p_episode_end e;
     if (fscanf(f, "%u %15s %15s %7s %7s %23s %23s", &id, end, kind, from, to, paper, potential) !=
         7) {
         fail(line, "bad S line");
         return;
     }
-    terminal = strcmp(end, "terminated") == 0;
+    e = strcmp(end, "Terminated") == 0   ? TP2P_EPISODE_TERMINATED
+        : strcmp(end, "Truncated") == 0  ? TP2P_EPISODE_TRUNCATED
+                                         : TP2P_EPISODE_RUNNING;
     st = tp2p_monitor_step(m, (uint16_t)id, &s);
     if (strcmp(kind, "UnknownEvent") == 0) {
         if (st != TP2P_ERR_UNKNOWN_EVENT || s.from != 999) fail(line, "expected UNKNOWN_EVENT");
@@ -157,9 +159,9 @@ static void step_case(FILE *f, long line, tp2p_monitor *m, const tp2p_shaper sh[
         (strcmp(kind, "Epsilon") == 0) != (s.kind == TP2P_STEP_EPSILON))
         fail(line, "kind differs");
     if (s.from != atoi(from) || s.to != atoi(to)) fail(line, "progress differs");
-    if (!same_bits(tp2p_shaper_reward(&sh[0], 0.0, &s, tp2p_monitor_len(m), terminal).shaping, paper))
+    if (!same_bits(tp2p_shaper_reward(&sh[0], 0.0, &s, tp2p_monitor_len(m), e).shaping, paper))
         fail(line, "paper shaping differs");
-    if (!same_bits(tp2p_shaper_reward(&sh[1], 0.0, &s, tp2p_monitor_len(m), terminal).shaping,
+    if (!same_bits(tp2p_shaper_reward(&sh[1], 0.0, &s, tp2p_monitor_len(m), e).shaping,
                    potential))
         fail(line, "potential shaping differs");
 }
