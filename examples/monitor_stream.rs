@@ -13,7 +13,7 @@
 
 use std::io::BufRead;
 
-use tp2p_monitor::{EdgeTrigger, Event, RewardShaper, TaskFile};
+use tp2p_monitor::{EdgeTrigger, EpisodeEnd, Event, RewardShaper, TaskFile};
 
 #[allow(clippy::print_stdout)]
 fn main() -> Result<(), Box<dyn core::error::Error>> {
@@ -41,7 +41,7 @@ fn main() -> Result<(), Box<dyn core::error::Error>> {
         };
         let event = if level { edge.filter(label) } else { label };
         let step = monitor.step(event)?;
-        let reward = shaper.reward(0.0, &step, monitor.len(), false);
+        let reward = shaper.reward(0.0, &step, monitor.len(), EpisodeEnd::Running);
         total += reward.total();
         println!(
             "t={t:<4} {:<12} {:<9} progress {}/{}  log-score {:+.4}  reward {:+.2}",

@@ -2,7 +2,7 @@
 //!
 //! `cargo run --example paper_example2`
 
-use tp2p_monitor::{AcceptingWfa, DenseWfa, Event, Params, RewardShaper, TaskFile};
+use tp2p_monitor::{AcceptingWfa, DenseWfa, EpisodeEnd, Event, Params, RewardShaper, TaskFile};
 
 #[allow(clippy::print_stdout)]
 fn main() -> Result<(), Box<dyn core::error::Error>> {
@@ -23,7 +23,7 @@ fn main() -> Result<(), Box<dyn core::error::Error>> {
         let e = task.event(name).ok_or("unknown event")?;
         let step = m.step(e)?;
         dense.step(&mut t, e)?;
-        let r = shaper.reward(0.0, &step, m.len(), false);
+        let r = shaper.reward(0.0, &step, m.len(), EpisodeEnd::Running);
         println!(
             "{name:<12} {:>9} {:>10.6} {:>5}/{} {:>+7.2}  [{:.4}, {:.4}, {:.4}]",
             format!("{:?}", step.kind),

@@ -14,7 +14,7 @@ use std::fs::{File, TryLockError};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
-use tp2p_monitor::{Monitor, RewardShaper, StepKind};
+use tp2p_monitor::{EpisodeEnd, Monitor, RewardShaper, StepKind};
 
 use crate::{Event, Progress, Task, flags};
 
@@ -184,7 +184,10 @@ impl<const L: usize> Daemon<L> {
             return (lost, Outcome::Unknown);
         };
         let n = self.monitor.len();
-        let reward = self.shaper.reward(0.0, &step, n, false).shaping;
+        let reward = self
+            .shaper
+            .reward(0.0, &step, n, EpisodeEnd::Running)
+            .shaping;
         let mut f = 0;
         if self.monitor.is_done() {
             f |= flags::DONE;

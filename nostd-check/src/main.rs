@@ -5,7 +5,7 @@
 #![no_builtins]
 
 use core::hint::black_box;
-use tp2p_monitor::{Event, RewardShaper, StepKind, TaskFile};
+use tp2p_monitor::{EpisodeEnd, Event, RewardShaper, StepKind, TaskFile};
 
 /// The paper's Example 2 task file (docs/format.md, golden bytes).
 static TASK: &[u8] = include_bytes!("../../docs/example2.wfa");
@@ -25,7 +25,7 @@ fn check() -> bool {
     let mut total = 0.0;
     for e in [pickup_box, pickup_box, Event::EPSILON, open_door] {
         match m.step(black_box(e)) {
-            Ok(step) => total += shaper.reward(0.0, &step, m.len(), false).total(),
+            Ok(step) => total += shaper.reward(0.0, &step, m.len(), EpisodeEnd::Running).total(),
             Err(_) => return false,
         }
     }

@@ -550,7 +550,12 @@ impl VecWarehouse {
             // Mapped ids come from the vocabulary, so the monitor accepts them; ε otherwise.
             if let Ok(step) = m.step(e) {
                 terminated |= task.terminate_on_done && m.is_done();
-                shaping = task.shaper.reward(0.0, &step, m.len(), terminated).shaping;
+                let end = if terminated {
+                    tp2p_monitor::EpisodeEnd::Terminated
+                } else {
+                    tp2p_monitor::EpisodeEnd::Running
+                };
+                shaping = task.shaper.reward(0.0, &step, m.len(), end).shaping;
             }
             progress = m.progress();
         }

@@ -13,9 +13,9 @@
 #![allow(clippy::bool_comparison)] // see ensure!
 
 use tp2p_monitor::{
-    AcceptingWfa, BuildError, DenseWfa, EdgeTrigger, Event, LoadError, Monitor, MonitorState,
-    ParamError, Params, RewardShaper, RisingEdges, ScoreChange, ShapeError, StepError, StepKind,
-    TaskFile,
+    AcceptingWfa, BuildError, DenseWfa, EdgeTrigger, EpisodeEnd, Event, LoadError, Monitor,
+    MonitorState, ParamError, Params, RewardShaper, RisingEdges, ScoreChange, ShapeError,
+    StepError, StepKind, TaskFile,
 };
 
 /// The task file the host compiles for these checks (`scripts/embedded-check` runs
@@ -545,10 +545,15 @@ fn step_errors(inp: &Inputs<'_>) -> Outcome {
         "id 2 unknown"
     );
     ensure!(
-        m.step(Event::new(65_534)) == Err(StepError::UnknownEvent),
-        "id 65534 unknown"
+        m.step(Event::new(65_533)) == Err(StepError::UnknownEvent),
+        "id 65533 unknown"
     );
     ensure!(m == before, "a refused step changes nothing");
+    let mut other = m.clone();
+    ensure!(
+        other.step(Event::OTHER).map(|s| s.kind) == Ok(StepKind::Deviated),
+        "Event::OTHER is a deviation"
+    );
     let bad = MonitorState {
         progress: 3,
         deviations: 0,
@@ -663,7 +668,7 @@ fn shaper_paper(inp: &Inputs<'_>) -> Outcome {
     let want = [1.0, -0.1, 0.0, 1.0];
     let mut total = 0.0;
     for (s, &w) in steps.iter().zip(&want) {
-        let r = shaper.reward(0.5, s, 2, false);
+        let r = shaper.reward(0.5, s, 2, EpisodeEnd::Running);
         ensure!(r.env == 0.5 && r.shaping == w, "shaping term");
         ensure!(r.total() == 0.5 + w, "total = R(s) + shaping");
         let by_change = shaper.reward_for_change(0.5, s.kind.score_change());
@@ -674,13 +679,22 @@ fn shaper_paper(inp: &Inputs<'_>) -> Outcome {
     Ok(())
 }
 
+/// Example 2's four steps end in a terminal state at the last one.
+fn end_at(i: usize) -> EpisodeEnd {
+    if i == 3 {
+        EpisodeEnd::Terminated
+    } else {
+        EpisodeEnd::Running
+    }
+}
+
 fn shaper_potential(inp: &Inputs<'_>) -> Outcome {
     let steps = example2_steps(inp)?;
     // Φ(k) = scale · k / n = k with scale 2, n 2; F = γ Φ(k') − Φ(k), Φ = 0 at a terminal step.
     let shaper = RewardShaper::potential(0.9, 2.0).map_err(|_| "potential shaper")?;
     let want = [0.9, -0.1, -0.1, -1.0];
     for (i, (s, &w)) in steps.iter().zip(&want).enumerate() {
-        let r = shaper.reward(0.25, s, 2, i == 3);
+        let r = shaper.reward(0.25, s, 2, end_at(i));
         ensure!(
             r.env == 0.25 && close(r.shaping, w),
             "F = gamma phi(k') - phi(k)"
@@ -695,7 +709,7 @@ fn shaper_potential(inp: &Inputs<'_>) -> Outcome {
     let sum: f64 = steps
         .iter()
         .enumerate()
-        .map(|(i, s)| shaper.reward(0.0, s, 2, i == 3).shaping)
+        .map(|(i, s)| shaper.reward(0.0, s, 2, end_at(i)).shaping)
         .sum();
     ensure!(sum == 0.0, "undiscounted potential shaping telescopes to 0");
     Ok(())

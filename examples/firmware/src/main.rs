@@ -11,7 +11,7 @@
 use cortex_m as _;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
-use tp2p_monitor::{EdgeTrigger, Event, RewardShaper, StepKind, TaskFile};
+use tp2p_monitor::{EdgeTrigger, EpisodeEnd, Event, RewardShaper, StepKind, TaskFile};
 
 /// `tp2p compile --sequence pickup_box,open_door --events pickup_ball,drop_box -o task.wfa`
 static TASK: &[u8] = include_bytes!("../task.wfa");
@@ -63,7 +63,7 @@ fn main() -> ! {
                 continue;
             }
         };
-        let reward = shaper.reward(0.0, &step, monitor.len(), false);
+        let reward = shaper.reward(0.0, &step, monitor.len(), EpisodeEnd::Running);
         total += reward.total();
         if step.kind != StepKind::Epsilon {
             hprintln!(

@@ -9,7 +9,7 @@
 //! vary, so the study can say which part of the WFA helps.
 
 use serde::{Deserialize, Serialize};
-use tp2p_monitor::{AcceptingWfa, Event, Monitor, RewardShaper};
+use tp2p_monitor::{AcceptingWfa, EpisodeEnd, Event, Monitor, RewardShaper};
 
 use crate::LearnError;
 use crate::env::{Env, Outcome};
@@ -289,7 +289,7 @@ impl<E: Env> Product<E> {
             };
             let step = tp2p_monitor::Step { kind, from: k, to };
             let r = self.shaper.map_or(real.outcome.reward, |s| {
-                s.reward(real.outcome.reward, &step, self.n, terminal)
+                s.reward(real.outcome.reward, &step, self.n, ended(terminal))
                     .total()
             });
             out.push((k, to, r));
@@ -348,13 +348,23 @@ impl<E: Env> Product<E> {
         self.last = (e, before);
         let terminal = outcome.terminated || outcome.truncated;
         let shaping = self.shaper.map_or(0.0, |s| {
-            s.reward(outcome.reward, &step, self.n, terminal).shaping
+            s.reward(outcome.reward, &step, self.n, ended(terminal))
+                .shaping
         });
         ProductStep {
             outcome,
             shaping,
             progress: step.to,
         }
+    }
+}
+
+/// The learner does not bootstrap time-outs yet, so either end is priced as terminal.
+fn ended(done: bool) -> EpisodeEnd {
+    if done {
+        EpisodeEnd::Terminated
+    } else {
+        EpisodeEnd::Running
     }
 }
 

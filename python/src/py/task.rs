@@ -510,7 +510,7 @@ impl PyRewardShaper {
     fn reward(&self, env_reward: f64, step: &PyStep, terminal: bool) -> PyReward {
         let r = self
             .shaper
-            .reward(env_reward, &step.step, step.length, terminal);
+            .reward(env_reward, &step.step, step.length, ended(terminal));
         PyReward {
             env: r.env,
             shaping: r.shaping,
@@ -519,5 +519,14 @@ impl PyRewardShaper {
 
     fn __repr__(&self) -> String {
         format!("RewardShaper({:?})", self.shaper.shaping())
+    }
+}
+
+/// `terminal` as the monitor's episode end (a time-out is priced as terminal here).
+fn ended(terminal: bool) -> tp2p_monitor::EpisodeEnd {
+    if terminal {
+        tp2p_monitor::EpisodeEnd::Terminated
+    } else {
+        tp2p_monitor::EpisodeEnd::Running
     }
 }

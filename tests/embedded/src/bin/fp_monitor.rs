@@ -9,7 +9,7 @@ use core::hint::black_box;
 use tp2p_embedded_tests::{
     Counter, EVENTS, base_loop, event_mix, exit, hprintln, report_per_event, stack_peak,
 };
-use tp2p_monitor::{AcceptingWfa, Event, Monitor, Params, RewardShaper, Step, StepError, TaskFile};
+use tp2p_monitor::{AcceptingWfa, EpisodeEnd, Event, Monitor, Params, RewardShaper, Step, StepError, TaskFile};
 
 static TASK: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/host.wfa"));
 
@@ -40,7 +40,7 @@ fn workload() -> u32 {
     let mut acc = 0.0;
     for &e in task.wfa().sigma_max() {
         if let Ok(s) = tp2p_monitor_step(&mut m, black_box(e)) {
-            acc += shaper.reward(0.0, &s, m.len(), false).total();
+            acc += shaper.reward(0.0, &s, m.len(), EpisodeEnd::Running).total();
         }
     }
     (acc + m.score() + m.log_score()) as u32
