@@ -97,7 +97,7 @@ def children_cpu():
 def infer_mode(args):
     binary = args.tp2p or os.path.join(ROOT, "target", "release", "tp2p")
     if not args.tp2p:
-        subprocess.run(["cargo", "build", "--release", "-q", "-p", "tp2p-host"], check=True, cwd=ROOT)
+        subprocess.run(["cargo", "build", "--release", "-q", "-p", "tp2p-cli"], check=True, cwd=ROOT)
     n, m, a = args.items, args.comparisons, args.alpha
     data = make_data(n, m, args.seed)
     with tempfile.TemporaryDirectory() as tmp:

@@ -4,7 +4,7 @@
 //! same monitor and writes the same 48-byte `tp2p.Progress`). Not a test: it prints a table.
 //!
 //! ```sh
-//! cargo build --release -p tp2p-host
+//! cargo build --release -p tp2p-cli
 //! cargo run --release -p tp2p-examples --example ipc_latency -- target/release/tp2p [ROUNDS]
 //! ```
 

@@ -34,7 +34,7 @@ def tp2p_bin() -> str:
     for c in candidates:
         if c and os.access(c, os.X_OK):
             return c
-    need(False, "the tp2p CLI is not built (cargo build -p tp2p-host)")
+    need(False, "the tp2p CLI is not built (cargo build -p tp2p-cli)")
     return ""
 
 

@@ -17,10 +17,11 @@ const LAYERS: &[(&str, u32)] = &[
     ("tp2p-ipc", 2),
     ("tp2p-learn", 3),
     ("tp2p-label", 3),
-    ("tp2p-python", 4),
-    ("tp2p-host", 5),
-    ("tp2p-examples", 6),
-    ("tp2p-tests", 6),
+    ("tp2p-pipeline", 4),
+    ("tp2p-python", 5),
+    ("tp2p-cli", 6),
+    ("tp2p-examples", 7),
+    ("tp2p-tests", 7),
 ];
 
 /// Crates only a command line (the CLI, examples, tests) may depend on.
@@ -99,6 +100,7 @@ fn no_dependency_points_back_up() {
         "tp2p-task",
         "tp2p-warehouse",
         "tp2p-plan",
+        "tp2p-pipeline",
     ] {
         assert!(
             packages.contains_key(lib),
@@ -110,7 +112,7 @@ fn no_dependency_points_back_up() {
 #[test]
 fn only_command_lines_use_cli_crates() {
     for (name, deps) in packages() {
-        if layer(&name).is_some_and(|l| l >= 5) {
+        if layer(&name).is_some_and(|l| l >= 6) {
             continue;
         }
         for (dep, kind, optional) in deps {

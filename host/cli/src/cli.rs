@@ -18,10 +18,10 @@ use tp2p_plan::{Objective, PlanConfig};
 use tp2p_prefs::Format;
 use tp2p_warehouse::LayoutChoice;
 
-use crate::pipeline::PAPER_JUDGMENTS;
-use crate::pipeline::human::Preset;
-use crate::pipeline::rollouts::RolloutConfig;
 use crate::{commands, demo, ipc_cmd, label_cmd, learn_cmd, plan_cmd};
+use tp2p_label::simulated::Preset;
+use tp2p_pipeline::PAPER_JUDGMENTS;
+use tp2p_pipeline::rollouts::RolloutConfig;
 
 /// TP2P: turn human preferences between robot behaviours into a task monitor.
 ///
@@ -49,7 +49,8 @@ pub enum Command {
     Dot(DotArgs),
     /// Plan on the product of a transition system (JSON graph) with a task (Lemma 4.6).
     Plan(PlanArgs),
-    /// Run the pipeline on the built-in warehouse dataset (or --paper: Example 2), in memory.
+    /// Run Algorithm 1 on the warehouse with a simulated human, writing its files to --out (or
+    /// --paper: Example 2).
     Demo(DemoArgs),
     /// Run a task's monitor as a daemon: events in, progress out, over iceoryx2.
     Monitor(ipc_cmd::MonitorArgs),

@@ -9,7 +9,7 @@ use serde::Serialize;
 use tp2p_bt::{FitError, FitParams, RankError, Ranking, SummaryOptions};
 use tp2p_monitor::{ParamError, Params};
 use tp2p_prefs::{Dataset, ReadOptions, word_text};
-use tp2p_task::{Compiled, compile as compile_task, read_task, write_atomic};
+use tp2p_task::{Compiled, compile as compile_task, read_task, task_from_ranking, write_atomic};
 
 use crate::cli::{
     CompileArgs, DatasetArgs, DotArgs, FitArgs, InferArgs, InspectArgs, ScoreArgs, WeightArgs,
@@ -97,34 +97,6 @@ fn rank(dataset: &Dataset, fit: &FitArgs) -> anyhow::Result<Ranking> {
     )?)
 }
 
-/// Compiles the `sigma_max` of `ranking` (of `dataset`): the vocabulary is every event of the
-/// dataset, then `extra`, so the monitor recognises off-task events too.
-///
-/// # Errors
-/// An empty top word (nothing to compile), and [`tp2p_task::compile`]'s errors.
-pub fn task_from_ranking(
-    dataset: &Dataset,
-    ranking: &Ranking,
-    params: Params,
-    extra: &[String],
-) -> anyhow::Result<Compiled> {
-    if ranking.sigma_max.is_empty() {
-        return Err(Usage(format!(
-            "{}: the top-ranked behaviour is the empty word (nothing happened); there is no \
-             sigma_max to compile",
-            dataset.source()
-        ))
-        .into());
-    }
-    let mut vocabulary: Vec<String> = dataset
-        .event_names()
-        .into_iter()
-        .map(str::to_owned)
-        .collect();
-    vocabulary.extend_from_slice(extra);
-    Ok(compile_task(&ranking.sigma_max, &vocabulary, params)?)
-}
-
 /// `tp2p infer PREFS`: the ranking with its uncertainty.
 pub(crate) fn infer(a: &InferArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     fit_params(&a.fit)?;
@@ -147,7 +119,7 @@ fn compile_from_prefs(
     fit_params(&a.fit)?;
     let dataset = read_dataset(&a.dataset, prefs, err)?;
     let ranking = rank(&dataset, &a.fit)?;
-    let task = task_from_ranking(&dataset, &ranking, params, extra)?;
+    let task = task_from_ranking(&dataset, &ranking.sigma_max, params, extra)?;
     let p_best = ranking
         .summary
         .top

@@ -1,6 +1,6 @@
 //! `tp2p demo`: Algorithm 1 end to end on the warehouse, from candidate behaviours and a
 //! **simulated** human's judgments to a WFA and a plan executed in the environment
-//! ([`crate::pipeline`]), with progress bars, a short report and its files in `--out DIR`.
+//! ([`tp2p_pipeline`]), with progress bars, a short report and its files in `--out DIR`.
 //!
 //! `--seeds N` repeats the run over `N` seeds and reports how often `sigma_max` is the true
 //! ordered task and how often the plan did the task: the number that has to be high with only
@@ -23,10 +23,10 @@ use tp2p_warehouse::record::write_jsonl;
 
 use crate::cli::DemoArgs;
 use crate::commands::emit;
-use crate::pipeline::human::{Preset, SimulatedHuman};
-use crate::pipeline::rollouts::RolloutConfig;
-use crate::pipeline::{self, Execution, Judgments, PipelineConfig, RunResult, Stage};
 use crate::render::Example2Table;
+use tp2p_label::simulated::{Preset, SimulatedHuman};
+use tp2p_pipeline::rollouts::RolloutConfig;
+use tp2p_pipeline::{self as pipeline, Execution, Judgments, PipelineConfig, RunResult, Stage};
 
 /// Settings of `tp2p demo` (the CLI's flags).
 #[derive(Debug, Clone, PartialEq)]

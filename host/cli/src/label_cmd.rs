@@ -1,7 +1,8 @@
 //! `tp2p label` and `tp2p label-study`: the command-line side of `tp2p-label` (issue #12). A
 //! person answers in a browser (the page server), in this terminal (`--tty`) or a simulated
-//! human of `tp2p demo` answers (`--simulate`), all through the same [`Session`]; the answers
-//! are the dataset Algorithm 1 line 2 asks for. Exit codes as everywhere (`crate::exit`).
+//! human answers (`--simulate`, [`tp2p_label::simulated`]), all through the same [`Session`];
+//! the answers are the dataset Algorithm 1 line 2 asks for. Exit codes as everywhere
+//! (`crate::exit`).
 
 use std::io::Write;
 use std::net::SocketAddr;
@@ -9,54 +10,18 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use tp2p_label::rollouts::RolloutSet;
 use tp2p_label::server::{Event, Server, new_token};
-use tp2p_label::session::{Answerer, run as run_session};
+use tp2p_label::session::run as run_session;
+use tp2p_label::simulated::{Simulated, SimulatedHuman, answer_rng};
 use tp2p_label::store::Store;
-use tp2p_label::{Session, SessionConfig, Status, Stop, Verdict};
-use tp2p_warehouse::record::Rollout;
+use tp2p_label::{Session, SessionConfig, Status, Stop};
+use tp2p_pipeline::rollouts::hidden_returns;
 
 use crate::cli::{LabelArgs, LabelStudyArgs};
 use crate::commands::line;
 use crate::exit::{Output, Usage};
-use crate::pipeline::human::{Answer, SimulatedHuman};
 use crate::{label_study, label_tty};
-
-/// The simulated human of `tp2p demo`, answering about rollouts by id.
-pub(crate) struct Simulated<'a> {
-    pub(crate) human: SimulatedHuman,
-    pub(crate) rollouts: &'a [Rollout],
-    pub(crate) rng: ChaCha8Rng,
-}
-
-impl Answerer for Simulated<'_> {
-    fn annotator(&self) -> String {
-        format!("simulated-{}", self.human.preset.name())
-    }
-
-    fn answer(&mut self, left: usize, right: usize) -> Verdict {
-        let find = |id: usize| self.rollouts.iter().find(|r| r.id == id);
-        let (Some(a), Some(b)) = (find(left), find(right)) else {
-            return Verdict::Skip;
-        };
-        match self.human.answer(a, b, &mut self.rng) {
-            Answer::First => Verdict::Left,
-            Answer::Second => Verdict::Right,
-            Answer::Tie => Verdict::Equal,
-            Answer::Skip => Verdict::Skip,
-        }
-    }
-}
-
-/// The answers' stream of `seed`: stream 2 shares no draws with the session's choices
-/// (stream 0) or the study's rollouts (stream 1).
-pub(crate) fn answer_rng(seed: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(2);
-    rng
-}
 
 /// One line saying where the session stands.
 fn summary(s: &Status) -> String {
@@ -125,11 +90,11 @@ pub(crate) fn label(a: &LabelArgs, out: &mut dyn Write, err: &mut dyn Write) -> 
     }
     let (set, mut session) = open_session(a, err)?;
     if let Some(preset) = a.simulate {
-        let mut who = Simulated {
-            human: SimulatedHuman::preset(preset),
-            rollouts: &set.rollouts,
-            rng: answer_rng(a.seed),
-        };
+        let mut who = Simulated::new(
+            SimulatedHuman::preset(preset),
+            hidden_returns(&set.rollouts),
+            answer_rng(a.seed),
+        );
         let status = run_session(&mut session, &mut who)?;
         line(out, &summary(&status))?;
         return line(out, &format_args!("answers in {}", a.out.display()));

@@ -13,10 +13,9 @@ use tp2p_warehouse::record::Rollout;
 
 use crate::cli::LabelStudyArgs;
 use crate::commands::{line, print, print_json};
-use crate::label_cmd::{Simulated, answer_rng};
-use crate::pipeline::human::SimulatedHuman;
-use crate::pipeline::rollouts::{RolloutConfig, generate};
-use crate::pipeline::true_word;
+use tp2p_label::simulated::{Simulated, SimulatedHuman, answer_rng};
+use tp2p_pipeline::rollouts::{RolloutConfig, generate, hidden_returns};
+use tp2p_pipeline::true_word;
 
 fn warehouse_trial(seed: u64) -> (Trial, Vec<Rollout>) {
     let env = Warehouse::from_seed(seed);
@@ -48,11 +47,11 @@ fn warehouse_rows(a: &LabelStudyArgs, max: usize) -> anyhow::Result<Vec<Row>> {
         for &s in &a.strategies {
             let mut results: Vec<TrialResult> = Vec::new();
             for (seed, (trial, rollouts)) in (0..).zip(&trials) {
-                let mut who = Simulated {
-                    human: SimulatedHuman::preset(preset),
-                    rollouts,
-                    rng: answer_rng(seed),
-                };
+                let mut who = Simulated::new(
+                    SimulatedHuman::preset(preset),
+                    hidden_returns(rollouts),
+                    answer_rng(seed),
+                );
                 results.push(run_trial(trial, s, max, a.stop_at, seed, &mut who)?);
             }
             table.extend(rows("warehouse", preset.name(), s, &a.budgets, &results));

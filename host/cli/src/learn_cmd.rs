@@ -20,7 +20,7 @@ use tp2p_plan::warehouse::WarehouseSystem;
 
 use crate::commands::{line, print_json};
 use crate::exit::Usage;
-use crate::pipeline::{self, PipelineConfig};
+use tp2p_pipeline::{self as pipeline, PipelineConfig};
 
 /// Which events the pipeline's rollouts record, and so which words people compare.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -60,8 +60,8 @@ pub struct LearnArgs {
     /// The learner.
     #[arg(long, value_enum, default_value_t = Learner::Ppo)]
     pub learner: Learner,
-    /// Training frames per run.
-    #[arg(long, value_name = "N", default_value_t = 1_000_000)]
+    /// Training frames per run (at least 1).
+    #[arg(long, value_name = "N", default_value_t = 1_000_000, value_parser = frame_count)]
     pub frames: u64,
     /// Held-out layouts in the final evaluation (layout seeds 0..N; training never uses them).
     #[arg(long, value_name = "N", default_value_t = 100)]
@@ -106,6 +106,15 @@ pub struct StudyArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--frames`: a whole number of at least 1 (a run with no frames trains nothing).
+fn frame_count(s: &str) -> Result<u64, String> {
+    match s.parse::<u64>() {
+        Ok(0) => Err("a run needs at least 1 frame to train on".to_owned()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("expected a whole number of frames: {e}")),
+    }
 }
 
 fn default_threads() -> usize {

@@ -1,15 +1,14 @@
-//! # tp2p-host: the `tp2p` command line
+//! # tp2p-cli: the `tp2p` command line
 //!
 //! Argument parsing ([`cli`]), output, exit codes ([`exit`]), progress bars and signals, over
 //! the library crates: `tp2p-prefs` → `tp2p-bt` → `tp2p-task` → `tp2p-monitor` →
 //! `tp2p-plan` / `tp2p-ipc`, `tp2p-label` (`tp2p label`, `tp2p label-study`, with the
-//! terminal UI of `--tty`) and `tp2p-learn` (`tp2p train`, `tp2p study`, `tp2p demo --slip`).
-//! Also the demo pipeline ([`pipeline`]: candidate rollouts, a simulated human, Algorithm 1
-//! end to end) that `tp2p demo` runs.
+//! terminal UI of `--tty`), `tp2p-learn` (`tp2p train`, `tp2p study`, `tp2p demo --slip`) and
+//! `tp2p-pipeline` (Algorithm 1 end to end, which `tp2p demo` runs).
 //!
 //! ```
 //! use clap::Parser;
-//! let cli = tp2p_host::cli::Cli::try_parse_from(["tp2p", "demo", "--paper"])?;
+//! let cli = tp2p_cli::cli::Cli::try_parse_from(["tp2p", "demo", "--paper"])?;
 //! let (mut out, mut err) = (Vec::new(), Vec::new());
 //! cli.run(&mut out, &mut err)?;
 //! assert!(String::from_utf8(out)?.starts_with("Paper Example 2"));
@@ -25,6 +24,5 @@ mod label_cmd;
 mod label_study;
 mod label_tty;
 pub mod learn_cmd;
-pub mod pipeline;
 pub mod plan_cmd;
 mod render;

@@ -1,4 +1,4 @@
-//! The `tp2p` command-line tool: parses arguments, runs [`tp2p_host::cli::Cli::run`], prints
+//! The `tp2p` command-line tool: parses arguments, runs [`tp2p_cli::cli::Cli::run`], prints
 //! errors as `error: {:#}` chains and exits 0 (success, or stdout closed early), 1 (runtime
 //! failure) or 2 (bad usage or bad input).
 
@@ -6,8 +6,8 @@ use std::io::{BufWriter, Write};
 use std::process::ExitCode;
 
 use clap::Parser;
-use tp2p_host::cli::Cli;
-use tp2p_host::exit::{Exit, Output, exit_code, is_broken_pipe};
+use tp2p_cli::cli::Cli;
+use tp2p_cli::exit::{Exit, Output, exit_code, is_broken_pipe};
 
 fn main() -> ExitCode {
     // clap prints its own usage errors and exits with 2.

@@ -13,7 +13,7 @@ use std::process::Stdio;
 use assert_cmd::Command;
 use clap::CommandFactory;
 use tempfile::TempDir;
-use tp2p_host::cli::Cli;
+use tp2p_cli::cli::Cli;
 use tp2p_monitor::{StepKind, TaskFile};
 
 fn tp2p(dir: &Path) -> Command {

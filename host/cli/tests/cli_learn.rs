@@ -3,13 +3,33 @@
 
 use assert_cmd::Command;
 use tempfile::TempDir;
-use tp2p_host::pipeline::{self, PipelineConfig};
+use tp2p_pipeline::{self as pipeline, PipelineConfig};
 use tp2p_plan::warehouse::WarehouseSystem;
 
 fn tp2p(dir: &std::path::Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_tp2p"));
     c.current_dir(dir);
     c
+}
+
+#[test]
+fn zero_frames_is_bad_usage_for_train_and_study() {
+    let dir = TempDir::new().unwrap();
+    for args in [
+        &["train", "--frames", "0"][..],
+        &["study", "--frames", "0", "--out", "s"][..],
+    ] {
+        let out = tp2p(dir.path()).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("'--frames <N>'") && err.contains("at least 1 frame"),
+            "{err}"
+        );
+        assert!(out.stdout.is_empty());
+    }
+    // Nothing was written.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
 
 #[test]
@@ -157,8 +177,8 @@ fn with_room_events_the_simulated_judgments_rank_the_passing_word_first() {
 fn the_learners_warehouse_labels_and_succeeds_as_the_pipeline_records() {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
-    use tp2p_host::pipeline::rollouts::{self, RolloutConfig};
     use tp2p_learn::{Env, WarehouseEnv};
+    use tp2p_pipeline::rollouts::{self, RolloutConfig};
     use tp2p_warehouse::{Action, Warehouse};
 
     // Rollouts that aim at the true order without noise, recorded in the room vocabulary.

@@ -1,8 +1,8 @@
 //! `tp2p-label`, the library behind `tp2p label`: a person judges pairs of behaviours (Alg. 1
 //! line 2 of the paper: "a person compares pairs of behaviours"), the answers are never lost,
 //! and the next pair is the most useful one for finding `sigma_max`, the top word of the
-//! Bradley–Terry ranking (Sec. 4.1). The command line, the terminal UI and the simulated human
-//! of `tp2p demo` live in the CLI crate (`tp2p-host`); they answer through [`Answerer`].
+//! Bradley–Terry ranking (Sec. 4.1). The command line and the terminal UI live in the CLI crate
+//! (`tp2p-cli`); they, and the simulated human ([`simulated`]), answer through [`Answerer`].
 //!
 //! - [`rollouts`]: the candidate behaviours, read from a `tp2p-rollout/1` file;
 //! - [`posterior`]: a Gaussian posterior over the words' strengths, updated per answer;
@@ -10,6 +10,7 @@
 //! - [`store`]: the durable, append-only answer file (the prefs dataset format);
 //! - [`session`]: questions, leases, answers, undo, the stop rule, and the [`Answerer`]
 //!   trait through which a simulated human takes the same path as a person;
+//! - [`simulated`]: B-Pref's simulated humans, answering from each rollout's hidden return;
 //! - [`server`]: the local page (HTTP on 127.0.0.1, a token on every request);
 //! - [`study`]: how fast each strategy finds the true task, with simulated answers.
 //!
@@ -23,6 +24,7 @@ pub mod posterior;
 pub mod rollouts;
 pub mod server;
 pub mod session;
+pub mod simulated;
 pub mod store;
 pub mod strategy;
 pub mod study;

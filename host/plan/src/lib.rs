@@ -3,7 +3,8 @@
 //! Planning on the product of a deterministic transition system with the accepting WFA of
 //! `sigma_max` (paper Def. 4.5, Lemma 4.6, Alg. 1 lines 5–7): the [`TransitionSystem`] trait,
 //! the product step that planners and learners share ([`product_next`]), the search, JSON graph
-//! systems ([`graph`]) and the warehouse as a system ([`warehouse`]).
+//! systems ([`graph`]), the warehouse as a system ([`warehouse`]) and a plan reported by name
+//! ([`report`]).
 //!
 //! ```
 //! use tp2p_monitor::{AcceptingWfa, Event, Params};
@@ -57,6 +58,7 @@
 //! part the search visits.
 
 pub mod graph;
+pub mod report;
 mod search;
 pub mod warehouse;
 

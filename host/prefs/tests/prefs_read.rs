@@ -264,7 +264,7 @@ fn json_dump() {
     );
 }
 
-/// `cargo test --release -p tp2p-host --test prefs_read -- --ignored --nocapture`
+/// `cargo test --release -p tp2p-cli --test prefs_read -- --ignored --nocapture`
 #[test]
 #[ignore = "benchmark; run in release"]
 fn bench_one_million_judgments() {

@@ -5,6 +5,8 @@ use std::fmt;
 
 use tp2p_monitor::{AcceptingWfa, BuildError, Event, LoadError, Params, StoreError, TaskFile};
 
+use tp2p_prefs::Dataset;
+
 use crate::{FIRMWARE_CAPACITY, HOST_CAPACITY, HostTask};
 
 /// Which list of event names an error is about.
@@ -53,6 +55,15 @@ pub enum CompileError {
     /// The monitor refused to build the automaton.
     #[error("cannot build the task automaton")]
     Build(#[source] BuildError),
+    /// The top of a dataset's ranking is the empty word ([`task_from_ranking`]).
+    #[error(
+        "{dataset}: the top-ranked behaviour is the empty word (nothing happened); there is no \
+         sigma_max to compile"
+    )]
+    EmptyTopWord {
+        /// The dataset's source name.
+        dataset: String,
+    },
 }
 
 /// Why encoding a task failed (each would be a bug in the writer or the format).
@@ -109,6 +120,33 @@ fn check_names(names: &[String], what: ListKind) -> Result<(), CompileError> {
         }),
         None => Ok(()),
     }
+}
+
+/// Compiles the top word of a ranking of `dataset` (Sec. 4.1's `sigma_max`, the field
+/// `tp2p_bt::Ranking::sigma_max`) into its task, as `tp2p compile PREFS` does: the vocabulary
+/// is every event of the dataset, then `extra`, so the monitor recognises off-task events too.
+///
+/// # Errors
+/// [`CompileError::EmptyTopWord`] when `sigma_max` is the empty word (nothing to compile), and
+/// [`compile`]'s errors.
+pub fn task_from_ranking(
+    dataset: &Dataset,
+    sigma_max: &[String],
+    params: Params,
+    extra: &[String],
+) -> Result<Compiled, CompileError> {
+    if sigma_max.is_empty() {
+        return Err(CompileError::EmptyTopWord {
+            dataset: dataset.source().to_owned(),
+        });
+    }
+    let mut vocabulary: Vec<String> = dataset
+        .event_names()
+        .into_iter()
+        .map(str::to_owned)
+        .collect();
+    vocabulary.extend_from_slice(extra);
+    compile(sigma_max, &vocabulary, params)
 }
 
 /// Compiles `sigma_max` (by event name) into its accepting WFA.
@@ -293,6 +331,38 @@ mod tests {
 
     fn names(v: &[&str]) -> Vec<String> {
         v.iter().map(|&s| s.to_owned()).collect()
+    }
+
+    #[test]
+    fn a_ranked_task_knows_every_event_of_its_dataset_then_the_extras() {
+        let mut b = tp2p_prefs::DatasetBuilder::new("d.jsonl");
+        for (p, r) in [(&["x", "y"][..], &["z"][..]), (&["y"], &[])] {
+            b.push(&tp2p_prefs::NewJudgment {
+                preferred: &names(p),
+                rejected: &names(r),
+                tie: false,
+                annotator: None,
+                time_s: None,
+                id: None,
+            })
+            .unwrap();
+        }
+        let d = b.build().unwrap();
+        let t =
+            task_from_ranking(&d, &names(&["y"]), Params::paper(), &names(&["w", "x"])).unwrap();
+        // sigma_max first, then the dataset's events in order of appearance, then the extras.
+        assert_eq!(t.vocabulary(), names(&["y", "x", "z", "w"]));
+        let empty = task_from_ranking(&d, &[], Params::paper(), &[]).unwrap_err();
+        assert_eq!(
+            empty,
+            CompileError::EmptyTopWord {
+                dataset: "d.jsonl".to_owned()
+            }
+        );
+        assert!(
+            empty.to_string().starts_with("d.jsonl: the top-ranked"),
+            "{empty}"
+        );
     }
 
     #[test]

@@ -34,7 +34,9 @@ mod file;
 mod score;
 mod summary;
 
-pub use compile::{CapacityWarning, CompileError, Compiled, EncodeError, ListKind, compile};
+pub use compile::{
+    CapacityWarning, CompileError, Compiled, EncodeError, ListKind, compile, task_from_ranking,
+};
 pub use dot::dot;
 pub use example2::{Example2, Example2Behaviour, Example2Error, example2};
 pub use file::{LoadedTask, ReadError, WriteError, check_not_input, read_task, write_atomic};

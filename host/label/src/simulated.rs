@@ -1,9 +1,12 @@
 //! A **simulated** human who compares rollouts (Alg. 1 line 2), with the teacher models of
-//! B-Pref (Lee et al., 2021, "B-Pref: Benchmarking Preference-Based Reinforcement Learning").
+//! B-Pref (Lee et al., 2021, "B-Pref: Benchmarking Preference-Based Reinforcement Learning"),
+//! answering through the same [`Session`](crate::Session) as a person ([`Simulated`] is an
+//! [`Answerer`]).
 //!
-//! The simulated human secretly scores a rollout by its *hidden return*: the warehouse's ground
-//! truth stage at the end ([`tp2p_warehouse::record::Hidden::stage`], how many sub-tasks of the true
-//! ordered task were done, in order). So it prefers behaviours that do more of the true task.
+//! The simulated human secretly scores a rollout by its *hidden return*, a number per rollout
+//! id that it is given and that no person sees (a rollout file's `hidden.return`; for the
+//! warehouse, the ground-truth stage at the end: how many sub-tasks of the true ordered task
+//! were done, in order). So it prefers behaviours that do more of the true task.
 //! Given two rollouts with returns `r_a`, `r_b` it answers like B-Pref's scripted teacher:
 //! 1. **skip** if both returns are below `skip_below` (neither shows anything useful);
 //! 2. **equal** (a tie) if `|r_a − r_b| ≤ equal_within`;
@@ -13,15 +16,19 @@
 //! 4. then flip the answer with probability `mistake`.
 //!
 //! The [presets](Preset) are B-Pref's teachers (myopic is left out: the hidden return here is
-//! a final stage, not a sum over steps).
+//! a final score, not a sum over steps).
 
-use rand::Rng;
+use std::collections::HashMap;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use tp2p_warehouse::record::Rollout;
+use crate::session::{Answerer, Verdict};
 
 /// B-Pref's scripted teachers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// Always right: the higher hidden return, a tie when equal.
@@ -104,19 +111,14 @@ impl SimulatedHuman {
         }
     }
 
-    /// The hidden return of a rollout: its final ground-truth stage.
-    pub fn hidden_return(r: &Rollout) -> f64 {
-        f64::from(r.hidden.stage)
-    }
-
-    /// The simulated answer to "which of `a` and `b` is better?".
-    pub fn answer(&self, a: &Rollout, b: &Rollout, rng: &mut impl Rng) -> Answer {
-        let (ra, rb) = (Self::hidden_return(a), Self::hidden_return(b));
+    /// The simulated answer to "which of `a` (left) and `b` (right) is better?", given their
+    /// hidden returns.
+    pub fn answer(&self, ra: f64, rb: f64, rng: &mut impl Rng) -> Verdict {
         if self.skip_below.is_some_and(|t| ra < t && rb < t) {
-            return Answer::Skip;
+            return Verdict::Skip;
         }
         if (ra - rb).abs() <= self.equal_within {
-            return Answer::Tie;
+            return Verdict::Equal;
         }
         let first = if self.temperature > 0.0 {
             let p = 1.0 / (1.0 + (-(ra - rb) / self.temperature).exp());
@@ -127,61 +129,79 @@ impl SimulatedHuman {
         let flip = self.mistake > 0.0 && rng.random_bool(self.mistake.clamp(0.0, 1.0));
         // Exclusive or: a mistake flips the answer.
         if first ^ flip {
-            Answer::First
+            Verdict::Left
         } else {
-            Answer::Second
+            Verdict::Right
         }
+    }
+
+    /// The annotator name written with its answers: `simulated-<preset>`.
+    pub fn annotator(&self) -> String {
+        format!("simulated-{}", self.preset.name())
     }
 }
 
-/// A simulated answer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Answer {
-    /// The first is better.
-    First,
-    /// The second is better.
-    Second,
-    /// Equally good.
-    Tie,
-    /// No answer.
-    Skip,
+/// The answers' stream of `seed`: stream 2 shares no draws with a session's choices (stream
+/// 0) or a study's rollouts (stream 1).
+pub fn answer_rng(seed: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(2);
+    rng
+}
+
+/// A [`SimulatedHuman`] answering a [`Session`](crate::Session)'s questions about rollouts by
+/// id, from their hidden returns.
+#[derive(Debug, Clone)]
+pub struct Simulated {
+    human: SimulatedHuman,
+    returns: HashMap<usize, f64>,
+    rng: ChaCha8Rng,
+}
+
+impl Simulated {
+    /// `human` judging rollouts whose hidden returns are `returns` (`(rollout id, return)`),
+    /// drawing its noise from `rng`. A question about an id without a return is skipped.
+    pub fn new(
+        human: SimulatedHuman,
+        returns: impl IntoIterator<Item = (usize, f64)>,
+        rng: ChaCha8Rng,
+    ) -> Self {
+        Self {
+            human,
+            returns: returns.into_iter().collect(),
+            rng,
+        }
+    }
+
+    /// The simulated human's parameters.
+    pub fn human(&self) -> &SimulatedHuman {
+        &self.human
+    }
+}
+
+impl Answerer for Simulated {
+    fn annotator(&self) -> String {
+        self.human.annotator()
+    }
+
+    fn answer(&mut self, left: usize, right: usize) -> Verdict {
+        let (Some(&a), Some(&b)) = (self.returns.get(&left), self.returns.get(&right)) else {
+            return Verdict::Skip;
+        };
+        self.human.answer(a, b, &mut self.rng)
+    }
 }
 
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // rates of 0 and 1 are exact
 mod tests {
     use super::*;
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
-    use tp2p_warehouse::Warehouse;
-    use tp2p_warehouse::record::{Hidden, ROLLOUT_FORMAT};
 
-    fn with_stage(stage: u8) -> Rollout {
-        Rollout {
-            format: ROLLOUT_FORMAT.to_owned(),
-            id: 0,
-            env: Warehouse::fixed(),
-            intended: vec![],
-            noise: 0.0,
-            actions: vec![],
-            events: vec![],
-            word: vec![],
-            frames: vec![],
-            terminated: false,
-            truncated: false,
-            hidden: Hidden {
-                stage,
-                task_done: stage == 6,
-            },
-        }
-    }
-
-    fn rate(h: &SimulatedHuman, a: u8, b: u8, want: Answer) -> f64 {
+    fn rate(h: &SimulatedHuman, a: u8, b: u8, want: Verdict) -> f64 {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let (a, b) = (with_stage(a), with_stage(b));
         let n = 20_000;
         (0..n)
-            .filter(|_| h.answer(&a, &b, &mut rng) == want)
+            .filter(|_| h.answer(f64::from(a), f64::from(b), &mut rng) == want)
             .count() as f64
             / f64::from(n)
     }
@@ -189,21 +209,34 @@ mod tests {
     #[test]
     fn presets_answer_as_b_pref_defines_them() {
         let oracle = SimulatedHuman::preset(Preset::Oracle);
-        assert_eq!(rate(&oracle, 5, 2, Answer::First), 1.0);
-        assert_eq!(rate(&oracle, 2, 5, Answer::Second), 1.0);
-        assert_eq!(rate(&oracle, 3, 3, Answer::Tie), 1.0);
+        assert_eq!(rate(&oracle, 5, 2, Verdict::Left), 1.0);
+        assert_eq!(rate(&oracle, 2, 5, Verdict::Right), 1.0);
+        assert_eq!(rate(&oracle, 3, 3, Verdict::Equal), 1.0);
         // Bradley–Terry, T = 1: P(first) = σ(1) for a one-stage difference.
         let noisy = SimulatedHuman::preset(Preset::Noisy);
-        let p = rate(&noisy, 3, 2, Answer::First);
+        let p = rate(&noisy, 3, 2, Verdict::Left);
         assert!((p - 1.0 / (1.0 + (-1.0f64).exp())).abs() < 0.015, "{p}");
         let mistake = SimulatedHuman::preset(Preset::Mistake);
-        let p = rate(&mistake, 6, 0, Answer::Second);
+        let p = rate(&mistake, 6, 0, Verdict::Right);
         assert!((p - 0.1).abs() < 0.01, "{p}");
         let skip = SimulatedHuman::preset(Preset::Skip);
-        assert_eq!(rate(&skip, 0, 0, Answer::Skip), 1.0);
-        assert_eq!(rate(&skip, 1, 0, Answer::First), 1.0);
+        assert_eq!(rate(&skip, 0, 0, Verdict::Skip), 1.0);
+        assert_eq!(rate(&skip, 1, 0, Verdict::Left), 1.0);
         let equal = SimulatedHuman::preset(Preset::Equal);
-        assert_eq!(rate(&equal, 3, 2, Answer::Tie), 1.0);
-        assert_eq!(rate(&equal, 4, 2, Answer::First), 1.0);
+        assert_eq!(rate(&equal, 3, 2, Verdict::Equal), 1.0);
+        assert_eq!(rate(&equal, 4, 2, Verdict::Left), 1.0);
+    }
+
+    #[test]
+    fn the_answerer_reads_returns_by_id_and_skips_unknown_ids() {
+        let mut who = Simulated::new(
+            SimulatedHuman::preset(Preset::Oracle),
+            [(7, 1.0), (9, 4.0)],
+            answer_rng(0),
+        );
+        assert_eq!(who.annotator(), "simulated-oracle");
+        assert_eq!(who.answer(7, 9), Verdict::Right);
+        assert_eq!(who.answer(9, 7), Verdict::Left);
+        assert_eq!(who.answer(9, 8), Verdict::Skip);
     }
 }

@@ -1,11 +1,11 @@
 //! The planner on the product and one whole `tp2p demo` pipeline run.
 //!
-//! `cargo bench -p tp2p-host --bench plan`
+//! `cargo bench -p tp2p-pipeline --bench plan`
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use tp2p_host::pipeline::{self, PipelineConfig};
 use tp2p_monitor::{AcceptingWfa, Event, Params};
+use tp2p_pipeline::{self as pipeline, PipelineConfig};
 use tp2p_plan::warehouse::WarehouseSystem;
 use tp2p_plan::{EventMap, Objective, PlanConfig, PlanOutcome, TransitionSystem, plan};
 use tp2p_warehouse::{TRUE_TASK, Warehouse};

@@ -1,13 +1,23 @@
-//! Algorithm 1 end to end on the warehouse, with a **simulated** human:
-//! candidate rollouts → simulated judgments → Bradley–Terry → `sigma_max` → the accepting WFA
-//! → a plan on the product (Lemma 4.6) → executed in the environment, with the hidden ground
-//! truth saying whether the task was done.
+//! # tp2p-pipeline: Algorithm 1 as a library
 //!
-//! [`run`] is one seeded run; `tp2p demo` ([`crate::demo`]) prints it, writes its files and
-//! repeats it over many seeds. Seeded streams are `ChaCha8Rng`, whose output is promised stable
-//! across versions, so seeded runs (and the README's tables) survive upgrades.
+//! Algorithm 1 of the paper end to end on the warehouse, with a **simulated** human
+//! ([`tp2p_label::simulated`]): candidate rollouts (line 1, [`rollouts`]) → judgments (line 2)
+//! → Bradley–Terry (line 3, [`tp2p_bt`]) → `sigma_max` and its accepting WFA (line 4,
+//! [`tp2p_task::task_from_ranking`]) → a plan on the product (lines 5–7: Lemma 4.6's exact
+//! objective, else the soft one) → executed in the environment, with the hidden ground truth
+//! saying whether the task was done.
+//!
+//! [`run`] is one seeded run; `tp2p demo` prints it, writes its files and repeats it over many
+//! seeds. Seeded streams are `ChaCha8Rng`, whose output is promised stable across versions, so
+//! seeded runs (and the README's tables) survive upgrades.
+//!
+//! ```
+//! use tp2p_pipeline::{PipelineConfig, run};
+//! let r = run(&PipelineConfig { seed: 4, ..PipelineConfig::default() }, |_| {})?;
+//! assert_eq!(r.judgments.asked, 15);
+//! # Ok::<(), tp2p_pipeline::PipelineError>(())
+//! ```
 
-pub mod human;
 pub mod rollouts;
 
 use std::collections::HashMap;
@@ -16,18 +26,37 @@ use rand::SeedableRng;
 use rand::seq::IndexedRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use tp2p_bt::{FitParams, Ranking, SummaryOptions};
+use tp2p_bt::{FitParams, RankError, Ranking, SummaryOptions};
+use tp2p_label::Verdict;
+use tp2p_label::simulated::{Preset, SimulatedHuman};
 use tp2p_monitor::Params;
 use tp2p_plan::warehouse::WarehouseSystem;
-use tp2p_plan::{EventMap, Objective, PlanConfig, PlanOutcome, TransitionSystem, plan};
-use tp2p_prefs::{Dataset, DatasetBuilder, NewJudgment};
-use tp2p_task::Compiled;
+use tp2p_plan::{EventMap, Objective, PlanConfig, PlanError, PlanOutcome, TransitionSystem, plan};
+use tp2p_prefs::{Dataset, DatasetBuilder, DatasetError, NewJudgment};
+use tp2p_task::{CompileError, Compiled, task_from_ranking};
 use tp2p_warehouse::record::Rollout;
 use tp2p_warehouse::{Action, LayoutChoice, TRUE_TASK, Warehouse};
 
-use crate::commands::task_from_ranking;
-use human::{Answer, SimulatedHuman};
-use rollouts::RolloutConfig;
+use rollouts::{RolloutConfig, hidden_return};
+
+/// Why a run failed. On generated candidates and simulated answers each is a bug; on a
+/// caller's own rollouts and answers the cause says which input was refused.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// The answers did not make a dataset (Alg. 1 line 2).
+    #[error("the answers are not a preference dataset")]
+    Judgments(#[source] DatasetError),
+    /// Bradley–Terry refused the answers (line 3).
+    #[error("cannot rank the answers")]
+    Rank(#[source] RankError),
+    /// `sigma_max` did not compile into a task (line 4).
+    #[error("cannot compile sigma_max")]
+    Compile(#[source] CompileError),
+    /// The planner failed (lines 5–7), e.g. its search budget ran out.
+    #[error("cannot plan for sigma_max")]
+    Plan(#[source] PlanError),
+}
 
 /// The paper's judgment budget (Sec. 5: about 15 answers).
 pub const PAPER_JUDGMENTS: usize = 15;
@@ -58,7 +87,7 @@ impl Default for PipelineConfig {
             layout: LayoutChoice::Seeded,
             rollouts: RolloutConfig::default(),
             judgments: PAPER_JUDGMENTS,
-            human: SimulatedHuman::preset(human::Preset::Oracle),
+            human: SimulatedHuman::preset(Preset::Oracle),
             fit: FitParams::default(),
             params: Params::paper(),
         }
@@ -169,7 +198,7 @@ fn ask(
     budget: usize,
     human: &SimulatedHuman,
     rng: &mut ChaCha8Rng,
-) -> anyhow::Result<Judgments> {
+) -> Result<Judgments, PipelineError> {
     let words = by_word(rollouts);
     let pairs: Vec<(usize, usize)> = (0..words.len())
         .flat_map(|i| (i + 1..words.len()).map(move |j| (i, j)))
@@ -184,7 +213,7 @@ fn ask(
     if pairs.is_empty() {
         return Ok(out);
     }
-    let annotator = format!("simulated-{}", human.preset.name());
+    let annotator = human.annotator();
     let mut data = DatasetBuilder::new("simulated prefs.jsonl");
     let mut unasked = pairs.clone();
     for q in 0..budget {
@@ -206,11 +235,12 @@ fn ask(
             (b, a, wb, wa)
         };
         out.asked += 1;
-        let (preferred, rejected, tie) = match human.answer(a, b, rng) {
-            Answer::First => (wa, wb, false),
-            Answer::Second => (wb, wa, false),
-            Answer::Tie => (wa, wb, true),
-            Answer::Skip => {
+        let (preferred, rejected, tie) = match human.answer(hidden_return(a), hidden_return(b), rng)
+        {
+            Verdict::Left => (wa, wb, false),
+            Verdict::Right => (wb, wa, false),
+            Verdict::Equal => (wa, wb, true),
+            Verdict::Skip => {
                 out.skipped += 1;
                 continue;
             }
@@ -228,18 +258,25 @@ fn ask(
             annotator: Some(&annotator),
             time_s: None,
             id: Some(&id),
-        })?;
+        })
+        .map_err(PipelineError::Judgments)?;
     }
-    out.dataset = (!data.is_empty()).then(|| data.build()).transpose()?;
+    out.dataset = (!data.is_empty())
+        .then(|| data.build())
+        .transpose()
+        .map_err(PipelineError::Judgments)?;
     Ok(out)
 }
 
 /// Runs the pipeline once; `progress` hears about each stage.
 ///
 /// # Errors
-/// Only on a bug (the inputs are generated): a judgment the dataset refuses, a task the
-/// monitor refuses, a planner error.
-pub fn run(config: &PipelineConfig, mut progress: impl FnMut(Stage)) -> anyhow::Result<RunResult> {
+/// [`PipelineError`], only on a bug (the inputs are generated): a judgment the dataset
+/// refuses, a task the monitor refuses, a planner error.
+pub fn run(
+    config: &PipelineConfig,
+    mut progress: impl FnMut(Stage),
+) -> Result<RunResult, PipelineError> {
     let env = config.layout.build(config.seed);
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let n = config.rollouts.count;
@@ -272,8 +309,13 @@ pub fn run(config: &PipelineConfig, mut progress: impl FnMut(Stage)) -> anyhow::
 }
 
 /// Bradley–Terry on the answers, `sigma_max`, and its task (Alg. 1 lines 3–4).
-fn learn(config: &PipelineConfig, data: &Dataset, result: &mut RunResult) -> anyhow::Result<()> {
-    let ranking = tp2p_bt::rank(data, &config.fit, &SummaryOptions::default())?;
+fn learn(
+    config: &PipelineConfig,
+    data: &Dataset,
+    result: &mut RunResult,
+) -> Result<(), PipelineError> {
+    let ranking = tp2p_bt::rank(data, &config.fit, &SummaryOptions::default())
+        .map_err(PipelineError::Rank)?;
     result.sigma_max.clone_from(&ranking.sigma_max);
     result.p_best = ranking.summary.top.p_best;
     result.correct = ranking.sigma_max == true_word();
@@ -284,7 +326,9 @@ fn learn(config: &PipelineConfig, data: &Dataset, result: &mut RunResult) -> any
         .map(|&e| e.to_owned())
         .collect();
     if !ranking.sigma_max.is_empty() {
-        result.task = Some(task_from_ranking(data, &ranking, config.params, &observed)?);
+        let task = task_from_ranking(data, &ranking.sigma_max, config.params, &observed)
+            .map_err(PipelineError::Compile)?;
+        result.task = Some(task);
     }
     result.inference = Some(ranking);
     Ok(())
@@ -293,16 +337,16 @@ fn learn(config: &PipelineConfig, data: &Dataset, result: &mut RunResult) -> any
 /// Plans for `task` on the warehouse (exact, else soft) and runs the plan in the environment.
 ///
 /// # Errors
-/// [`tp2p_plan::PlanError`] if the search exceeds its budget.
-pub fn execute(env: &Warehouse, task: &Compiled) -> anyhow::Result<Execution> {
+/// [`PipelineError::Plan`] if the search exceeds its budget.
+pub fn execute(env: &Warehouse, task: &Compiled) -> Result<Execution, PipelineError> {
     let system = WarehouseSystem::new(env);
     let names = system.events();
     let map = EventMap::new(&names, |n| task.event(n));
     let mut config = PlanConfig::default();
-    let mut outcome = plan(&system, task.wfa(), &map, &config)?;
+    let mut outcome = plan(&system, task.wfa(), &map, &config).map_err(PipelineError::Plan)?;
     if matches!(outcome, PlanOutcome::Unreachable { .. }) {
         config.objective = Objective::Soft;
-        outcome = plan(&system, task.wfa(), &map, &config)?;
+        outcome = plan(&system, task.wfa(), &map, &config).map_err(PipelineError::Plan)?;
     }
     let (actions, expanded) = match outcome {
         PlanOutcome::Found(p) => (p.steps.iter().map(|s| s.action).collect(), p.expanded),

@@ -256,6 +256,18 @@ fn rollout(
     }
 }
 
+/// The hidden return of a warehouse rollout, which the simulated human scores it by: its
+/// final ground-truth stage (how many sub-tasks of the true ordered task were done, in order).
+pub fn hidden_return(r: &Rollout) -> f64 {
+    f64::from(r.hidden.stage)
+}
+
+/// The hidden return of each rollout, by id, as a
+/// [`Simulated`](tp2p_label::simulated::Simulated) answerer takes them.
+pub fn hidden_returns(rollouts: &[Rollout]) -> Vec<(usize, f64)> {
+    rollouts.iter().map(|r| (r.id, hidden_return(r))).collect()
+}
+
 /// Generates `config.count` rollouts in `env`.
 pub fn generate(env: &Warehouse, config: &RolloutConfig, rng: &mut impl Rng) -> Vec<Rollout> {
     generate_with(env, config, rng, |_| {})
