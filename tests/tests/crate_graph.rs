@@ -10,7 +10,8 @@ use std::process::Command;
 const LAYERS: &[(&str, u32)] = &[
     ("tp2p-monitor", 0),
     ("tp2p-prefs", 0),
-    ("tp2p-warehouse", 0),
+    ("tp2p-rollout", 0),
+    ("tp2p-warehouse", 1),
     ("tp2p-bt", 1),
     ("tp2p-task", 1),
     ("tp2p-plan", 2),
