@@ -32,12 +32,22 @@ from tp2p.record._video import MissingExtraError, VideoWriter, require_av
 
 __all__ = [
     "FORMAT",
+    "STOP",
     "MissingExtraError",
     "RecordRollouts",
     "RolloutsFile",
     "record_rollouts",
     "require_av",
 ]
+
+class _Stop:
+    def __repr__(self) -> str:
+        return "tp2p.record.STOP"
+
+
+STOP = _Stop()
+"""A policy of :func:`record_rollouts` returns this to end the behaviour before the environment
+does (a scripted candidate that has finished): the rollout is written as truncated."""
 
 ROLLOUTS = "rollouts.jsonl"
 VIDEOS = "videos"
@@ -306,8 +316,8 @@ def record_rollouts(
     Episode ``i`` starts with ``env.reset(seed=seed + i)``. ``policy(obs, info) -> action``
     chooses the actions (``None``: ``env.action_space`` sampled from a copy seeded with ``seed``),
     and ``policy.reset(obs, info)`` is called at each episode start when it exists, as is
-    ``label_fn.reset``. An episode ends when the environment terminates or truncates it, or after
-    ``max_steps`` steps (then ``truncated`` is true). ``progress`` shows a bar on stderr (tqdm if
+    ``label_fn.reset``. An episode ends when the environment terminates or truncates it, after
+    ``max_steps`` steps, or when the policy returns :data:`STOP` (then ``truncated`` is true). ``progress`` shows a bar on stderr (tqdm if
     installed; default: when stderr is a terminal). The rest is :class:`RecordRollouts`.
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
@@ -342,6 +352,9 @@ def _episode(rec: RecordRollouts, policy, space, seed: int, max_steps: Optional[
     steps = 0
     while True:
         action = space.sample() if policy is None else policy(obs, info)
+        if action is STOP:
+            rec._finish(False, True)
+            return steps
         obs, _, terminated, truncated, info = rec.step(action)
         steps += 1
         if terminated or truncated:

@@ -1,6 +1,7 @@
 """One video per rollout, encoded in-process with PyAV (the ``record`` extra).
 
-H.264 in MP4 (``libx264``, ``preset=ultrafast``, ``yuv420p``, ``+faststart``): Chromium plays it, and
+H.264 in MP4 (``libx264``, ``preset=ultrafast``, ``tune=zerolatency``, one thread, ``yuv420p``,
+``+faststart``): Chromium plays it, and
 it was the fastest of the encoders tried here (docs/bring-your-own-env.md, "Encoder"). Frame ``i``
 is the state after ``i`` steps, so a rollout of ``n`` steps has ``n + 1`` frames. H.264 with
 ``yuv420p`` needs even sides: an odd width or height is padded by one edge-replicated pixel.
@@ -75,6 +76,9 @@ class VideoWriter:
             options["crf"] = str(int(crf))
         self._stream = self._container.add_stream("libx264", rate=rate, options=options)
         self._stream.pix_fmt = "yuv420p"
+        # One encoder thread: the least CPU per video here (small frames, a shared machine), and
+        # the process's other core stays free for the environment.
+        self._stream.codec_context.thread_count = 1
         self._shape = None
         self.frames = 0
 
@@ -110,6 +114,9 @@ class VideoWriter:
 
     def close(self) -> None:
         """Flushes the encoder, closes and fsyncs the file, renames it to ``path``."""
+        if self.frames == 0:
+            self.abort()
+            raise ValueError(f"{self.path}: a video needs at least one frame")
         for packet in self._stream.encode():
             self._container.mux(packet)
         self._container.close()
