@@ -38,9 +38,15 @@ target_link_libraries(example PRIVATE tp2p::monitor)
 
 # Install: lib/libtp2p_monitor_c.a, include/tp2p_monitor.h(pp), lib/pkgconfig/tp2p-monitor.pc.
 include(GNUInstallDirs)
-configure_file("${TP2P_C_DIR}/tp2p-monitor.pc.in" "${CMAKE_CURRENT_BINARY_DIR}/tp2p-monitor.pc" @ONLY)
 install(FILES "${TP2P_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}")
 install(FILES "${TP2P_C_DIR}/include/tp2p_monitor.h" "${TP2P_C_DIR}/include/tp2p_monitor.hpp"
     DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+# Written at install time, so that `cmake --install --prefix P` puts P in it.
+install(CODE "
+    set(PROJECT_VERSION \"${PROJECT_VERSION}\")
+    set(CMAKE_INSTALL_LIBDIR \"${CMAKE_INSTALL_LIBDIR}\")
+    set(CMAKE_INSTALL_INCLUDEDIR \"${CMAKE_INSTALL_INCLUDEDIR}\")
+    configure_file(\"${TP2P_C_DIR}/tp2p-monitor.pc.in\" \"${CMAKE_CURRENT_BINARY_DIR}/tp2p-monitor.pc\" @ONLY)
+")
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/tp2p-monitor.pc"
     DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig")

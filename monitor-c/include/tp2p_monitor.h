@@ -40,6 +40,13 @@
 #define TP2P_EPSILON 65535
 
 /**
+ * An event outside the task's vocabulary ("the robot did something the task has no name
+ * for"): every monitor reads it as off-task (`TP2P_STEP_DEVIATED`, the score falls by c).
+ * `tp2p_task_resolve` gives it for unknown names under `TP2P_UNKNOWN_OFF_TASK`.
+ */
+#define TP2P_OTHER 65534
+
+/**
  * The most events a task's vocabulary may have in this build.
  */
 #define TP2P_MAX_EVENTS 64
@@ -187,6 +194,38 @@ typedef enum {
 } tp2p_status;
 
 /**
+ * How an episode step ended, for `tp2p_shaper_reward` (Gymnasium's two flags as one value:
+ * `tp2p_episode_end_from_flags`).
+ */
+enum tp2p_episode_end
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint8_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * The episode goes on.
+   */
+  TP2P_EPISODE_RUNNING = 0,
+  /**
+   * It ended in a terminal state of the environment (success or failure): the potential
+   * rule takes `Phi = 0` after this step.
+   */
+  TP2P_EPISODE_TERMINATED = 1,
+  /**
+   * It was cut off (a time limit) in a state that is not terminal: shaped as if running
+   * (Pardo et al. 2018), so a learner that bootstraps time-outs keeps policy invariance.
+   */
+  TP2P_EPISODE_TRUNCATED = 2,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum tp2p_episode_end tp2p_episode_end;
+#else
+typedef uint8_t tp2p_episode_end;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
  * What one event did to the monitor.
  */
 enum tp2p_step_kind
@@ -217,14 +256,34 @@ typedef uint8_t tp2p_step_kind;
 #endif // __cplusplus
 
 /**
- * Storage for one loaded task file (see `tp2p_task_load`). Declare it anywhere (stack, static,
- * inside a struct); its contents are private. It borrows the file's bytes: they must stay
- * valid and unchanged while the task is used. Zeroed storage (a static, `= {0}`) reads as not
- * loaded; a copy (`=`, `memcpy`) is the same task.
+ * What `tp2p_task_resolve` does with a name outside the task's vocabulary: the project's one
+ * rule for unknown event names (`tp2p_monitor::UnknownEvent`).
  */
-typedef struct {
-  uint64_t _opaque[TP2P_TASK_WORDS];
-} tp2p_task;
+enum tp2p_unknown_event
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint8_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * `TP2P_OTHER`: an off-task event (a deviation). The default.
+   */
+  TP2P_UNKNOWN_OFF_TASK = 0,
+  /**
+   * `TP2P_EPSILON`: as if nothing happened.
+   */
+  TP2P_UNKNOWN_IGNORE = 1,
+  /**
+   * Refused: `TP2P_ERR_UNKNOWN_NAME`.
+   */
+  TP2P_UNKNOWN_ERROR = 2,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum tp2p_unknown_event tp2p_unknown_event;
+#else
+typedef uint8_t tp2p_unknown_event;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
 
 /**
  * Storage for one monitor (see `tp2p_monitor_init`): the task's automaton and the progress
@@ -235,6 +294,16 @@ typedef struct {
 typedef struct {
   uint64_t _opaque[TP2P_MONITOR_WORDS];
 } tp2p_monitor;
+
+/**
+ * Storage for one loaded task file (see `tp2p_task_load`). Declare it anywhere (stack, static,
+ * inside a struct); its contents are private. It borrows the file's bytes: they must stay
+ * valid and unchanged while the task is used. Zeroed storage (a static, `= {0}`) reads as not
+ * loaded; a copy (`=`, `memcpy`) is the same task.
+ */
+typedef struct {
+  uint64_t _opaque[TP2P_TASK_WORDS];
+} tp2p_task;
 
 /**
  * One step of a monitor: what happened and the progress before and after.
@@ -278,71 +347,6 @@ typedef struct {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
-
-/**
- * Loads and checks a task file (the output of `tp2p compile`, format in docs/format.md) into
- * `task`. No allocation: the names stay in `bytes`, which must stay valid and unchanged while
- * `task` (not the monitors made from it) is used. On failure the task is left unloaded and every
- * other call on it returns `TP2P_ERR_NOT_LOADED` (or 0). Never reads outside `bytes[0..len)`,
- * whatever they contain.
- *
- * Returns `TP2P_OK`, `TP2P_ERR_NULL`, or the first problem found in the file, checked in this
- * order: `TP2P_ERR_TRUNCATED`, `TP2P_ERR_BAD_MAGIC`, `TP2P_ERR_UNSUPPORTED_VERSION`,
- * `TP2P_ERR_UNSUPPORTED_KIND`, `TP2P_ERR_TOO_MANY_EVENTS`, `TP2P_ERR_SEQUENCE_TOO_LONG`,
- * `TP2P_ERR_MALFORMED`, `TP2P_ERR_LENGTH_MISMATCH`, `TP2P_ERR_TRAILING_BYTES`,
- * `TP2P_ERR_BAD_PARAMS`, `TP2P_ERR_INVALID_TASK`, `TP2P_ERR_EMPTY_NAME`,
- * `TP2P_ERR_DUPLICATE_NAME`.
- *
- * # Safety
- * `task` is NULL or points to writable `tp2p_task` storage; `bytes` is NULL or points to `len`
- * readable bytes.
- */
-tp2p_status tp2p_task_load(tp2p_task *task, const uint8_t *bytes, size_t len);
-
-/**
- * Looks up the event called `name` (`name_len` bytes, no NUL needed; case-sensitive) and
- * writes its id to `*event`. Returns `TP2P_OK`, `TP2P_ERR_NULL`, `TP2P_ERR_NOT_LOADED`, or
- * `TP2P_ERR_UNKNOWN_NAME` (then `*event` is unchanged).
- *
- * # Safety
- * `task` is NULL or a `tp2p_task`; `name` is NULL or points to `name_len` readable bytes;
- * `event` is NULL or points to a writable `uint16_t`.
- */
-tp2p_status tp2p_task_event(const tp2p_task *task,
-                            const char *name,
-                            size_t name_len,
-                            uint16_t *event);
-
-/**
- * The name of event `event`: writes a pointer into the task file's bytes to `*name` and its
- * length to `*name_len` (not NUL-terminated: print with `"%.*s"`). Returns `TP2P_OK`,
- * `TP2P_ERR_NULL`, `TP2P_ERR_NOT_LOADED`, or `TP2P_ERR_UNKNOWN_EVENT` for `TP2P_EPSILON` and ids
- * outside the vocabulary.
- *
- * # Safety
- * `task` is NULL or a `tp2p_task`; `name` and `name_len` are NULL or writable.
- */
-tp2p_status tp2p_task_name(const tp2p_task *task,
-                           uint16_t event,
-                           const char **name,
-                           size_t *name_len);
-
-/**
- * `n`, the number of events in `sigma_max`; 0 for NULL or a task that is not loaded.
- *
- * # Safety
- * `task` is NULL or a `tp2p_task`.
- */
-uint16_t tp2p_task_len(const tp2p_task *task);
-
-/**
- * The vocabulary size (event ids are `0 .. tp2p_task_n_events(task) - 1`); 0 for NULL or a task
- * that is not loaded.
- *
- * # Safety
- * `task` is NULL or a `tp2p_task`.
- */
-uint16_t tp2p_task_n_events(const tp2p_task *task);
 
 /**
  * Sets `monitor` to the start of `task`'s `sigma_max` (progress 0, no deviation). The monitor
@@ -456,10 +460,10 @@ tp2p_status tp2p_shaper_potential(tp2p_shaper *shaper, double gamma, double scal
 
 /**
  * The shaped reward for one step of a monitor whose task has `n` events
- * (`tp2p_monitor_len`): `env` as given, and the shaping term. `terminal` marks the last
- * transition of an episode (the potential rule then takes `Phi = 0`). The shaping term is NaN if
- * `shaper` or `step` is NULL, the shaper is not set up, or `step->kind` is not a
- * `tp2p_step_kind`: never a silent 0.
+ * (`tp2p_monitor_len`): `env` as given, and the shaping term. `end` says whether the episode
+ * ended with this step (the potential rule takes `Phi = 0` only at `TP2P_EPISODE_TERMINATED`).
+ * The shaping term is NaN if `shaper` or `step` is NULL, the shaper is not set up, or
+ * `step->kind` or `end` is not one of its enum's values: never a silent 0.
  *
  * # Safety
  * `shaper` is NULL or a `tp2p_shaper`; `step` is NULL or points to a readable `tp2p_step`.
@@ -468,13 +472,101 @@ tp2p_reward tp2p_shaper_reward(const tp2p_shaper *shaper,
                                double env,
                                const tp2p_step *step,
                                uint16_t n,
-                               bool terminal);
+                               tp2p_episode_end end);
+
+/**
+ * Gymnasium's two flags as one value: `TP2P_EPISODE_TERMINATED` if `terminated` (it wins when
+ * both are set: the state is terminal whatever the clock says), else `TP2P_EPISODE_TRUNCATED`
+ * if `truncated`, else `TP2P_EPISODE_RUNNING`.
+ */
+tp2p_episode_end tp2p_episode_end_from_flags(bool terminated, bool truncated);
 
 /**
  * A static, NUL-terminated, one-line English description of `status`; never NULL (a value that
  * is not a `tp2p_status` gives "unknown status").
  */
 const char *tp2p_status_str(tp2p_status status);
+
+/**
+ * Loads and checks a task file (the output of `tp2p compile`, format in docs/format.md) into
+ * `task`. No allocation: the names stay in `bytes`, which must stay valid and unchanged while
+ * `task` (not the monitors made from it) is used. On failure the task is left unloaded and every
+ * other call on it returns `TP2P_ERR_NOT_LOADED` (or 0). Never reads outside `bytes[0..len)`,
+ * whatever they contain.
+ *
+ * Returns `TP2P_OK`, `TP2P_ERR_NULL`, or the first problem found in the file, checked in this
+ * order: `TP2P_ERR_TRUNCATED`, `TP2P_ERR_BAD_MAGIC`, `TP2P_ERR_UNSUPPORTED_VERSION`,
+ * `TP2P_ERR_UNSUPPORTED_KIND`, `TP2P_ERR_TOO_MANY_EVENTS`, `TP2P_ERR_SEQUENCE_TOO_LONG`,
+ * `TP2P_ERR_MALFORMED`, `TP2P_ERR_LENGTH_MISMATCH`, `TP2P_ERR_TRAILING_BYTES`,
+ * `TP2P_ERR_BAD_PARAMS`, `TP2P_ERR_INVALID_TASK`, `TP2P_ERR_EMPTY_NAME`,
+ * `TP2P_ERR_DUPLICATE_NAME`.
+ *
+ * # Safety
+ * `task` is NULL or points to writable `tp2p_task` storage; `bytes` is NULL or points to `len`
+ * readable bytes.
+ */
+tp2p_status tp2p_task_load(tp2p_task *task, const uint8_t *bytes, size_t len);
+
+/**
+ * Looks up the event called `name` (`name_len` bytes, no NUL needed; case-sensitive) and
+ * writes its id to `*event`. Returns `TP2P_OK`, `TP2P_ERR_NULL`, `TP2P_ERR_NOT_LOADED`, or
+ * `TP2P_ERR_UNKNOWN_NAME` (then `*event` is unchanged).
+ *
+ * # Safety
+ * `task` is NULL or a `tp2p_task`; `name` is NULL or points to `name_len` readable bytes;
+ * `event` is NULL or points to a writable `uint16_t`.
+ */
+tp2p_status tp2p_task_event(const tp2p_task *task,
+                            const char *name,
+                            size_t name_len,
+                            uint16_t *event);
+
+/**
+ * The event `name` stands for under `rule`, the project's one rule for names outside the task's
+ * vocabulary: its id if the task has the name, else `TP2P_OTHER` (`TP2P_UNKNOWN_OFF_TASK`),
+ * `TP2P_EPSILON` (`TP2P_UNKNOWN_IGNORE`), or `TP2P_ERR_UNKNOWN_NAME` (`TP2P_UNKNOWN_ERROR`, or a
+ * `rule` that is not a `tp2p_unknown_event`; then `*event` is unchanged). Also returns
+ * `TP2P_ERR_NULL` and `TP2P_ERR_NOT_LOADED` as `tp2p_task_event` does.
+ *
+ * # Safety
+ * As `tp2p_task_event`.
+ */
+tp2p_status tp2p_task_resolve(const tp2p_task *task,
+                              const char *name,
+                              size_t name_len,
+                              tp2p_unknown_event rule,
+                              uint16_t *event);
+
+/**
+ * The name of event `event`: writes a pointer into the task file's bytes to `*name` and its
+ * length to `*name_len` (not NUL-terminated: print with `"%.*s"`). Returns `TP2P_OK`,
+ * `TP2P_ERR_NULL`, `TP2P_ERR_NOT_LOADED`, or `TP2P_ERR_UNKNOWN_EVENT` for `TP2P_EPSILON` and ids
+ * outside the vocabulary.
+ *
+ * # Safety
+ * `task` is NULL or a `tp2p_task`; `name` and `name_len` are NULL or writable.
+ */
+tp2p_status tp2p_task_name(const tp2p_task *task,
+                           uint16_t event,
+                           const char **name,
+                           size_t *name_len);
+
+/**
+ * `n`, the number of events in `sigma_max`; 0 for NULL or a task that is not loaded.
+ *
+ * # Safety
+ * `task` is NULL or a `tp2p_task`.
+ */
+uint16_t tp2p_task_len(const tp2p_task *task);
+
+/**
+ * The vocabulary size (event ids are `0 .. tp2p_task_n_events(task) - 1`); 0 for NULL or a task
+ * that is not loaded.
+ *
+ * # Safety
+ * `task` is NULL or a `tp2p_task`.
+ */
+uint16_t tp2p_task_n_events(const tp2p_task *task);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -33,11 +33,11 @@
 )]
 
 // In the header's order.
-mod storage;
-mod task;
 mod monitor;
 mod shaper;
 mod status;
+mod storage;
+mod task;
 
 pub use monitor::{
     tp2p_monitor_deviations, tp2p_monitor_done, tp2p_monitor_expected, tp2p_monitor_init,
@@ -55,6 +55,7 @@ pub use storage::{
 };
 pub use task::{
     tp2p_task_event, tp2p_task_len, tp2p_task_load, tp2p_task_n_events, tp2p_task_name,
+    tp2p_task_resolve,
 };
 
 /// The empty event ε ("nothing happened this step"): stepping it never changes the monitor.

@@ -104,7 +104,10 @@ pub unsafe extern "C" fn tp2p_shaper_reward(
 /// both are set: the state is terminal whatever the clock says), else `TP2P_EPISODE_TRUNCATED`
 /// if `truncated`, else `TP2P_EPISODE_RUNNING`.
 #[unsafe(no_mangle)]
-pub extern "C" fn tp2p_episode_end_from_flags(terminated: bool, truncated: bool) -> tp2p_episode_end {
+pub extern "C" fn tp2p_episode_end_from_flags(
+    terminated: bool,
+    truncated: bool,
+) -> tp2p_episode_end {
     match EpisodeEnd::from_flags(terminated, truncated) {
         EpisodeEnd::Running => tp2p_episode_end::TP2P_EPISODE_RUNNING,
         EpisodeEnd::Terminated => tp2p_episode_end::TP2P_EPISODE_TERMINATED,

@@ -35,7 +35,14 @@ fn static_lib() -> &'static Path {
         run(Command::new(cargo)
             // `rustc --crate-type staticlib`: cargo applies the profile's LTO only when the
             // static library is the one crate type it builds.
-            .args(["rustc", "--release", "--locked", "--quiet", "--crate-type", "staticlib"])
+            .args([
+                "rustc",
+                "--release",
+                "--locked",
+                "--quiet",
+                "--crate-type",
+                "staticlib",
+            ])
             .current_dir(&dir)
             .env("CARGO_TARGET_DIR", dir.join("target"))
             .env_remove("RUSTFLAGS")
