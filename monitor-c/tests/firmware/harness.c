@@ -101,7 +101,14 @@ void counter_start(counter *c) {
     SYST_CSR = 0x5; /* enable, core clock, no interrupt */
     t0 = counter_now();
     /* 2 instructions per iteration (subs, bne): 2^17 instructions in all. */
+#if defined(__thumb2__)
     __asm__ volatile("1: subs %0, #1\n\tbne 1b" : "+l"(n) : : "cc");
+#else /* GCC writes Thumb-1 code in the divided syntax */
+    __asm__ volatile(".syntax unified\n1: subs %0, #1\n\tbne 1b\n\t.syntax divided"
+                     : "+l"(n)
+                     :
+                     : "cc");
+#endif
     c->cal_ticks = (t0 - counter_now()) & 0x00FFFFFFu;
     c->cal_insns = 2u << 16;
 }
