@@ -22,7 +22,7 @@ add_custom_target(tp2p_monitor_c_cargo
             --target-dir "${TP2P_CARGO_TARGET_DIR}"
     BYPRODUCTS "${TP2P_LIB}"
     WORKING_DIRECTORY "${TP2P_C_DIR}"
-    COMMENT "cargo build --release (tp2p-monitor-c)"
+    COMMENT "cargo rustc --release --crate-type staticlib (tp2p-monitor-c)"
     USES_TERMINAL)
 
 add_library(tp2p::monitor STATIC IMPORTED GLOBAL)
