@@ -81,7 +81,7 @@ fn fit_exit(e: &FitError) -> Exit {
 fn store_exit(e: &StoreError) -> Exit {
     match e {
         StoreError::Io { source, .. } => io_exit(source),
-        StoreError::Line { .. } => Exit::BadInput,
+        StoreError::Line { .. } | StoreError::NotRegular { .. } => Exit::BadInput,
     }
 }
 
@@ -89,7 +89,10 @@ fn session_exit(e: &SessionError) -> Exit {
     match e {
         SessionError::Store(s) => store_exit(s),
         SessionError::Resume { .. } => Exit::BadInput,
-        SessionError::UnknownLease(_) => Exit::Failure,
+        SessionError::UnknownLease(_)
+        | SessionError::NotYours(_)
+        | SessionError::Expired { .. }
+        | SessionError::BudgetSpent(_) => Exit::Failure,
     }
 }
 
@@ -109,6 +112,8 @@ fn label_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     }
     e.downcast_ref::<ServerError>().map(|e| match e {
         ServerError::Session(s) => session_exit(s),
+        // A video of the rollouts that is missing or not a regular file: the input's fault.
+        ServerError::Media(_) => Exit::BadInput,
         _ => Exit::Failure,
     })
 }

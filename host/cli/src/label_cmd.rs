@@ -12,7 +12,7 @@ use anyhow::Context as _;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tp2p_label::rollouts::RolloutSet;
-use tp2p_label::server::{Event, Server, new_token};
+use tp2p_label::server::{Event, REFUSALS_REPORTED, Server, new_token};
 use tp2p_label::session::{Answerer, run as run_session};
 use tp2p_label::store::Store;
 use tp2p_label::{Session, SessionConfig, Status, Stop, Verdict};
@@ -95,7 +95,12 @@ fn open_session(a: &LabelArgs, err: &mut dyn Write) -> anyhow::Result<(RolloutSe
         budget: a.budget,
         stop_at: a.stop_at,
         seed: a.seed,
-        lease_s: a.lease_s,
+        // Leases keep tabs apart; one answerer in a terminal or a simulation needs none.
+        lease_s: if a.simulate.is_some() || a.tty {
+            f64::INFINITY
+        } else {
+            a.lease_s
+        },
         // The page prefetches one pair beyond the shown one; a single answerer needs none.
         prefetch: if a.simulate.is_some() || a.tty { 1 } else { 2 },
     };
@@ -177,12 +182,17 @@ fn serve(
     let mut failed: Option<anyhow::Error> = None;
     server.serve(&stop, |e| {
         let (what, s) = match e {
-            Event::Answered(s) => ("answer", s),
-            Event::Skipped(s) => ("skip", s),
-            Event::Undone(s) => ("undo", s),
-            Event::Refused(why) => {
+            Event::Answered(s) => ("answer".to_owned(), s),
+            Event::Skipped(s) => ("skip".to_owned(), s),
+            Event::Undone(id, s) => (format!("undo {id}"), s),
+            Event::Refused { why, nth } => {
+                let more = if *nth == REFUSALS_REPORTED {
+                    " (further refusals are counted, not shown)"
+                } else {
+                    ""
+                };
                 // A closed stderr must not stop the labelling.
-                let _ = live(err, &format!("refused a request: {why}"));
+                let _ = live(err, &format!("refused a request: {why}{more}"));
                 return;
             }
         };
@@ -201,7 +211,13 @@ fn serve(
     if let Some(e) = failed {
         return Err(e);
     }
-    live(out, &summary(&server.session().status()))
+    if server.refused() > 0 {
+        let _ = live(
+            err,
+            &format!("refused {} request(s) in all", server.refused()),
+        );
+    }
+    live(out, &summary(&server.status()))
 }
 
 /// `tp2p label-study`.

@@ -253,7 +253,7 @@ fn main_loop(
                 Key::Quit => return Ok(session.status()),
                 Key::Undo => {
                     let now = start.elapsed().as_secs_f64();
-                    note = if session.undo("tty", Some(annotator), now)? {
+                    note = if session.undo("tty", Some(annotator), now)?.is_some() {
                         "last answer withdrawn"
                     } else {
                         "nothing to undo"
@@ -264,10 +264,12 @@ fn main_loop(
                 Key::Verdict(v) => {
                     if let Some((q, shown)) = current.take() {
                         session.answer(
+                            "tty",
                             q.lease,
                             v,
                             Some(annotator),
                             Some(shown.elapsed().as_secs_f64()),
+                            start.elapsed().as_secs_f64(),
                         )?;
                         note = if v == Verdict::Skip {
                             "skipped"

@@ -41,7 +41,14 @@ fn main() {
                 // next pair is chosen.
                 let t0 = Instant::now();
                 if session
-                    .answer(question.lease, v, Some("speed"), None)
+                    .answer(
+                        "speed",
+                        question.lease,
+                        v,
+                        Some("speed"),
+                        None,
+                        f64::from(k),
+                    )
                     .is_err()
                 {
                     return;

@@ -10,7 +10,9 @@
 //! - [`store`]: the durable, append-only answer file (the prefs dataset format);
 //! - [`session`]: questions, leases, answers, undo, the stop rule, and the [`Answerer`]
 //!   trait through which a simulated human takes the same path as a person;
-//! - [`server`]: the local page (HTTP on 127.0.0.1, a token on every request);
+//! - [`server`]: the local page (HTTP on 127.0.0.1, a token on every request, limits on every
+//!   connection);
+//! - [`media`]: the files the page may fetch (videos), by rollout id, regular files only;
 //! - [`study`]: how fast each strategy finds the true task, with simulated answers.
 //!
 //! ```
@@ -19,6 +21,7 @@
 //! assert_eq!(p.leader(), Some(2));
 //! ```
 
+pub mod media;
 pub mod posterior;
 pub mod rollouts;
 pub mod server;

@@ -118,6 +118,20 @@ pub enum SessionError {
     /// An answer quoted a lease that is not open (answered already, or never given).
     #[error("no open question with lease {0}")]
     UnknownLease(u64),
+    /// An answer quoted a lease handed to another client (tab).
+    #[error("the question with lease {0} was handed to another client")]
+    NotYours(u64),
+    /// An answer quoted a lease that expired (the question may be someone else's now).
+    #[error("the question with lease {lease} expired after {lease_s} s; a new one is asked")]
+    Expired {
+        /// The lease.
+        lease: u64,
+        /// The lease time.
+        lease_s: f64,
+    },
+    /// The budget is spent: no more answers are written.
+    #[error("the budget of {0} questions is spent; no more answers are written")]
+    BudgetSpent(usize),
     /// The answer file does not fit these rollouts.
     #[error("{path}:{line}: {message}")]
     Resume {
@@ -353,9 +367,17 @@ impl Session {
         self.leases.iter().filter(move |l| now - l.issued < lease_s)
     }
 
+    /// Drops the leases that expired by `now`: their questions are nobody's any more.
+    fn drop_expired(&mut self, now: f64) {
+        let lease_s = self.config.lease_s;
+        self.leases.retain(|l| now - l.issued < lease_s);
+    }
+
     /// The open questions of `client`, topped up to [`SessionConfig::prefetch`] while the
-    /// budget and the stop rule allow; the first is the one to show.
+    /// budget and the stop rule allow; the first is the one to show. Expired leases are
+    /// dropped first (of every client).
     pub fn questions(&mut self, client: &str, now: f64) -> Vec<Question> {
+        self.drop_expired(now);
         let mine = self.leases.iter().filter(|l| l.client == client).count();
         let out_there = self.open(now).count();
         let room = self.config.budget.saturating_sub(self.used() + out_there);
@@ -444,29 +466,49 @@ impl Session {
         pool.choose(&mut self.rng).copied()
     }
 
-    /// Records the answer to the question of `lease` (a judgment or a can't-tell); its line is
-    /// on disk when this returns.
+    /// Records `client`'s answer to the question of `lease` (a judgment or a can't-tell) at
+    /// time `now`; its line is on disk when this returns. Whoever calls this holds the session
+    /// (`&mut`), so the checks and the write are one step: at most `budget` answers are ever
+    /// in the file, however many clients answer at once.
     ///
     /// # Errors
-    /// [`SessionError::UnknownLease`] for a lease not open, [`SessionError::Store`] if the
-    /// answer could not be made durable (the question stays open).
+    /// [`SessionError::UnknownLease`] for a lease not open, [`SessionError::NotYours`] for
+    /// another client's, [`SessionError::Expired`] for one older than the lease time (it is
+    /// dropped), [`SessionError::BudgetSpent`] once the budget is used, and
+    /// [`SessionError::Store`] if the answer could not be made durable (the question stays
+    /// open, the file has no trace of it).
     pub fn answer(
         &mut self,
+        client: &str,
         lease: u64,
         verdict: Verdict,
         annotator: Option<&str>,
         time_s: Option<f64>,
+        now: f64,
     ) -> Result<Status, SessionError> {
         let i = self
             .leases
             .iter()
             .position(|l| l.question.lease == lease)
             .ok_or(SessionError::UnknownLease(lease))?;
-        let q = self
+        let l = self
             .leases
             .get(i)
-            .map(|l| l.question.clone())
             .ok_or(SessionError::UnknownLease(lease))?;
+        if l.client != client {
+            return Err(SessionError::NotYours(lease));
+        }
+        if now - l.issued >= self.config.lease_s {
+            self.drop_expired(now);
+            return Err(SessionError::Expired {
+                lease,
+                lease_s: self.config.lease_s,
+            });
+        }
+        if self.used() >= self.config.budget {
+            return Err(SessionError::BudgetSpent(self.config.budget));
+        }
+        let q = l.question.clone();
         let (Some(wl), Some(wr)) = (self.word_of(q.left), self.word_of(q.right)) else {
             return Err(SessionError::UnknownLease(lease));
         };
@@ -528,8 +570,8 @@ impl Session {
     }
 
     /// Withdraws `annotator`'s latest answer, judgment or can't-tell (a retraction line, synced),
-    /// and hands its question back to `client` as the next one to show. `Ok(false)` if there is
-    /// none.
+    /// and hands its question back to `client` as the next one to show. Returns the id of the
+    /// answer withdrawn (`q<k>:r<left>-r<right>`), `None` if the annotator has none.
     ///
     /// # Errors
     /// [`SessionError::Store`] if the retraction could not be made durable.
@@ -538,13 +580,13 @@ impl Session {
         client: &str,
         annotator: Option<&str>,
         now: f64,
-    ) -> Result<bool, SessionError> {
+    ) -> Result<Option<String>, SessionError> {
         let Some(i) = self
             .live
             .iter()
             .rposition(|g| g.annotator.as_deref() == annotator)
         else {
-            return Ok(false);
+            return Ok(None);
         };
         let id = self.live.get(i).map(|g| g.id.clone()).unwrap_or_default();
         self.store.append(&Record::Retract(Retraction {
@@ -576,7 +618,7 @@ impl Session {
                 order: first,
             });
         }
-        Ok(true)
+        Ok(Some(id))
     }
 }
 
@@ -602,7 +644,7 @@ pub fn run(session: &mut Session, answerer: &mut dyn Answerer) -> Result<Status,
             return Ok(session.status());
         };
         let v = answerer.answer(q.left, q.right);
-        session.answer(q.lease, v, Some(&name), None)?;
+        session.answer(&name, q.lease, v, Some(&name), None, now)?;
     }
 }
 
@@ -654,16 +696,31 @@ mod tests {
         pairs.dedup();
         assert_eq!(pairs.len(), 3);
         // The same tab asking again (a reload) gets its question back; a fourth tab gets
-        // nothing while every pair is out, and a pair once the leases have expired.
+        // nothing while every pair is out.
         assert_eq!(s.questions("a", 1.0), tab_a);
         assert!(s.questions("d", 1.0).is_empty());
-        assert_eq!(s.questions("d", 20.0).len(), 1);
-        // Answering a lease twice is refused; an unknown lease too.
+        // Answering a lease twice is refused; another tab's lease too.
         let q = &tab_a[0];
-        s.answer(q.lease, Verdict::Left, Some("ann"), Some(1.0))
+        s.answer("a", q.lease, Verdict::Left, Some("ann"), Some(1.0), 2.0)
             .unwrap();
         assert!(matches!(
-            s.answer(q.lease, Verdict::Left, Some("ann"), None),
+            s.answer("a", q.lease, Verdict::Left, Some("ann"), None, 2.0),
+            Err(SessionError::UnknownLease(_))
+        ));
+        let theirs = tab_b[0].lease;
+        assert!(matches!(
+            s.answer("c", theirs, Verdict::Left, None, None, 2.0),
+            Err(SessionError::NotYours(l)) if l == theirs
+        ));
+        // Once the leases have expired they are dropped: the fourth tab gets a pair, and an
+        // answer to an expired lease is refused.
+        assert!(matches!(
+            s.answer("b", theirs, Verdict::Left, None, None, 20.0),
+            Err(SessionError::Expired { lease, .. }) if lease == theirs
+        ));
+        assert_eq!(s.questions("d", 20.0).len(), 1);
+        assert!(matches!(
+            s.answer("c", tab_c[0].lease, Verdict::Left, None, None, 20.0),
             Err(SessionError::UnknownLease(_))
         ));
         let text = String::from_utf8(s.store().memory_bytes().unwrap().to_vec()).unwrap();
@@ -683,17 +740,19 @@ mod tests {
         };
         let mut s = session(4, config);
         let q1 = s.questions("t", 0.0).remove(0);
-        s.answer(q1.lease, Verdict::Right, Some("ann"), None)
+        s.answer("t", q1.lease, Verdict::Right, Some("ann"), None, 0.0)
             .unwrap();
         let q2 = s.questions("t", 1.0).remove(0);
-        s.answer(q2.lease, Verdict::Equal, Some("ann"), None)
+        s.answer("t", q2.lease, Verdict::Equal, Some("ann"), None, 1.0)
             .unwrap();
         let before = s.posterior().clone();
-        assert!(
-            !s.undo("t", Some("other"), 2.0).unwrap(),
+        assert_eq!(
+            s.undo("t", Some("other"), 2.0).unwrap(),
+            None,
             "nothing of 'other' to undo"
         );
-        assert!(s.undo("t", Some("ann"), 2.0).unwrap());
+        let withdrawn = format!("q{}:r{}-r{}", q2.q, q2.left, q2.right);
+        assert_eq!(s.undo("t", Some("ann"), 2.0).unwrap(), Some(withdrawn));
         let again = s.questions("t", 2.0).remove(0);
         assert_eq!((again.left, again.right), (q2.left, q2.right));
         assert!(again.q > q2.q);
@@ -731,11 +790,11 @@ mod tests {
         };
         let mut s = session(4, config);
         let q1 = s.questions("t", 0.0).remove(0);
-        s.answer(q1.lease, Verdict::Left, Some("ann"), Some(1.0))
+        s.answer("t", q1.lease, Verdict::Left, Some("ann"), Some(1.0), 0.0)
             .unwrap();
         let q2 = s.questions("t", 1.0).remove(0);
         let st = s
-            .answer(q2.lease, Verdict::Skip, Some("ann"), Some(2.0))
+            .answer("t", q2.lease, Verdict::Skip, Some("ann"), Some(2.0), 1.0)
             .unwrap();
         assert_eq!((st.answered, st.skipped), (1, 1));
         // The skip is a line of its own, which the dataset reader keeps and does not rank.
@@ -768,7 +827,7 @@ mod tests {
         assert_eq!((r.status().answered, r.status().skipped), (1, 1));
         assert_eq!(r.posterior(), s.posterior());
         // Undo withdraws the skip (the latest answer) and asks the same rollouts again.
-        assert!(s.undo("t", Some("ann"), 3.0).unwrap());
+        assert!(s.undo("t", Some("ann"), 3.0).unwrap().is_some());
         assert_eq!((s.status().answered, s.status().skipped), (1, 0));
         let again = s.questions("t", 3.0).remove(0);
         assert_eq!((again.left, again.right), (q2.left, q2.right));
@@ -794,7 +853,8 @@ mod tests {
                     (_, 0) => Verdict::Right,
                     _ => Verdict::Skip,
                 };
-                s.answer(q.lease, v, None, None).unwrap();
+                s.answer("t", q.lease, v, None, None, f64::from(asked))
+                    .unwrap();
                 asked += 1;
             }
             let st = s.status();
@@ -806,5 +866,52 @@ mod tests {
             }
             assert_eq!(st.leader, ["e0"], "{strategy:?}");
         }
+    }
+
+    #[test]
+    fn the_budget_bounds_the_answers_whatever_the_clients_and_expiries() {
+        let config = SessionConfig {
+            strategy: Strategy::Random,
+            budget: 3,
+            lease_s: 1.0,
+            prefetch: 2,
+            ..SessionConfig::default()
+        };
+        let mut s = session(5, config);
+        // Three clients take leases, let them expire, take more, then answer every lease they
+        // ever got (the expired ones too), twice over.
+        let mut held: Vec<(String, u64)> = Vec::new();
+        for now in [0.0, 2.0] {
+            for c in ["a", "b", "c"] {
+                held.extend(
+                    s.questions(c, now)
+                        .into_iter()
+                        .map(|q| (c.to_owned(), q.lease)),
+                );
+            }
+        }
+        for now in [2.5, 2.6] {
+            for (c, lease) in &held {
+                let _ = s.answer(c, *lease, Verdict::Left, None, None, now);
+            }
+        }
+        assert!(held.len() > 3, "leases were handed out again after expiry");
+        assert_eq!(s.status().answered, 3);
+        assert_eq!(
+            s.store()
+                .memory_bytes()
+                .unwrap()
+                .split(|&b| b == b'\n')
+                .count()
+                - 1,
+            3
+        );
+        // Undo frees one: the budget allows one more answer, and no more.
+        assert!(s.undo("a", None, 10.0).unwrap().is_some());
+        let q = s.questions("a", 10.0).remove(0);
+        s.answer("a", q.lease, Verdict::Right, None, None, 10.1)
+            .unwrap();
+        assert!(s.questions("b", 10.2).is_empty());
+        assert_eq!(s.status().answered, 3);
     }
 }

@@ -9,6 +9,12 @@
 //! touched). A last line without its newline is what a crash during the write leaves: if it
 //! does not parse it was never acknowledged, so it is cut off and reported ([`Torn`]); if it
 //! parses (a hand-written file), its newline is added.
+//!
+//! A write or sync that fails while the process lives (a full disk, an I/O error) is undone the
+//! same way before the error is returned: the file is cut back to its last complete line and
+//! synced, so the answer is not acknowledged and the next one starts on a clean line. If even
+//! the cut fails, it is retried before the next append, which is refused until it succeeds.
+//! The answer file must be a regular file (a FIFO or a device is refused before it is opened).
 
 use std::fs::{File, OpenOptions};
 use std::io::{self, Read, Write};
@@ -79,6 +85,12 @@ pub enum StoreError {
         #[source]
         source: io::Error,
     },
+    /// The answer file exists but is not a regular file (a FIFO, a device, a folder).
+    #[error("{path}: not a regular file; the answer file must be a regular file or not exist yet")]
+    NotRegular {
+        /// The file.
+        path: String,
+    },
     /// A complete line is neither a judgment, a can't-tell nor a retraction.
     #[error("{path}:{line}: expected a judgment, a can't-tell or a retraction record: {message}")]
     Line {
@@ -100,8 +112,33 @@ enum Repair {
     Newline,
 }
 
+/// Where the lines go: the answer file, or in tests a disk that fails on cue.
+pub(crate) trait Medium: Send {
+    /// Writes all of `bytes` at the end (it may fail after writing part of them).
+    fn append(&mut self, bytes: &[u8]) -> io::Result<()>;
+    /// Waits until what was written is on disk.
+    fn sync(&mut self) -> io::Result<()>;
+    /// Cuts the file to `len` bytes and waits until that is on disk.
+    fn truncate(&mut self, len: u64) -> io::Result<()>;
+}
+
+impl Medium for File {
+    fn append(&mut self, bytes: &[u8]) -> io::Result<()> {
+        // The file is opened for appending: every write goes to its end.
+        self.write_all(bytes)
+    }
+
+    fn sync(&mut self) -> io::Result<()> {
+        self.sync_data()
+    }
+
+    fn truncate(&mut self, len: u64) -> io::Result<()> {
+        self.set_len(len).and_then(|()| self.sync_all())
+    }
+}
+
 enum Backend {
-    File(File),
+    File(Box<dyn Medium>),
     Memory(Vec<u8>),
 }
 
@@ -110,6 +147,8 @@ pub struct Store {
     backend: Backend,
     path: String,
     lines: usize,
+    /// Bytes of complete lines (the file's length once `repair` is done).
+    good: u64,
     repair: Option<Repair>,
 }
 
@@ -175,6 +214,13 @@ impl Store {
             path: name.clone(),
             source,
         };
+        match std::fs::metadata(path) {
+            // Opening a FIFO would block until a writer comes; a device is no answer file.
+            Ok(m) if !m.is_file() => return Err(StoreError::NotRegular { path: name }),
+            Ok(_) => {}
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+            Err(e) => return Err(io(e)),
+        }
         let mut bytes = Vec::new();
         let existed = match File::open(path) {
             Ok(mut f) => {
@@ -198,10 +244,13 @@ impl Store {
             .open(path)
             .map_err(io)?;
         let (mut torn, mut repair) = (None, None);
+        let mut good = bytes.len() as u64;
         if let Some(r) = tail_record {
             records.push((lines + 1, r));
             repair = Some(Repair::Newline);
+            good += 1;
         } else if !tail.is_empty() {
+            good = complete as u64;
             repair = Some(Repair::Truncate(complete as u64));
             torn = Some(Torn {
                 line: lines + 1,
@@ -214,9 +263,10 @@ impl Store {
         let lines = lines + usize::from(tail_record_present(&records, lines));
         Ok(Opened {
             store: Self {
-                backend: Backend::File(file),
+                backend: Backend::File(Box::new(file)),
                 path: name,
                 lines,
+                good,
                 repair,
             },
             records,
@@ -235,15 +285,21 @@ impl Store {
             return Ok(());
         };
         let result = match repair {
-            Repair::Truncate(len) => f.set_len(len),
-            Repair::Newline => f.write_all(b"\n"),
+            Repair::Truncate(len) => f.truncate(len),
+            // Idempotent: a newline written before a failed sync is not written twice.
+            Repair::Newline => f
+                .truncate(self.good - 1)
+                .and_then(|()| f.append(b"\n"))
+                .and_then(|()| f.sync()),
         };
-        result
-            .and_then(|()| f.sync_all())
-            .map_err(|source| StoreError::Io {
+        result.map_err(|source| {
+            // Not done: tried again before the next append, which waits for it.
+            self.repair = Some(repair);
+            StoreError::Io {
                 path: self.path.clone(),
                 source,
-            })
+            }
+        })
     }
 
     /// An in-memory store (nothing is written to disk).
@@ -252,6 +308,7 @@ impl Store {
             backend: Backend::Memory(Vec::new()),
             path: "(memory)".to_owned(),
             lines: 0,
+            good: 0,
             repair: None,
         }
     }
@@ -277,7 +334,8 @@ impl Store {
     /// Appends `record` as one line and, for a file, waits until it is on disk.
     ///
     /// # Errors
-    /// [`StoreError::Io`] if writing or syncing fails; the answer is then not acknowledged.
+    /// [`StoreError::Io`] if writing or syncing fails; the answer is then not acknowledged and
+    /// the file is cut back to its last complete line (synced) before this returns.
     pub fn append(&mut self, record: &Record) -> Result<(), StoreError> {
         self.repair()?;
         let mut line = match record {
@@ -296,14 +354,34 @@ impl Store {
                 Ok(())
             }
             // One write per line: a crash leaves at most this line torn.
-            Backend::File(f) => f.write_all(&line).and_then(|()| f.sync_data()),
+            Backend::File(f) => f.append(&line).and_then(|()| f.sync()).map_err(|e| {
+                // Whatever part of the line reached the file is cut off, so the answer is
+                // not there (it was not acknowledged) and the next one starts on a clean line.
+                if f.truncate(self.good).is_err() {
+                    self.repair = Some(Repair::Truncate(self.good));
+                }
+                e
+            }),
         };
         result.map_err(|source| StoreError::Io {
             path: self.path.clone(),
             source,
         })?;
         self.lines += 1;
+        self.good += line.len() as u64;
         Ok(())
+    }
+
+    /// A store over `medium` holding nothing yet (tests inject failing disks).
+    #[cfg(test)]
+    pub(crate) fn on_medium(medium: Box<dyn Medium>) -> Self {
+        Self {
+            backend: Backend::File(medium),
+            path: "(test medium)".to_owned(),
+            lines: 0,
+            good: 0,
+            repair: None,
+        }
     }
 }
 
@@ -386,5 +464,97 @@ mod tests {
             "{err}"
         );
         assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+    }
+
+    /// A disk that takes `room` more bytes, then fails a write part-way (ENOSPC); `sync_fails`
+    /// and `truncate_fails` make those fail too. The bytes are shared with the test.
+    struct Flaky {
+        bytes: std::sync::Arc<std::sync::Mutex<Vec<u8>>>,
+        room: std::sync::Arc<std::sync::Mutex<(usize, bool, bool)>>,
+    }
+
+    impl Medium for Flaky {
+        fn append(&mut self, b: &[u8]) -> io::Result<()> {
+            let room = self.room.lock().unwrap().0;
+            let n = b.len().min(room);
+            self.bytes.lock().unwrap().extend_from_slice(&b[..n]);
+            self.room.lock().unwrap().0 -= n;
+            if n < b.len() {
+                return Err(io::Error::from_raw_os_error(28)); // ENOSPC, after a short write
+            }
+            Ok(())
+        }
+        fn sync(&mut self) -> io::Result<()> {
+            if self.room.lock().unwrap().1 {
+                return Err(io::Error::other("sync failed"));
+            }
+            Ok(())
+        }
+        fn truncate(&mut self, len: u64) -> io::Result<()> {
+            if self.room.lock().unwrap().2 {
+                return Err(io::Error::other("truncate failed"));
+            }
+            self.bytes
+                .lock()
+                .unwrap()
+                .truncate(usize::try_from(len).unwrap());
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_write_failing_mid_line_leaves_no_partial_line() {
+        let bytes = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let room = std::sync::Arc::new(std::sync::Mutex::new((1000, false, false)));
+        let mut s = Store::on_medium(Box::new(Flaky {
+            bytes: bytes.clone(),
+            room: room.clone(),
+        }));
+        s.append(&answer("q1:r0-r1")).unwrap();
+        let one = bytes.lock().unwrap().clone();
+        // The disk fills 10 bytes into the second line: refused, and the file is one line.
+        room.lock().unwrap().0 = 10;
+        assert!(s.append(&answer("q2:r0-r1")).is_err());
+        assert_eq!(*bytes.lock().unwrap(), one);
+        // The write succeeds but the sync fails: not acknowledged, so not in the file either.
+        *room.lock().unwrap() = (1000, true, false);
+        assert!(s.append(&answer("q2:r0-r1")).is_err());
+        assert_eq!(*bytes.lock().unwrap(), one);
+        // Mid-line again and the cut fails too: the next append cuts first, then writes.
+        *room.lock().unwrap() = (10, false, true);
+        assert!(s.append(&answer("q2:r0-r1")).is_err());
+        assert_eq!(bytes.lock().unwrap().len(), one.len() + 10);
+        *room.lock().unwrap() = (1000, false, true);
+        assert!(
+            s.append(&answer("q2:r0-r1")).is_err(),
+            "refused until the cut works"
+        );
+        *room.lock().unwrap() = (1000, false, false);
+        s.append(&answer("q3:r0-r1")).unwrap();
+        let text = String::from_utf8(bytes.lock().unwrap().clone()).unwrap();
+        let ids: Vec<_> = text
+            .lines()
+            .map(|l| match parse_record(l).unwrap() {
+                Record::Answer(a) => a.id.unwrap(),
+                _ => panic!("{l}"),
+            })
+            .collect();
+        assert_eq!(ids, ["q1:r0-r1", "q3:r0-r1"], "{text}");
+        assert_eq!(s.lines(), 2);
+    }
+
+    #[test]
+    fn a_fifo_or_a_device_is_refused_as_answer_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("fifo");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            let err = Store::open(&fifo).unwrap_err();
+            assert!(matches!(err, StoreError::NotRegular { .. }), "{err}");
+        }
+        for p in [Path::new("/dev/null"), dir.path()] {
+            let err = Store::open(p).unwrap_err();
+            assert!(err.to_string().contains("not a regular file"), "{err}");
+        }
     }
 }

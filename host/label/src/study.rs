@@ -92,7 +92,7 @@ pub fn run_trial(
         let q = session.questions(&name, b as f64).into_iter().next();
         if let Some(q) = q {
             let v = answerer.answer(q.left, q.right);
-            session.answer(q.lease, v, Some(&name), None)?;
+            session.answer(&name, q.lease, v, Some(&name), None, b as f64)?;
             correct.push(correct_now(&session));
             used.push(b);
         } else {
