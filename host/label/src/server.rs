@@ -1,18 +1,19 @@
 //! The local labelling page over HTTP/1.1 (issue 18: nothing a local process sends can kill,
 //! freeze or corrupt it).
 //!
-//! The stack is hyper 1.x on a one-thread tokio runtime, not tiny_http 0.12: that version
+//! The stack is hyper 1.x on a one-thread tokio runtime, not `tiny_http` 0.12: that version
 //! aborts the process on `Content-Length: 100000000000000` (its body reader allocates the
 //! announced length when the request is dropped), reads bodies on the one serving thread with
 //! no socket timeout (a client announcing a body and never sending it stalls everyone), and
 //! spends a thread per connection; none of this can be fixed in front of it. hyper parses with
 //! a bounded buffer, lets the body be read (or not) by the handler, and serves connections as
 //! tasks. Measured on these 2 cores: a clean debug build of hyper + hyper-util + tokio takes
-//! 18 s (tiny_http: 3 s; axum: 114 s), a release build 71 s, once per clean build
+//! 18 s (`tiny_http`: 3 s; axum: 114 s), a release build 71 s, once per clean build
 //! (`docs/label.md`).
 //!
-//! Limits ([`Limits`]), all enforced before anything is allocated or waited for: at most 128
-//! connections (further ones wait in the kernel's queue); a request's head must arrive within
+//! Limits ([`Limits`]), all enforced before anything is allocated or waited for: at most 512
+//! connections (further ones wait in the kernel's queue; 512 stays under the usual limit of 1,024
+//! open files); a request's head must arrive within
 //! 10 s and be at most 8 KiB with 64 headers (else 431 or a closed connection), which also
 //! closes idle keep-alive connections; a body at most 16 KiB, checked against `Content-Length`
 //! before reading and while streaming (413), within 10 s (408); a client that stops reading a
@@ -130,10 +131,10 @@ pub struct Limits {
 }
 
 impl Default for Limits {
-    /// 128 connections, 8 KiB and 64 headers in 10 s, 16 KiB bodies in 10 s, 30 s write idle.
+    /// 512 connections, 8 KiB and 64 headers in 10 s, 16 KiB bodies in 10 s, 30 s write idle.
     fn default() -> Self {
         Self {
-            connections: 128,
+            connections: 512,
             head_bytes: 8 * 1024,
             headers: 64,
             head_timeout: Duration::from_secs(10),
@@ -207,13 +208,18 @@ struct UndoBody {
 }
 
 #[derive(Serialize)]
-struct QuestionsReply<'a> {
-    status: &'a Status,
-    questions: &'a [Question],
-    strategy: &'a str,
-    /// Undo only: the id of the answer withdrawn, `null` if there was none.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    undone: Option<Option<&'a str>>,
+struct QuestionsReply {
+    status: Status,
+    questions: Vec<Question>,
+    strategy: &'static str,
+}
+
+#[derive(Serialize)]
+struct UndoReply {
+    #[serde(flatten)]
+    next: QuestionsReply,
+    /// The id of the answer withdrawn, `null` if there was none.
+    undone: Option<String>,
 }
 
 /// A reply's body: bytes in memory, or a file streamed from disk.
@@ -555,7 +561,7 @@ impl Shared {
             (&Method::GET | &Method::HEAD, "/") => self.page(),
             (&Method::GET, "/api/questions") => {
                 let client = query(q, "client").unwrap_or("default").to_owned();
-                self.blocking(move |s, sh| sh.questions_reply(s, &client, None))
+                self.blocking(move |s, sh| json(&sh.questions(s, &client)))
                     .await
             }
             (&Method::POST, "/api/answer" | "/api/undo") => {
@@ -620,19 +626,12 @@ impl Shared {
         r
     }
 
-    fn questions_reply(
-        &self,
-        s: &mut Session,
-        client: &str,
-        undone: Option<Option<&str>>,
-    ) -> Reply {
-        let questions = s.questions(client, self.now());
-        json(&QuestionsReply {
-            status: &s.status(),
-            questions: &questions,
+    fn questions(&self, s: &mut Session, client: &str) -> QuestionsReply {
+        QuestionsReply {
+            questions: s.questions(client, self.now()),
+            status: s.status(),
             strategy: s.config().strategy.name(),
-            undone,
-        })
+        }
     }
 
     fn answer(&self, s: &mut Session, body: &[u8]) -> Reply {
@@ -647,7 +646,7 @@ impl Shared {
                 } else {
                     Event::Answered(status)
                 });
-                self.questions_reply(s, &a.client, None)
+                json(&self.questions(s, &a.client))
             }
             Err(e @ SessionError::Store(_)) => {
                 text(500, &format!("not saved (the question stays open): {e}"))
@@ -666,7 +665,10 @@ impl Shared {
                 if let Some(id) = &done {
                     let _ = self.events.send(Event::Undone(id.clone(), s.status()));
                 }
-                self.questions_reply(s, &u.client, Some(done.as_deref()))
+                json(&UndoReply {
+                    next: self.questions(s, &u.client),
+                    undone: done,
+                })
             }
             Err(e) => text(500, &format!("not withdrawn: {e}")),
         }

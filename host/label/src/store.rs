@@ -354,13 +354,12 @@ impl Store {
                 Ok(())
             }
             // One write per line: a crash leaves at most this line torn.
-            Backend::File(f) => f.append(&line).and_then(|()| f.sync()).map_err(|e| {
+            Backend::File(f) => f.append(&line).and_then(|()| f.sync()).inspect_err(|_| {
                 // Whatever part of the line reached the file is cut off, so the answer is
                 // not there (it was not acknowledged) and the next one starts on a clean line.
                 if f.truncate(self.good).is_err() {
                     self.repair = Some(Repair::Truncate(self.good));
                 }
-                e
             }),
         };
         result.map_err(|source| StoreError::Io {

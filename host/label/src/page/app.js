@@ -283,7 +283,7 @@ function undo() {
     .then((reply) => {
       current = null;
       busy = false;
-      $("saved").textContent = "last answer withdrawn";
+      $("saved").textContent = reply.undone ? "withdrawn: " + reply.undone : "nothing to undo";
       return apply(reply);
     })
     .catch((e) => { busy = false; $("saved").textContent = "undo failed: " + e.message; });
