@@ -206,8 +206,8 @@ def huge_content_length_does_not_kill(binary, tmp, args):
 
 @check
 def a_stalled_body_or_head_does_not_freeze_others(binary, tmp, args):
-    """A body announced and never sent, a head never finished: others are served at once, and
-    both stalled connections are closed within the timeouts."""
+    """A body announced and never sent, a head never finished, a connection that sends nothing:
+    others are served at once, and the three are closed within the timeouts."""
     l = Labeller(binary, tmp)
     try:
         body_conn = socket.create_connection(("127.0.0.1", l.port))
@@ -215,10 +215,11 @@ def a_stalled_body_or_head_does_not_freeze_others(binary, tmp, args):
                            f"Origin: http://{l.host}\r\nContent-Length: 2000\r\n\r\n{{\"cli").encode())
         head_conn = socket.create_connection(("127.0.0.1", l.port))
         head_conn.sendall(f"GET /api/questions HTTP/1.1\r\nHost: {l.host}\r\nX-To".encode())
+        idle_conn = socket.create_connection(("127.0.0.1", l.port))
         time.sleep(0.3)
         (code, _, _), dt = timed(lambda: l.request("GET", "/api/questions?client=b", timeout=3))
         expect(code == 200 and dt < 1.5, f"another client waited {dt:.1f} s (status {code}) behind a stalled one")
-        for name, c in (("body", body_conn), ("head", head_conn)):
+        for name, c in (("body", body_conn), ("head", head_conn), ("idle", idle_conn)):
             c.settimeout(15)
             t0 = time.monotonic()
             try:
@@ -226,7 +227,7 @@ def a_stalled_body_or_head_does_not_freeze_others(binary, tmp, args):
             except OSError:
                 data = b""
             dt = time.monotonic() - t0
-            expect(dt < 14, f"the stalled-{name} connection was kept {dt:.0f}+ s")
+            expect(dt < 14, f"the {name} connection was kept {dt:.0f}+ s")
             if name == "body":
                 expect(parse(data)[0] in (408, None), f"a stalled body got {parse(data)[0]}")
             c.close()
@@ -279,6 +280,15 @@ def big_bodies_are_refused_before_and_while_streaming(binary, tmp, args):
              "Transfer-Encoding": "chunked", "Connection": "close"}
         code, _, _ = raw(l.port, "POST", "/api/answer", h, chunked)
         expect(code in (413, None), f"a 256 KiB chunked body answered {code}")
+        # A GET with a body that never ends is not drained for ever.
+        with socket.create_connection(("127.0.0.1", l.port), timeout=3) as c:
+            c.sendall((f"GET /api/questions?client=g HTTP/1.1\r\nHost: {l.host}\r\nX-Token: {l.token}\r\n"
+                       "Transfer-Encoding: chunked\r\n\r\n10\r\nxxxxxxxxxxxxxxxx\r\n").encode())
+            try:
+                data = read_all(c)
+            except OSError:
+                raise Failed("a GET with an endless body: the connection stays open, draining it")
+            expect(parse(data)[0] == 400, f"a GET with an endless body answered {parse(data)[0]}")
         expect(l.alive() and l.request("GET", "/")[0] == 200, "the server stopped answering")
     finally:
         l.stop()

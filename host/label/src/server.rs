@@ -555,6 +555,10 @@ impl Shared {
         if !self.token_ok(h, q) {
             return self.refuse((403, "missing or wrong token"));
         }
+        if parts.method != Method::POST && !body.is_end_stream() {
+            // Only POSTs have bodies here; another's is not drained (it may never end).
+            return self.refuse((400, "a request other than POST has a body"));
+        }
         let path = parts.uri.path();
         let head = parts.method == Method::HEAD;
         match (&parts.method, path) {

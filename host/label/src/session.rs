@@ -466,6 +466,36 @@ impl Session {
         pool.choose(&mut self.rng).copied()
     }
 
+    /// The index and question of `client`'s open lease `lease`, if it may be answered at `now`
+    /// within the budget (an expired lease is dropped).
+    fn answerable(
+        &mut self,
+        client: &str,
+        lease: u64,
+        now: f64,
+    ) -> Result<(usize, Question), SessionError> {
+        let (i, l) = self
+            .leases
+            .iter()
+            .enumerate()
+            .find(|(_, l)| l.question.lease == lease)
+            .ok_or(SessionError::UnknownLease(lease))?;
+        if l.client != client {
+            return Err(SessionError::NotYours(lease));
+        }
+        if now - l.issued >= self.config.lease_s {
+            self.drop_expired(now);
+            return Err(SessionError::Expired {
+                lease,
+                lease_s: self.config.lease_s,
+            });
+        }
+        if self.used() >= self.config.budget {
+            return Err(SessionError::BudgetSpent(self.config.budget));
+        }
+        Ok((i, l.question.clone()))
+    }
+
     /// Records `client`'s answer to the question of `lease` (a judgment or a can't-tell) at
     /// time `now`; its line is on disk when this returns. Whoever calls this holds the session
     /// (`&mut`), so the checks and the write are one step: at most `budget` answers are ever
@@ -486,29 +516,7 @@ impl Session {
         time_s: Option<f64>,
         now: f64,
     ) -> Result<Status, SessionError> {
-        let i = self
-            .leases
-            .iter()
-            .position(|l| l.question.lease == lease)
-            .ok_or(SessionError::UnknownLease(lease))?;
-        let l = self
-            .leases
-            .get(i)
-            .ok_or(SessionError::UnknownLease(lease))?;
-        if l.client != client {
-            return Err(SessionError::NotYours(lease));
-        }
-        if now - l.issued >= self.config.lease_s {
-            self.drop_expired(now);
-            return Err(SessionError::Expired {
-                lease,
-                lease_s: self.config.lease_s,
-            });
-        }
-        if self.used() >= self.config.budget {
-            return Err(SessionError::BudgetSpent(self.config.budget));
-        }
-        let q = l.question.clone();
+        let (i, q) = self.answerable(client, lease, now)?;
         let (Some(wl), Some(wr)) = (self.word_of(q.left), self.word_of(q.right)) else {
             return Err(SessionError::UnknownLease(lease));
         };
