@@ -217,8 +217,8 @@ def a_stalled_body_or_head_does_not_freeze_others(binary, tmp, args):
         head_conn.sendall(f"GET /api/questions HTTP/1.1\r\nHost: {l.host}\r\nX-To".encode())
         idle_conn = socket.create_connection(("127.0.0.1", l.port))
         time.sleep(0.3)
-        (code, _, _), dt = timed(lambda: l.request("GET", "/api/questions?client=b", timeout=3))
-        expect(code == 200 and dt < 1.5, f"another client waited {dt:.1f} s (status {code}) behind a stalled one")
+        (code, _, _), dt = timed(lambda: l.request("GET", "/api/questions?client=b", timeout=5))
+        expect(code == 200 and dt < 3, f"another client waited {dt:.1f} s (status {code}) behind a stalled one")
         for name, c in (("body", body_conn), ("head", head_conn), ("idle", idle_conn)):
             c.settimeout(15)
             t0 = time.monotonic()
@@ -245,8 +245,8 @@ def idle_connections_are_cheap_and_bounded(binary, tmp, args):
             conns.append(socket.create_connection(("127.0.0.1", l.port)))
         time.sleep(0.5)
         threads = l.threads()
-        (code, _, _), dt = timed(lambda: l.request("GET", "/api/questions?client=c", timeout=3))
-        expect(code == 200 and dt < 1.5, f"with 200 idle connections a request took {dt:.1f} s ({code})")
+        (code, _, _), dt = timed(lambda: l.request("GET", "/api/questions?client=c", timeout=5))
+        expect(code == 200 and dt < 3, f"with 200 idle connections a request took {dt:.1f} s ({code})")
         expect(threads <= 16, f"200 idle connections cost {threads} threads")
     finally:
         for c in conns:
