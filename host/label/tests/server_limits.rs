@@ -32,10 +32,16 @@ impl Drop for Running {
     }
 }
 
+fn fixture() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../cli/tests/fixtures/label/rollouts.jsonl")
+}
+
 fn start(limits: Limits) -> Running {
-    let fixture =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../cli/tests/fixtures/label/rollouts.jsonl");
-    let set = RolloutSet::read(&fixture).unwrap();
+    start_on(&fixture(), limits)
+}
+
+fn start_on(rollouts: &Path, limits: Limits) -> Running {
+    let set = RolloutSet::read(rollouts).unwrap();
     let opened = Opened {
         store: Store::memory(),
         records: Vec::new(),
@@ -166,4 +172,43 @@ fn connections_past_the_limit_wait_for_a_slot() {
         "{}",
         String::from_utf8_lossy(&reply)
     );
+}
+
+#[test]
+fn a_client_that_stops_reading_is_dropped() {
+    // Rollout 1 gets a 64 MiB video (sparse), far more than the sockets' buffers hold.
+    let dir = tempfile::tempdir().unwrap();
+    let video = dir.path().join("big.webm");
+    std::fs::File::create(&video)
+        .unwrap()
+        .set_len(64 << 20)
+        .unwrap();
+    let text = std::fs::read_to_string(fixture()).unwrap();
+    let rollouts = dir.path().join("rollouts.jsonl");
+    let lines: Vec<String> = text
+        .lines()
+        .map(|l| l.replacen("\"id\":1,", "\"id\":1,\"video\":\"big.webm\",", 1))
+        .collect();
+    std::fs::write(&rollouts, lines.join("\n")).unwrap();
+    let r = start_on(
+        &rollouts,
+        Limits {
+            connections: 1,
+            write_idle: Duration::from_millis(300),
+            ..Limits::default()
+        },
+    );
+    // The only slot: a client asks for the video and reads nothing.
+    let mut stuck = connect(&r);
+    write!(
+        stuck,
+        "GET /video/1 HTTP/1.1\r\nHost: {}\r\nX-Token: {}\r\n\r\n",
+        r.addr, r.token
+    )
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    // Once its reply has made no progress for 300 ms it is dropped, and the next client is
+    // served (without the write timeout it would wait for ever).
+    assert_eq!(get(&r, "/api/questions?client=d"), Some(200));
+    drop(stuck);
 }
