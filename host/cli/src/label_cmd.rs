@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
 use tp2p_label::rollouts::RolloutSet;
-use tp2p_label::server::{Event, Server, new_token};
+use tp2p_label::server::{Event, REFUSALS_REPORTED, Server, new_token};
 use tp2p_label::session::run as run_session;
 use tp2p_label::simulated::{Simulated, SimulatedHuman, answer_rng};
 use tp2p_label::store::Store;
@@ -60,7 +60,12 @@ fn open_session(a: &LabelArgs, err: &mut dyn Write) -> anyhow::Result<(RolloutSe
         budget: a.budget,
         stop_at: a.stop_at,
         seed: a.seed,
-        lease_s: a.lease_s,
+        // Leases keep tabs apart; one answerer in a terminal or a simulation needs none.
+        lease_s: if a.simulate.is_some() || a.tty {
+            f64::INFINITY
+        } else {
+            a.lease_s
+        },
         // The page prefetches one pair beyond the shown one; a single answerer needs none.
         prefetch: if a.simulate.is_some() || a.tty { 1 } else { 2 },
     };
@@ -142,12 +147,17 @@ fn serve(
     let mut failed: Option<anyhow::Error> = None;
     server.serve(&stop, |e| {
         let (what, s) = match e {
-            Event::Answered(s) => ("answer", s),
-            Event::Skipped(s) => ("skip", s),
-            Event::Undone(s) => ("undo", s),
-            Event::Refused(why) => {
+            Event::Answered(s) => ("answer".to_owned(), s),
+            Event::Skipped(s) => ("skip".to_owned(), s),
+            Event::Undone(id, s) => (format!("undo {id}"), s),
+            Event::Refused { why, nth } => {
+                let more = if *nth == REFUSALS_REPORTED {
+                    " (further refusals are counted, not shown)"
+                } else {
+                    ""
+                };
                 // A closed stderr must not stop the labelling.
-                let _ = live(err, &format!("refused a request: {why}"));
+                let _ = live(err, &format!("refused a request: {why}{more}"));
                 return;
             }
         };
@@ -166,7 +176,13 @@ fn serve(
     if let Some(e) = failed {
         return Err(e);
     }
-    live(out, &summary(&server.session().status()))
+    if server.refused() > 0 {
+        let _ = live(
+            err,
+            &format!("refused {} request(s) in all", server.refused()),
+        );
+    }
+    live(out, &summary(&server.status()))
 }
 
 /// `tp2p label-study`.
