@@ -17,9 +17,9 @@ use tp2p_learn::LearnError;
 use tp2p_plan::PlanError;
 use tp2p_plan::graph::{ReadSystemError, SystemError};
 use tp2p_prefs::DatasetError;
+use tp2p_rollout::RolloutError;
 use tp2p_task::{CompileError, ReadError, UnknownEvent, WriteError};
 use tp2p_warehouse::WarehouseError;
-use tp2p_warehouse::record::ReadRolloutsError;
 
 /// Process exit status of the `tp2p` tool.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -97,7 +97,7 @@ fn session_exit(e: &SessionError) -> Exit {
 fn label_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     if let Some(e) = e.downcast_ref::<RolloutsError>() {
         return Some(match e {
-            RolloutsError::Io { source, .. } => io_exit(source),
+            RolloutsError::File(RolloutError::Io { source, .. }) => io_exit(source),
             _ => Exit::BadInput,
         });
     }
@@ -164,9 +164,9 @@ fn library_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     if let Some(e) = e.downcast_ref::<LearnError>() {
         return Some(learn_exit(e));
     }
-    if let Some(e) = e.downcast_ref::<ReadRolloutsError>() {
+    if let Some(e) = e.downcast_ref::<RolloutError>() {
         return Some(match e {
-            ReadRolloutsError::Io(source) => io_exit(source),
+            RolloutError::Io { source, .. } => io_exit(source),
             _ => Exit::BadInput,
         });
     }

@@ -125,9 +125,11 @@ pub(crate) fn label(a: &LabelArgs, out: &mut dyn Write, err: &mut dyn Write) -> 
     }
     let (set, mut session) = open_session(a, err)?;
     if let Some(preset) = a.simulate {
+        // Until the simulated human answers from `hidden.return` (issue 17), warehouse rollouts.
+        let rollouts: Vec<Rollout> = set.warehouse.iter().flatten().cloned().collect();
         let mut who = Simulated {
             human: SimulatedHuman::preset(preset),
-            rollouts: &set.rollouts,
+            rollouts: &rollouts,
             rng: answer_rng(a.seed),
         };
         let status = run_session(&mut session, &mut who)?;

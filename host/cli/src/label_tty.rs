@@ -75,14 +75,58 @@ pub(crate) fn side(r: &Rollout, t: usize) -> Vec<String> {
     } else {
         format!("carrying {}", carried.join(", "))
     });
-    if r.events.is_empty() {
-        out.push("(no events)".to_owned());
-    }
-    for (i, e) in r.events.iter().enumerate() {
-        let mark = if e.t <= t { '*' } else { ' ' };
-        out.push(format!("{mark}{}. {}", i + 1, e.event));
-    }
+    out.extend(word_lines(
+        r.events.iter().map(|e| (e.t, e.event.as_str())),
+        t,
+    ));
     out
+}
+
+/// The word with the events up to step `t` marked.
+fn word_lines<'a>(events: impl Iterator<Item = (usize, &'a str)>, t: usize) -> Vec<String> {
+    let out: Vec<String> = events
+        .enumerate()
+        .map(|(i, (at, name))| {
+            let mark = if at <= t { '*' } else { ' ' };
+            format!("{mark}{}. {name}", i + 1)
+        })
+        .collect();
+    if out.is_empty() {
+        vec!["(no events)".to_owned()]
+    } else {
+        out
+    }
+}
+
+/// What rollout `id` shows at step `t`: the warehouse's grid, or (any other environment: a
+/// terminal plays no video) the step and the word.
+fn side_of(set: &RolloutSet, id: usize, t: usize) -> Vec<String> {
+    if let Some(w) = set.warehouse(id) {
+        return side(w, t);
+    }
+    let Some(r) = set.get(id) else {
+        return Vec::new();
+    };
+    let mut out = vec![format!("step {}", t.min(last_step(set, id)))];
+    if r.video.is_some() || r.frames.is_some() {
+        out.push("(its video plays on the page)".to_owned());
+    }
+    out.extend(word_lines(
+        r.events.iter().map(|e| (e.t, e.event.as_str())),
+        t,
+    ));
+    out
+}
+
+/// The last step of rollout `id` the clock runs to.
+fn last_step(set: &RolloutSet, id: usize) -> usize {
+    if let Some(w) = set.warehouse(id) {
+        return w.frames.len().saturating_sub(1);
+    }
+    set.get(id).map_or(0, |r| {
+        r.steps
+            .unwrap_or_else(|| r.events.last().map_or(0, |e| e.t))
+    })
 }
 
 struct Clock {
@@ -107,10 +151,10 @@ fn header(s: &Status, q: Option<&Question>) -> String {
 
 /// The two sides next to each other, with the clock line.
 fn pair_lines(question: &Question, set: &RolloutSet, clock: &Clock) -> Vec<String> {
-    let (Some(left), Some(right)) = (set.get(question.left), set.get(question.right)) else {
-        return Vec::new();
-    };
-    let (lhs, rhs) = (side(left, clock.t), side(right, clock.t));
+    let (lhs, rhs) = (
+        side_of(set, question.left, clock.t),
+        side_of(set, question.right, clock.t),
+    );
     let title = format!("LEFT  q{}:r{}", question.q, question.left);
     let mut lines = vec![format!("{title:<28}RIGHT r{}", question.right)];
     for row in 0..lhs.len().max(rhs.len()) {
@@ -237,10 +281,7 @@ fn main_loop(
         }
         let q = current.as_ref().map(|(q, _)| q);
         draw(out, &session.status(), q, set, &clock, note)?;
-        let longest = q.map_or(0, |q| {
-            let len = |id| set.get(id).map_or(0, |r| r.frames.len().saturating_sub(1));
-            len(q.left).max(len(q.right))
-        });
+        let longest = q.map_or(0, |q| last_step(set, q.left).max(last_step(set, q.right)));
         let step = Duration::from_secs_f64(0.25 / clock.speed);
         if event::poll(step.saturating_sub(clock.last.elapsed()))? {
             let Event::Key(k) = event::read()? else {

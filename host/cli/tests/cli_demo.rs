@@ -30,10 +30,10 @@ fn demo_writes_files_the_other_tools_read() {
     assert!(err.is_empty(), "no progress bars without a terminal: {err}");
     assert!(out.contains("15 asked"), "{out}");
     let run = dir.path().join("run");
+    let path = run.join("rollouts.jsonl");
     let rollouts = read_jsonl(
-        fs::File::open(run.join("rollouts.jsonl"))
-            .map(std::io::BufReader::new)
-            .unwrap(),
+        fs::File::open(&path).map(std::io::BufReader::new).unwrap(),
+        &path,
     )
     .unwrap();
     assert_eq!(rollouts.len(), 24);

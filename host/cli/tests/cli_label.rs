@@ -30,15 +30,15 @@ fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
     let cases: Vec<(String, &str)> = vec![
         (
             format!("{}\n{{not json\n", first[0]),
-            ":2: expected a tp2p-rollout/1 rollout: key must be a string",
+            ":2: field \".\": not JSON (key must be a string",
         ),
         (
             format!(
                 "{}\n{}\n",
                 first[0],
-                edit(first[1], "tp2p-rollout/1", "tp2p-rollout/9")
+                edit(first[1], "tp2p-rollout/2", "tp2p-rollout/9")
             ),
-            ":2: expected a tp2p-rollout/1 rollout: \"format\" is \"tp2p-rollout/9\"",
+            ":2: field \"format\": is \"tp2p-rollout/9\", expected \"tp2p-rollout/2\"",
         ),
         (
             format!(
@@ -46,7 +46,7 @@ fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
                 first[0],
                 edit(first[1], "\"id\":1,", "\"id\":0,")
             ),
-            ":2: expected a tp2p-rollout/1 rollout: \"id\" 0 appears twice",
+            ":2: field \"id\": 0 is also the id of line 1",
         ),
         (
             format!(
@@ -66,7 +66,7 @@ fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
                     "\"word\":[\"drop_key\""
                 )
             ),
-            ":2: expected a tp2p-rollout/1 rollout: \"word\" is not the events in order",
+            ":2: field \"word\": is [\"drop_key\"",
         ),
         (
             format!("{}\n", first[0]),
@@ -184,6 +184,29 @@ fn a_simulated_session_resumes_where_it_stopped() {
             .contains("prefs.jsonl:1: an answer about a word none of the rollouts shows")
     );
     assert_eq!(std::fs::read_to_string(&out).unwrap(), foreign);
+}
+
+#[test]
+fn a_v1_file_is_labelled_as_its_v2_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let v1 = fixture().with_file_name("rollouts_v1.jsonl");
+    let answers = |rollouts: &Path, name: &str| {
+        let out = dir.path().join(name);
+        let o = label(&[
+            rollouts.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--simulate",
+            "noisy",
+            "--budget",
+            "12",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(out).unwrap()
+    };
+    let (a, b) = (answers(&fixture(), "v2.jsonl"), answers(&v1, "v1.jsonl"));
+    assert_eq!(a.lines().count(), 12);
+    assert_eq!(a, b);
 }
 
 /// One HTTP/1.1 request to the labelling server; `None` if the connection failed or broke.
@@ -382,9 +405,19 @@ fn only_the_videos_named_in_the_rollouts_file_are_served_with_ranges() {
         .collect();
     std::fs::write(dir.path().join("r1.webm"), &video).unwrap();
     let text = std::fs::read_to_string(fixture()).unwrap();
+    std::fs::create_dir(dir.path().join("f")).unwrap();
+    std::fs::write(dir.path().join("f/a.png"), b"png0").unwrap();
+    std::fs::write(dir.path().join("f/b.webp"), b"webp1").unwrap();
     let with_video: Vec<String> = text
         .lines()
         .map(|l| l.replacen("\"id\":1,", "\"id\":1,\"video\":\"r1.webm\",", 1))
+        .map(|l| {
+            l.replacen(
+                "\"id\":2,",
+                "\"id\":2,\"frames\":{\"fps\":2,\"files\":[\"f/a.png\",\"f/b.webp\"]},",
+                1,
+            )
+        })
         .collect();
     let rollouts = dir.path().join("rollouts.jsonl");
     std::fs::write(&rollouts, with_video.join("\n")).unwrap();
@@ -407,6 +440,30 @@ fn only_the_videos_named_in_the_rollouts_file_are_served_with_ranges() {
         serde_json::from_str(&get("/api/rollout/1", "").unwrap().1).unwrap();
     assert_eq!(rollout["video"], true);
     assert!(rollout.get("hidden").is_none() && rollout.get("intended").is_none());
+    // Frames: by rollout id and index, only those named in the file.
+    let (code, body) = get("/frame/2/1", "").unwrap();
+    assert_eq!((code, body.as_str()), (200, "webp1"));
+    assert_eq!(get("/frame/2/0", "").unwrap(), (200, "png0".to_owned()));
+    for bad in [
+        "/frame/2/2",
+        "/frame/1/0",
+        "/frame/2",
+        "/frame/2/-1",
+        "/frame/f/a.png",
+        "/frame/../f/a.png",
+    ] {
+        assert_eq!(get(bad, "").unwrap().0, 404, "{bad}");
+    }
+    let rollout: serde_json::Value =
+        serde_json::from_str(&get("/api/rollout/2", "").unwrap().1).unwrap();
+    assert_eq!(
+        (rollout["frames"].clone(), rollout["fps"].clone()),
+        (2.into(), 2.0.into())
+    );
+    let text = rollout.to_string();
+    for secret in ["hidden", "intended", "noise", "stage", "task_done"] {
+        assert!(!text.contains(secret), "{secret} shown: {text}");
+    }
     assert_eq!(
         http_with(l.port, "GET", "/video/1", "wrong", "", "")
             .unwrap()

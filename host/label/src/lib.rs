@@ -4,7 +4,7 @@
 //! Bradley–Terry ranking (Sec. 4.1). The command line, the terminal UI and the simulated human
 //! of `tp2p demo` live in the CLI crate (`tp2p-host`); they answer through [`Answerer`].
 //!
-//! - [`rollouts`]: the candidate behaviours, read from a `tp2p-rollout/1` file;
+//! - [`rollouts`]: the candidate behaviours, read from a rollouts file (`tp2p-rollout`);
 //! - [`posterior`]: a Gaussian posterior over the words' strengths, updated per answer;
 //! - [`strategy`]: `random`, `top2`, `infogain`, `thompson`, `auto`;
 //! - [`store`]: the durable, append-only answer file (the prefs dataset format);

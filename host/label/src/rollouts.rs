@@ -1,12 +1,15 @@
-//! The candidate behaviours: a `tp2p-rollout/1` file (`docs/rollouts.md`) read with errors
-//! that name `file:line`, and what the page shows of each rollout (never its simulated ground
-//! truth `hidden`, nor `intended`).
+//! The candidate behaviours: a rollouts file (`tp2p-rollout/2`, or `/1`; `docs/rollouts.md`)
+//! read by `tp2p-rollout`, with errors that name `file:line` and the field, and what the page
+//! shows of each rollout: its word, each event's time on the media's clock, its media (a video
+//! or image frames, served only from the list in the file) and, for the warehouse, the states
+//! it draws natively. Never its simulated ground truth `hidden`, the generator's `intended`
+//! ordering and `noise`, `policy`/`source`, or other `env` metadata.
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
-use tp2p_warehouse::record::{ROLLOUT_FORMAT, Rollout};
+use tp2p_rollout::{Rollout, RolloutError, RolloutFile, WAREHOUSE_KIND};
+use tp2p_warehouse::record::Rollout as WarehouseRollout;
 
 /// One candidate behaviour.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,34 +25,22 @@ pub struct Behaviour {
 /// A rollouts file, read and checked.
 #[derive(Debug, Clone)]
 pub struct RolloutSet {
-    /// The rollouts, in file order.
-    pub rollouts: Vec<Rollout>,
-    /// The behaviour of each rollout, same order.
+    /// The file as read.
+    pub file: RolloutFile,
+    /// The behaviour of each rollout, file order.
     pub behaviours: Vec<Behaviour>,
+    /// The warehouse's typed view of each rollout whose `env.kind` is the warehouse's.
+    pub warehouse: Vec<Option<WarehouseRollout>>,
+    /// Each rollout's image frames, resolved (empty: none).
+    frames: Vec<Vec<PathBuf>>,
 }
 
 /// Why a rollouts file was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum RolloutsError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The cause.
-        #[source]
-        source: std::io::Error,
-    },
-    /// A line is not a rollout.
-    #[error("{path}:{line}: expected a tp2p-rollout/1 rollout: {message}")]
-    Line {
-        /// The file.
-        path: String,
-        /// 1-based line.
-        line: usize,
-        /// What is wrong.
-        message: String,
-    },
+    /// The file could not be read, or a line is not a rollout (names `file:line` and field).
+    #[error(transparent)]
+    File(#[from] RolloutError),
     /// Labelling needs two distinct words.
     #[error(
         "{path}: {found} distinct word(s) among the rollouts; at least 2 are needed to ask anything"
@@ -62,113 +53,160 @@ pub enum RolloutsError {
     },
 }
 
-#[derive(Deserialize)]
-struct Extra {
-    #[serde(default)]
-    video: Option<String>,
+/// The image types the page shows, by file extension.
+pub fn image_type(path: &Path) -> Option<&'static str> {
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    match ext.as_str() {
+        "png" => Some("image/png"),
+        "jpg" | "jpeg" => Some("image/jpeg"),
+        "webp" => Some("image/webp"),
+        _ => None,
+    }
 }
 
-fn check(r: &Rollout, seen: &mut HashSet<usize>) -> Result<(), String> {
-    if r.format != ROLLOUT_FORMAT {
-        return Err(format!(
-            "\"format\" is {:?}, expected {ROLLOUT_FORMAT:?}",
-            r.format
-        ));
-    }
-    if !seen.insert(r.id) {
-        return Err(format!("\"id\" {} appears twice", r.id));
-    }
-    if r.frames.len() != r.actions.len() + 1 {
-        return Err(format!(
-            "{} frames for {} actions; expected actions + 1",
-            r.frames.len(),
-            r.actions.len()
-        ));
-    }
-    let from_events: Vec<&str> = r.events.iter().map(|e| e.event.as_str()).collect();
-    if from_events != r.word.iter().map(String::as_str).collect::<Vec<_>>() {
-        return Err("\"word\" is not the events in order".to_owned());
+fn check_image_types(file: &RolloutFile) -> Result<(), RolloutError> {
+    for (i, r) in file.rollouts.iter().enumerate() {
+        let files = r.frames.iter().flat_map(|f| f.files.iter().enumerate());
+        for (k, name) in files {
+            if image_type(Path::new(name)).is_none() {
+                return Err(file.invalid(
+                    i,
+                    format!("frames.files[{k}]"),
+                    format!("is {name:?}, expected a .png, .jpg, .jpeg or .webp file"),
+                ));
+            }
+        }
     }
     Ok(())
 }
 
 impl RolloutSet {
-    /// Reads and checks the rollouts file at `path`.
+    /// Reads and checks the rollouts file at `path`: every media file must exist, every
+    /// rollout whose `env.kind` is the warehouse's must be a warehouse rollout, and there must
+    /// be two distinct words.
     ///
     /// # Errors
-    /// [`RolloutsError`] naming the file and line; a video path that names no file is an
-    /// error of its line.
+    /// [`RolloutsError`] naming the file and line.
     pub fn read(path: &Path) -> Result<Self, RolloutsError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| RolloutsError::Io {
-            path: name.clone(),
-            source,
-        })?;
-        let dir = path.parent().unwrap_or_else(|| Path::new("."));
-        let mut set = Self {
-            rollouts: Vec::new(),
-            behaviours: Vec::new(),
-        };
-        let mut seen = HashSet::new();
-        for (i, line) in text.lines().enumerate() {
-            if line.trim().is_empty() {
-                continue;
-            }
-            let bad = |message: String| RolloutsError::Line {
-                path: name.clone(),
-                line: i + 1,
-                message,
-            };
-            let r: Rollout = serde_json::from_str(line).map_err(|e| bad(e.to_string()))?;
-            let extra: Extra = serde_json::from_str(line).map_err(|e| bad(e.to_string()))?;
-            check(&r, &mut seen).map_err(&bad)?;
-            let video = extra.video.map(|v| dir.join(v));
-            if let Some(v) = &video
-                && !v.is_file()
-            {
-                return Err(bad(format!("\"video\" {} is not a file", v.display())));
-            }
-            set.behaviours.push(Behaviour {
+        let file = RolloutFile::read(path)?;
+        file.check_media()?;
+        check_image_types(&file)?;
+        let mut warehouse = Vec::new();
+        for (i, r) in file.rollouts.iter().enumerate() {
+            warehouse.push(if r.env_kind() == Some(WAREHOUSE_KIND) {
+                let w = WarehouseRollout::from_v2(r).map_err(|(f, m)| file.invalid(i, f, m))?;
+                Some(w)
+            } else {
+                None
+            });
+        }
+        let behaviours: Vec<Behaviour> = file
+            .rollouts
+            .iter()
+            .map(|r| Behaviour {
                 id: r.id,
                 word: r.word.clone(),
-                video,
-            });
-            set.rollouts.push(r);
-        }
-        let distinct: HashSet<&[String]> =
-            set.behaviours.iter().map(|b| b.word.as_slice()).collect();
+                video: r.video.as_deref().map(|v| file.resolve(v)),
+            })
+            .collect();
+        let frames = file
+            .rollouts
+            .iter()
+            .map(|r| {
+                r.frames
+                    .iter()
+                    .flat_map(|f| f.files.iter().map(|n| file.resolve(n)))
+                    .collect()
+            })
+            .collect();
+        let distinct: HashSet<&[String]> = behaviours.iter().map(|b| b.word.as_slice()).collect();
         if distinct.len() < 2 {
             return Err(RolloutsError::TooFewWords {
-                path: name,
+                path: path.display().to_string(),
                 found: distinct.len(),
             });
         }
-        Ok(set)
+        Ok(Self {
+            file,
+            behaviours,
+            warehouse,
+            frames,
+        })
     }
 
-    /// What the page shows of rollout `id`: environment, actions, events, word and frames
-    /// (not `hidden`, `intended` or `noise`), and whether it has a video.
-    pub fn display(&self, id: usize) -> Option<serde_json::Value> {
-        let (r, b) = self
-            .rollouts
-            .iter()
-            .zip(&self.behaviours)
-            .find(|(r, _)| r.id == id)?;
-        Some(serde_json::json!({
-            "id": r.id,
-            "env": r.env,
-            "actions": r.actions,
-            "events": r.events,
-            "word": r.word,
-            "frames": r.frames,
-            "terminated": r.terminated,
-            "truncated": r.truncated,
-            "video": b.video.is_some(),
-        }))
+    fn index(&self, id: usize) -> Option<usize> {
+        self.file.rollouts.iter().position(|r| r.id == id)
     }
 
     /// The rollout with `id`.
     pub fn get(&self, id: usize) -> Option<&Rollout> {
-        self.rollouts.iter().find(|r| r.id == id)
+        self.file.rollouts.get(self.index(id)?)
+    }
+
+    /// The warehouse view of rollout `id`, when it is a warehouse rollout.
+    pub fn warehouse(&self, id: usize) -> Option<&WarehouseRollout> {
+        self.warehouse.get(self.index(id)?)?.as_ref()
+    }
+
+    /// Frame `k` of rollout `id`: a file named in the rollouts file, never a path from a request.
+    pub fn frame(&self, id: usize, k: usize) -> Option<&Path> {
+        self.frames
+            .get(self.index(id)?)?
+            .get(k)
+            .map(PathBuf::as_path)
+    }
+
+    /// The video of rollout `id`, as named in the rollouts file.
+    pub fn video(&self, id: usize) -> Option<&Path> {
+        self.behaviours.get(self.index(id)?)?.video.as_deref()
+    }
+
+    /// Every rollout's hidden return by id (what a simulated human answers from).
+    ///
+    /// # Errors
+    /// [`RolloutError::Invalid`] naming the line of the first rollout without `hidden.return`.
+    pub fn hidden_returns(&self) -> Result<Vec<(usize, f64)>, RolloutError> {
+        let returns = self.file.hidden_returns()?;
+        Ok(self
+            .file
+            .rollouts
+            .iter()
+            .map(|r| r.id)
+            .zip(returns)
+            .collect())
+    }
+
+    /// What the page shows of rollout `id`: its word, events with their times on the media's
+    /// clock (`null`: not known, the page counts steps), whether it has a video, how many
+    /// frames and at what rate, and the warehouse's drawing data (`warehouse`: `env`,
+    /// `actions`, `states`) when it is one. Not `hidden`, `intended`, `noise`, `policy`,
+    /// `source` or other `env` metadata.
+    pub fn display(&self, id: usize) -> Option<serde_json::Value> {
+        let i = self.index(id)?;
+        let r = self.file.rollouts.get(i)?;
+        let events: Vec<_> = r
+            .events
+            .iter()
+            .enumerate()
+            .map(
+                |(k, e)| serde_json::json!({"t": e.t, "event": e.event, "time_s": r.event_time(k)}),
+            )
+            .collect();
+        let warehouse =
+            self.warehouse.get(i).and_then(Option::as_ref).map(
+                |w| serde_json::json!({"env": w.env, "actions": w.actions, "states": w.frames}),
+            );
+        Some(serde_json::json!({
+            "id": r.id,
+            "events": events,
+            "word": r.word,
+            "steps": r.steps,
+            "video": r.video.is_some(),
+            "frames": self.frames.get(i).map_or(0, Vec::len),
+            "fps": r.media_fps(),
+            "warehouse": warehouse,
+            "terminated": r.terminated,
+            "truncated": r.truncated,
+        }))
     }
 }

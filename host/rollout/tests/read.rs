@@ -10,6 +10,11 @@ use tp2p_rollout::{
 
 const V1: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
+    "/../cli/tests/fixtures/label/rollouts_v1.jsonl"
+);
+/// The same rollouts as `/2` lines (written by a short Python script from the `/1` file).
+const V2: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
     "/../cli/tests/fixtures/label/rollouts.jsonl"
 );
 
@@ -58,6 +63,7 @@ fn v1_lines_map_into_env_and_hidden() {
     );
     let back = RolloutFile::from_reader(text.as_bytes(), Path::new("x.jsonl")).unwrap();
     assert_eq!(back.rollouts, file.rollouts);
+    assert_eq!(text, std::fs::read_to_string(V2).unwrap());
 }
 
 #[test]

@@ -154,11 +154,10 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use tp2p_warehouse::Warehouse;
-    use tp2p_warehouse::record::{Hidden, ROLLOUT_FORMAT};
+    use tp2p_warehouse::record::Hidden;
 
     fn with_stage(stage: u8) -> Rollout {
         Rollout {
-            format: ROLLOUT_FORMAT.to_owned(),
             id: 0,
             env: Warehouse::fixed(),
             intended: vec![],

@@ -15,7 +15,7 @@ use rand::seq::{IndexedRandom, SliceRandom};
 use tp2p_monitor::{AcceptingWfa, Event, Monitor, Params};
 use tp2p_plan::warehouse::WarehouseSystem;
 use tp2p_plan::{EventMap, PlanConfig, PlanOutcome, TransitionSystem, plan};
-use tp2p_warehouse::record::{Frame, Hidden, ROLLOUT_FORMAT, Rollout, TimedEvent, View};
+use tp2p_warehouse::record::{Frame, Hidden, Rollout, TimedEvent, View};
 use tp2p_warehouse::{Action, State, TRUE_TASK, Warehouse};
 
 /// Longest intended ordering (the true task has 5 events).
@@ -238,7 +238,6 @@ fn rollout(
         truncated = t.truncated;
     }
     Rollout {
-        format: ROLLOUT_FORMAT.to_owned(),
         id,
         env: env.clone(),
         intended: intended.iter().map(|&e| e.to_owned()).collect(),
@@ -317,17 +316,24 @@ mod tests {
         assert!(done > 0 && done < rollouts.len(), "{done}");
         let mut buf = Vec::new();
         write_jsonl(&rollouts, &mut buf).unwrap();
-        let back = read_jsonl(buf.as_slice()).unwrap();
+        let back = read_jsonl(buf.as_slice(), std::path::Path::new("r.jsonl")).unwrap();
         assert_eq!(back, rollouts);
         // The file a labelling UI reads hides the ground truth from the frames.
         for line in String::from_utf8(buf.clone()).unwrap().lines() {
             let v: serde_json::Value = serde_json::from_str(line).unwrap();
-            for f in v["frames"].as_array().unwrap() {
+            for f in v["env"]["states"].as_array().unwrap() {
                 assert!(f["state"].get("stage").is_none(), "{f}");
             }
         }
-        let err = read_jsonl("{\"format\": 1}\n".as_bytes()).unwrap_err();
-        assert!(err.to_string().starts_with("line 1: "), "{err}");
+        let err = read_jsonl(
+            "{\"format\": 1}\n".as_bytes(),
+            std::path::Path::new("r.jsonl"),
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string().starts_with("r.jsonl:1: field \"format\""),
+            "{err}"
+        );
     }
 
     #[test]
