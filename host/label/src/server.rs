@@ -3,12 +3,12 @@
 //! Security: the server binds where it is told (127.0.0.1 by default, the caller warns for
 //! other addresses); every request must carry the session token (`?token=` or the
 //! `X-Token` header), else 403; the `Host` header must name the served address (stops DNS
-//! rebinding), else 403; the only files served are the videos named in the rollouts file,
-//! looked up by rollout id — a request never names a path.
+//! rebinding), else 403; the only files served are the videos and frames named in the
+//! rollouts file, looked up by rollout id (and frame index) — a request never names a path.
 //!
 //! Routes: `GET /` the page (HTML, JS and CSS embedded in the binary); `GET /api/questions`,
 //! `POST /api/answer`, `POST /api/undo` (JSON, below); `GET /api/rollout/<id>` what the page
-//! shows of a rollout; `GET /video/<id>` its video.
+//! shows of a rollout; `GET /video/<id>` its video; `GET /frame/<id>/<k>` its frame `k`.
 
 use std::fmt::Write as _;
 use std::io::Read;
@@ -21,7 +21,7 @@ use rand::TryRngCore;
 use serde::{Deserialize, Serialize};
 use tiny_http::{Header, Method, Request, Response};
 
-use crate::rollouts::RolloutSet;
+use crate::rollouts::{RolloutSet, image_type};
 use crate::session::{Question, Session, SessionError, Status, Verdict};
 
 const PAGE: &str = include_str!("page/index.html");
@@ -296,6 +296,7 @@ impl Server {
                     None => text(404, "no such rollout"),
                 }
             }
+            (Method::Get, p) if p.starts_with("/frame/") => self.frame(&p["/frame/".len()..]),
             (Method::Get, p) if p.starts_with("/video/") => {
                 let id = p.trim_start_matches("/video/").parse::<usize>().ok();
                 self.video(id, range)
@@ -317,7 +318,7 @@ impl Server {
             ("Content-Type", "text/html; charset=utf-8"),
             (
                 "Content-Security-Policy",
-                "default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; connect-src 'self'; media-src 'self'",
+                "default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; connect-src 'self'; media-src 'self'; img-src 'self'",
             ),
             ("Cache-Control", "no-store"),
         ] {
@@ -408,6 +409,34 @@ impl Server {
         ];
         for (k, v) in headers.into_iter().flatten() {
             if let Some(h) = header(k, &v) {
+                r = r.with_header(h);
+            }
+        }
+        r
+    }
+}
+
+impl Server {
+    /// Frame `k` of rollout `id`, asked as `<id>/<k>`: only files named in the rollouts file.
+    fn frame(&self, spec: &str) -> Reply {
+        let path = spec
+            .split_once('/')
+            .and_then(|(id, k)| Some((id.parse().ok()?, k.parse().ok()?)))
+            .and_then(|(id, k)| self.rollouts.frame(id, k));
+        let Some(path) = path else {
+            return text(404, "no such frame");
+        };
+        let Ok(bytes) = std::fs::read(path) else {
+            return text(404, "frame unreadable");
+        };
+        let mut r = Response::from_data(bytes);
+        let kind = image_type(path).unwrap_or("application/octet-stream");
+        // The page preloads a rollout's frames once; the browser may keep them.
+        for (k, v) in [
+            ("Content-Type", kind),
+            ("Cache-Control", "private, max-age=3600"),
+        ] {
+            if let Some(h) = header(k, v) {
                 r = r.with_header(h);
             }
         }
