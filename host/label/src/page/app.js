@@ -1,10 +1,13 @@
 "use strict";
-// The labelling page: two behaviours on one clock, answers by button or key. Rollouts are
+// The labelling page: two behaviours on one clock (videos, image frames, the warehouse drawn
+// natively, or only the words), each event marked under its side as it happens; answers by
+// button or key. Rollouts are
 // fetched once and cached, the next question's are fetched while the person watches this one
 // (prefetch), and the next pair is shown only after the server says the answer is on disk.
 
 const params = new URLSearchParams(location.search);
 const TOKEN = params.get("token") || "";
+// Steps per second of rollouts without a media frame rate (the warehouse drawn natively).
 const STEPS_PER_S = 4;
 const $ = (id) => document.getElementById(id);
 const annotatorInput = $("annotator");
@@ -99,10 +102,38 @@ function setButtons(on) {
   $("undo").disabled = !on && !current;
 }
 
+// What a side shows: its video, its image frames, the warehouse drawn from its states, or
+// (none of these) only its word on the clock.
+function kind(r) {
+  if (r.video) return "video";
+  if (r.frames > 0) return "frames";
+  if (r.warehouse) return "warehouse";
+  return "none";
+}
+
+// The side's steps per second on the clock: its media's fps, else the page's drawing rate.
+function rate(r) { return r.fps || STEPS_PER_S; }
+
+// When event e of r happens on the clock: its time in the media, else its step at the rate.
+function eventTime(r, e) { return e.time_s ?? e.t / rate(r); }
+
+function images(r) {
+  if (!r.images) {
+    r.images = Array.from({ length: r.frames }, (_, i) => {
+      const im = new Image();
+      im.src = `/frame/${r.id}/${i}?token=${encodeURIComponent(TOKEN)}`;
+      return im;
+    });
+  }
+  return r.images;
+}
+
 function setupVideo(side, r) {
   const v = $(side + "-video");
   const c = $(side + "-canvas");
-  if (r.video) {
+  const k = kind(r);
+  $(side).dataset.kind = k;
+  if (k === "video") {
     v.src = `/video/${r.id}?token=${encodeURIComponent(TOKEN)}`;
     v.hidden = false;
     c.hidden = true;
@@ -110,18 +141,32 @@ function setupVideo(side, r) {
     v.removeAttribute("src");
     v.hidden = true;
     c.hidden = false;
+    c.width = 440;
+    c.height = 240;
+    delete c.dataset.frame;
+    if (k === "frames") images(r);
+  }
+}
+
+function sideDuration(side, r) {
+  const v = $(side + "-video");
+  switch (kind(r)) {
+    case "video": return isFinite(v.duration) ? v.duration : 0;
+    case "frames": return r.frames / r.fps;
+    case "warehouse": return (r.warehouse.states.length - 1) / STEPS_PER_S;
+    default: {
+      const last = r.events.length ? eventTime(r, r.events[r.events.length - 1]) : 0;
+      return Math.max(last, (r.steps || 0) / rate(r));
+    }
   }
 }
 
 function duration() {
-  let d = 0;
-  for (const side of ["left", "right"]) {
-    const r = current[side];
-    const v = $(side + "-video");
-    d = Math.max(d, r.video && isFinite(v.duration) ? v.duration : (r.frames.length - 1) / STEPS_PER_S);
-  }
-  return d;
+  return Math.max(sideDuration("left", current.left), sideDuration("right", current.right));
 }
+
+// The step button's rate: the finer of the two sides.
+function stepRate() { return Math.max(rate(current.left), rate(current.right)); }
 
 function play(on) {
   clock.playing = on;
@@ -146,33 +191,76 @@ function tick(now) {
 }
 
 function draw() {
-  const step = Math.floor(clock.t * STEPS_PER_S + 1e-9);
-  $("time").textContent = `t = ${step}`;
+  $("time").textContent = `t = ${clock.t.toFixed(2)} s`;
   for (const side of ["left", "right"]) {
     const r = current[side];
-    const v = $(side + "-video");
-    if (!v.hidden) {
-      v.playbackRate = Number($("speed").value);
-      // Playing, a video drifts a little and is sought back past 0.15 s; paused (after a step or
-      // a pause) it shows the clock's time exactly.
-      const tolerance = clock.playing ? 0.15 : 0.02;
-      if (Math.abs(v.currentTime - clock.t) > tolerance && clock.t <= (v.duration || 0)) v.currentTime = clock.t;
-    } else {
-      const frame = r.frames[Math.min(step, r.frames.length - 1)];
-      drawGrid($(side + "-canvas"), r.env, frame.state);
+    const c = $(side + "-canvas");
+    const at = (fps, n) => Math.min(Math.floor(clock.t * fps + 1e-9), n - 1);
+    switch (kind(r)) {
+      case "video": {
+        const v = $(side + "-video");
+        v.playbackRate = Number($("speed").value);
+        // Playing, a video drifts a little and is sought back past 0.15 s; paused (after a step or
+        // a pause) it shows the clock's time exactly.
+        // Past its end (the other side is longer) it shows its last frame.
+        const tolerance = clock.playing ? 0.15 : 0.02;
+        const target = Math.min(clock.t, v.duration || 0);
+        if (Math.abs(v.currentTime - target) > tolerance) v.currentTime = target;
+        break;
+      }
+      case "frames": drawFrame(c, images(r), at(r.fps, r.frames)); break;
+      case "warehouse": {
+        const states = r.warehouse.states;
+        drawGrid(c, r.warehouse.env, states[at(STEPS_PER_S, states.length)].state);
+        break;
+      }
+      default: drawBlank(c);
     }
-    drawWord($(side + "-word"), r, step);
+    drawWord($(side + "-word"), r);
   }
 }
 
-function drawWord(ol, r, step) {
-  const key = `${r.id}:${step}`;
+// Frame i of a rollout's images, once it has loaded (the last loaded one stays until then).
+function drawFrame(canvas, ims, i) {
+  const im = ims[i];
+  if (!im || !im.complete || !im.naturalWidth || canvas.dataset.frame === String(i)) return;
+  if (canvas.width !== im.naturalWidth || canvas.height !== im.naturalHeight) {
+    canvas.width = im.naturalWidth;
+    canvas.height = im.naturalHeight;
+  }
+  canvas.getContext("2d").drawImage(im, 0, 0);
+  canvas.dataset.frame = String(i);
+}
+
+function drawBlank(canvas) {
+  if (canvas.dataset.frame === "none") return;
+  const ctx = canvas.getContext("2d");
+  ctx.fillStyle = "#111";
+  ctx.fillRect(0, 0, canvas.width, canvas.height);
+  ctx.fillStyle = "#bbb";
+  ctx.font = "16px DejaVu Sans, sans-serif";
+  ctx.fillText("no video or frames: the events below follow the clock", 12, canvas.height / 2);
+  canvas.dataset.frame = "none";
+}
+
+// The word under a side: each event marked once the clock passes its time, the latest one
+// highlighted for a second as it happens.
+const RECENT_S = 1;
+
+function drawWord(ol, r) {
+  const times = r.events.map((e) => eventTime(r, e));
+  const done = times.filter((t) => t <= clock.t + 1e-9).length;
+  const recent = done > 0 && clock.t - times[done - 1] < RECENT_S;
+  const key = `${r.id}:${done}:${recent}`;
   if (ol.dataset.key === key) return;
   ol.dataset.key = key;
-  ol.replaceChildren(...r.events.map((e) => {
+  ol.replaceChildren(...r.events.map((e, i) => {
     const li = document.createElement("li");
     li.textContent = e.event;
-    li.className = e.t <= step ? "done" : "later";
+    li.className = i < done ? (recent && i === done - 1 ? "done now" : "done") : "later";
+    li.dataset.time = times[i].toFixed(3);
+    li.dataset.at = `${times[i].toFixed(1)} s`;
+    li.title = `step ${e.t}, ${times[i].toFixed(2)} s`;
     return li;
   }));
   ol.classList.toggle("empty", r.events.length === 0);
@@ -299,7 +387,12 @@ $("equal").onclick = () => answer("equal");
 $("skip").onclick = () => answer("skip");
 $("undo").onclick = undo;
 $("play").onclick = () => play(!clock.playing);
-$("step").onclick = () => { play(false); clock.t = (Math.floor(clock.t * STEPS_PER_S + 1e-9) + 1) / STEPS_PER_S; };
+$("step").onclick = () => {
+  if (!current) return;
+  play(false);
+  const k = stepRate();
+  clock.t = Math.min((Math.floor(clock.t * k + 1e-9) + 1) / k, duration());
+};
 $("replay").onclick = () => { clock.t = 0; play(true); };
 
 document.addEventListener("keydown", (e) => {
