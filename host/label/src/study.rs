@@ -32,6 +32,61 @@ pub struct Trial {
     pub truth: Vec<String>,
 }
 
+/// A rollouts file has no single best word to study against.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "{path}: no single best word: {} reach the highest hidden return {ret}; a study needs one word that is truly best",
+    words.iter().map(|w| format!("[{}]", w.join(" "))).collect::<Vec<_>>().join(" and ")
+)]
+pub struct NoBestWord {
+    /// The file.
+    pub path: String,
+    /// The highest hidden return.
+    pub ret: f64,
+    /// The words that reach it.
+    pub words: Vec<Vec<String>>,
+}
+
+impl Trial {
+    /// The trial of a rollouts file whose rollouts have hidden returns (`(id, return)`): the
+    /// truth is the word of the rollouts with the highest return, the one a simulated oracle
+    /// prefers to every other.
+    ///
+    /// # Errors
+    /// [`NoBestWord`] when rollouts of two different words share the highest return.
+    pub fn from_returns(
+        path: &str,
+        behaviours: &[Behaviour],
+        returns: &[(usize, f64)],
+    ) -> Result<Self, NoBestWord> {
+        let ret = returns
+            .iter()
+            .map(|&(_, r)| r)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut words: Vec<Vec<String>> = Vec::new();
+        for b in behaviours {
+            // Exact: `ret` is one of the returns.
+            let best = returns
+                .iter()
+                .any(|&(id, r)| id == b.id && r.total_cmp(&ret).is_eq());
+            if best && !words.contains(&b.word) {
+                words.push(b.word.clone());
+            }
+        }
+        match words.as_slice() {
+            [one] => Ok(Self {
+                behaviours: behaviours.to_vec(),
+                truth: one.clone(),
+            }),
+            _ => Err(NoBestWord {
+                path: path.to_owned(),
+                ret,
+                words,
+            }),
+        }
+    }
+}
+
 /// What one session did.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TrialResult {
@@ -334,4 +389,36 @@ pub fn plot(rows: &[Row], path: &Path) -> Result<(), PlotError> {
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn b(id: usize, word: &[&str]) -> Behaviour {
+        Behaviour {
+            id,
+            word: word.iter().map(|&w| w.to_owned()).collect(),
+            video: None,
+        }
+    }
+
+    #[test]
+    fn the_truth_of_a_file_is_the_word_with_the_highest_return() {
+        let bs = [
+            b(0, &["a"]),
+            b(1, &["a", "b"]),
+            b(2, &["b"]),
+            b(3, &["a", "b"]),
+        ];
+        let t =
+            Trial::from_returns("r.jsonl", &bs, &[(0, 1.0), (1, 2.0), (2, 0.0), (3, 2.0)]).unwrap();
+        assert_eq!(t.truth, ["a", "b"]);
+        let e = Trial::from_returns("r.jsonl", &bs, &[(0, 2.0), (1, 2.0), (2, 0.0), (3, 1.0)])
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "r.jsonl: no single best word: [a] and [a b] reach the highest hidden return 2; a study needs one word that is truly best"
+        );
+    }
 }
