@@ -308,7 +308,12 @@ pub struct LabelArgs {
 /// `tp2p label-study`.
 #[derive(Debug, Clone, Args)]
 pub struct LabelStudyArgs {
-    /// Warehouse layouts (trials), from seed 0.
+    /// Study the candidates of this rollouts file (tp2p-rollout/2, every rollout with
+    /// hidden.return) instead of the warehouse's: --seeds sessions on it, the truth is the word
+    /// with the highest hidden return.
+    #[arg(long, value_name = "ROLLOUTS")]
+    pub rollouts: Option<PathBuf>,
+    /// Warehouse layouts (trials), from seed 0; with --rollouts, sessions on the file.
     #[arg(long, value_name = "N", default_value_t = 200)]
     pub seeds: u64,
     /// Synthetic problems per size.

@@ -174,6 +174,7 @@ fn library_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
         || e.is::<UnknownEvent>()
         || e.is::<SystemError>()
         || e.is::<WarehouseError>()
+        || e.is::<tp2p_label::study::NoBestWord>()
         || e.is::<tp2p_monitor::ParamError>()
         || e.is::<tp2p_monitor::ShapeError>()
         || e.is::<tp2p_monitor::LoadError>()

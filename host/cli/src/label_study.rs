@@ -1,12 +1,14 @@
 //! `tp2p label-study`: the strategies against the simulated humans, on the warehouse's
-//! candidates (rollouts generated as `tp2p demo` does, one layout per seed) and on synthetic
+//! candidates (rollouts generated as `tp2p demo` does, one layout per seed) or on the rollouts
+//! of a file (`--rollouts`, answered from their `hidden.return`), and on synthetic
 //! Bradley–Terry problems of 8 and 20 words (`tp2p_label::study`).
 
 use std::io::Write;
+use std::path::Path;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use tp2p_label::rollouts::Behaviour;
+use tp2p_label::rollouts::{Behaviour, RolloutSet};
 use tp2p_label::study::{Row, Synthetic, Trial, TrialResult, markdown, plot, rows, run_trial};
 use tp2p_warehouse::Warehouse;
 use tp2p_warehouse::record::Rollout;
@@ -60,6 +62,30 @@ fn warehouse_rows(a: &LabelStudyArgs, max: usize) -> anyhow::Result<Vec<Row>> {
     Ok(table)
 }
 
+/// Rows of `--seeds` sessions on the rollouts file at `path` (its name is the rows' problem).
+fn file_rows(a: &LabelStudyArgs, path: &Path, max: usize) -> anyhow::Result<Vec<Row>> {
+    let set = RolloutSet::read(path)?;
+    let returns = set.hidden_returns()?;
+    let trial = Trial::from_returns(&path.display().to_string(), &set.behaviours, &returns)?;
+    let name = path.file_name().map_or_else(
+        || "rollouts".to_owned(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let mut table = Vec::new();
+    for &preset in &a.humans {
+        for &s in &a.strategies {
+            let mut results: Vec<TrialResult> = Vec::new();
+            for seed in 0..a.seeds {
+                let human = SimulatedHuman::preset(preset);
+                let mut who = Simulated::new(human, returns.iter().copied(), answer_rng(seed));
+                results.push(run_trial(&trial, s, max, a.stop_at, seed, &mut who)?);
+            }
+            table.extend(rows(&name, preset.name(), s, &a.budgets, &results));
+        }
+    }
+    Ok(table)
+}
+
 fn synthetic_rows(a: &LabelStudyArgs, max: usize) -> anyhow::Result<Vec<Row>> {
     let mut table = Vec::new();
     for &n in a.sizes.iter().filter(|_| a.synthetic > 0) {
@@ -83,7 +109,10 @@ pub(crate) fn run(
     err: &mut dyn Write,
 ) -> anyhow::Result<()> {
     let max = a.budgets.iter().copied().max().unwrap_or(15);
-    let mut table = warehouse_rows(a, max)?;
+    let mut table = match &a.rollouts {
+        Some(path) => file_rows(a, path, max)?,
+        None => warehouse_rows(a, max)?,
+    };
     table.extend(synthetic_rows(a, max)?);
     if a.json {
         print_json(out, &table)?;

@@ -473,3 +473,138 @@ fn only_the_videos_named_in_the_rollouts_file_are_served_with_ranges() {
     l.child.kill().unwrap();
     l.child.wait().unwrap();
 }
+
+/// A rollouts file of another environment (no warehouse data, a video per rollout): written
+/// here, `hidden.return` for most rollouts.
+fn other_env(dir: &Path, returns: &[Option<f64>]) -> PathBuf {
+    let words = [
+        vec!["pickup_key"],
+        vec!["pickup_key", "open_door"],
+        vec!["pickup_key", "open_door", "reach_goal"],
+        vec!["open_door"],
+    ];
+    std::fs::write(dir.join("clip.webm"), b"not really a video").unwrap();
+    let lines: Vec<String> = returns
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let word = &words[i % words.len()];
+            let events: Vec<_> = word
+                .iter()
+                .enumerate()
+                .map(|(k, e)| serde_json::json!({"t": 3 * k + 2, "event": e}))
+                .collect();
+            let mut v = serde_json::json!({"format": "tp2p-rollout/2", "id": i, "events": events,
+                "word": word, "video": "clip.webm", "fps": 10, "env": {"id": "MiniGrid-DoorKey-8x8-v0"}});
+            if let Some(r) = r {
+                v["hidden"] = serde_json::json!({"return": r});
+            }
+            v.to_string()
+        })
+        .collect();
+    let path = dir.join("doorkey.jsonl");
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    path
+}
+
+#[test]
+fn simulate_and_study_any_file_with_hidden_returns() {
+    let dir = tempfile::tempdir().unwrap();
+    let returns: Vec<Option<f64>> = (0..12)
+        .map(|i| Some(f64::from([1, 2, 3, 0][i % 4])))
+        .collect();
+    let file = other_env(dir.path(), &returns);
+    let out = dir.path().join("prefs.jsonl");
+    let o = label(&[
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--simulate",
+        "oracle",
+        "--budget",
+        "6",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The oracle prefers the higher return: every judgment's preferred word has the higher one.
+    let ret = |w: &[String]| match w.len() {
+        3 => 3.0,
+        2 => 2.0,
+        _ if w == ["pickup_key"] => 1.0,
+        _ => 0.0,
+    };
+    let d = read_dataset(&out);
+    assert_eq!(d.judgments().len(), 6);
+    for j in d.judgments() {
+        assert!(
+            ret(&d.items()[j.preferred]) > ret(&d.items()[j.rejected]),
+            "{j:?}"
+        );
+    }
+    let study = Command::new(BIN)
+        .args([
+            "label-study",
+            "--rollouts",
+            file.to_str().unwrap(),
+            "--seeds",
+            "3",
+            "--synthetic",
+            "0",
+            "--humans",
+            "oracle",
+            "--strategies",
+            "random",
+            "--budgets",
+            "6",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        study.status.success(),
+        "{}",
+        String::from_utf8_lossy(&study.stderr)
+    );
+    let rows: serde_json::Value = serde_json::from_slice(&study.stdout).unwrap();
+    assert_eq!(rows[0]["regime"], "doorkey.jsonl", "{rows}");
+    // The truth is the highest return's word, which the oracle finds with 6 answers on 4 words.
+    assert_eq!(rows[0]["correct"], 1.0, "{rows}");
+
+    // A rollout without hidden.return: refused, naming the file and its line, exit 2.
+    let mut missing = returns.clone();
+    missing[4] = None;
+    let file = other_env(dir.path(), &missing);
+    let out = dir.path().join("prefs2.jsonl");
+    let o = label(&[
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--simulate",
+        "oracle",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("doorkey.jsonl:5: field \"hidden.return\": missing"),
+        "{err}"
+    );
+    // Two words sharing the highest return: no truth to study against.
+    let tied: Vec<Option<f64>> = (0..4)
+        .map(|i| Some(if i < 2 { 5.0 } else { 0.0 }))
+        .collect();
+    let file = other_env(dir.path(), &tied);
+    let o = Command::new(BIN)
+        .args([
+            "label-study",
+            "--rollouts",
+            file.to_str().unwrap(),
+            "--seeds",
+            "1",
+            "--synthetic",
+            "0",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no single best word"), "{err}");
+}
