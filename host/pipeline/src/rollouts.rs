@@ -255,10 +255,10 @@ fn rollout(
     }
 }
 
-/// The hidden return of a warehouse rollout, which the simulated human scores it by: its
-/// final ground-truth stage (how many sub-tasks of the true ordered task were done, in order).
+/// The hidden return of a warehouse rollout, which the simulated human scores it by
+/// ([`Rollout::hidden_return`]: its final ground-truth stage, as the file's `hidden.return`).
 pub fn hidden_return(r: &Rollout) -> f64 {
-    f64::from(r.hidden.stage)
+    r.hidden_return()
 }
 
 /// The hidden return of each rollout, by id, as a

@@ -119,6 +119,13 @@ struct WarehouseEnv {
 pub const POLICY: &str = "tp2p-warehouse-pilot";
 
 impl Rollout {
+    /// The hidden return a simulated human scores this rollout by (the file's
+    /// `hidden.return`): its final ground-truth stage, how many sub-tasks of the true ordered
+    /// task were done, in order.
+    pub fn hidden_return(&self) -> f64 {
+        f64::from(self.hidden.stage)
+    }
+
     /// The `tp2p-rollout/2` form: the warehouse's data in `env`, `hidden.return` = the stage.
     pub fn to_v2(&self) -> tp2p_rollout::Rollout {
         let mut env = Map::new();
@@ -147,7 +154,7 @@ impl Rollout {
             steps: Some(self.actions.len()),
             env: Some(env),
             hidden: Some(tp2p_rollout::Hidden {
-                ret: f64::from(self.hidden.stage),
+                ret: self.hidden_return(),
                 extra,
             }),
             terminated: Some(self.terminated),
