@@ -440,17 +440,20 @@ fn only_the_videos_named_in_the_rollouts_file_are_served_with_ranges() {
         serde_json::from_str(&get("/api/rollout/1", "").unwrap().1).unwrap();
     assert_eq!(rollout["video"], true);
     assert!(rollout.get("hidden").is_none() && rollout.get("intended").is_none());
-    // Frames: by rollout id and index, only those named in the file.
-    let (code, body) = get("/frame/2/1", "").unwrap();
+    // Media: by rollout id and index (0 the video, 1 + i frame i), only those named in the file.
+    let (code, body) = get("/media/2/2", "").unwrap();
     assert_eq!((code, body.as_str()), (200, "webp1"));
-    assert_eq!(get("/frame/2/0", "").unwrap(), (200, "png0".to_owned()));
+    assert_eq!(get("/media/2/1", "").unwrap(), (200, "png0".to_owned()));
+    assert_eq!(get("/media/1/0", "").unwrap().1.len(), 256);
     for bad in [
-        "/frame/2/2",
-        "/frame/1/0",
-        "/frame/2",
-        "/frame/2/-1",
-        "/frame/f/a.png",
-        "/frame/../f/a.png",
+        "/media/2/3",
+        "/media/2/0",
+        "/media/1/1",
+        "/media/2",
+        "/media/2/-1",
+        "/media/f/a.png",
+        "/media/../f/a.png",
+        "/frame/2/0",
     ] {
         assert_eq!(get(bad, "").unwrap().0, 404, "{bad}");
     }

@@ -148,12 +148,27 @@ impl RolloutSet {
         self.warehouse.get(self.index(id)?)?.as_ref()
     }
 
-    /// Frame `k` of rollout `id`: a file named in the rollouts file, never a path from a request.
-    pub fn frame(&self, id: usize, k: usize) -> Option<&Path> {
-        self.frames
-            .get(self.index(id)?)?
-            .get(k)
-            .map(PathBuf::as_path)
+    /// Media `k` of rollout `id`, a file named in the rollouts file (never a path from a
+    /// request): `k = 0` its video, `k = 1 + i` its frame `i` (the page's `/media/<id>/<k>`).
+    pub fn media(&self, id: usize, k: usize) -> Option<&Path> {
+        let i = self.index(id)?;
+        match k.checked_sub(1) {
+            None => self.behaviours.get(i)?.video.as_deref(),
+            Some(f) => self.frames.get(i)?.get(f).map(PathBuf::as_path),
+        }
+    }
+
+    /// Every media file as `(rollout id, k, path)`, `k` as in [`Self::media`]: the table of
+    /// files the page may fetch.
+    pub fn media_entries(&self) -> impl Iterator<Item = (usize, usize, &Path)> {
+        self.behaviours
+            .iter()
+            .zip(&self.frames)
+            .flat_map(|(b, frames)| {
+                let video = b.video.as_deref().map(|v| (b.id, 0, v));
+                let frames = (1..).zip(frames).map(move |(k, f)| (b.id, k, f.as_path()));
+                video.into_iter().chain(frames)
+            })
     }
 
     /// The video of rollout `id`, as named in the rollouts file.
@@ -208,5 +223,47 @@ impl RolloutSet {
             "terminated": r.terminated,
             "truncated": r.truncated,
         }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn media_by_id_and_index_only_as_named() {
+        let dir = tempfile::tempdir().unwrap();
+        for f in ["v.webm", "a.png", "b.jpg"] {
+            std::fs::write(dir.path().join(f), f).unwrap();
+        }
+        let lines = [
+            r#"{"format":"tp2p-rollout/2","id":4,"events":[],"word":[],"video":"v.webm","fps":2}"#,
+            r#"{"format":"tp2p-rollout/2","id":7,"events":[{"t":1,"event":"a"}],"word":["a"],"frames":{"fps":1,"files":["a.png","b.jpg"]}}"#,
+        ];
+        let path = dir.path().join("r.jsonl");
+        std::fs::write(&path, lines.join("\n")).unwrap();
+        let set = RolloutSet::read(&path).unwrap();
+        let d = dir.path();
+        assert_eq!(set.media(4, 0), Some(d.join("v.webm").as_path()));
+        assert_eq!(set.media(4, 1), None);
+        assert_eq!(set.media(7, 0), None);
+        assert_eq!(set.media(7, 2), Some(d.join("b.jpg").as_path()));
+        assert_eq!(set.media(7, 3), None);
+        let all: Vec<_> = set
+            .media_entries()
+            .map(|(id, k, p)| (id, k, p.to_owned()))
+            .collect();
+        assert_eq!(
+            all,
+            [
+                (4, 0, d.join("v.webm")),
+                (7, 1, d.join("a.png")),
+                (7, 2, d.join("b.jpg"))
+            ]
+        );
+        // A frame that is not an image is refused at reading, naming the line and field.
+        std::fs::write(&path, lines[1].replace("b.jpg", "v.webm")).unwrap();
+        let err = RolloutSet::read(&path).unwrap_err().to_string();
+        assert!(err.ends_with(":1: field \"frames.files[1]\": is \"v.webm\", expected a .png, .jpg, .jpeg or .webp file"), "{err}");
     }
 }

@@ -4,11 +4,12 @@
 //! other addresses); every request must carry the session token (`?token=` or the
 //! `X-Token` header), else 403; the `Host` header must name the served address (stops DNS
 //! rebinding), else 403; the only files served are the videos and frames named in the
-//! rollouts file, looked up by rollout id (and frame index) — a request never names a path.
+//! rollouts file, looked up by rollout id and index — a request never names a path.
 //!
 //! Routes: `GET /` the page (HTML, JS and CSS embedded in the binary); `GET /api/questions`,
 //! `POST /api/answer`, `POST /api/undo` (JSON, below); `GET /api/rollout/<id>` what the page
-//! shows of a rollout; `GET /video/<id>` its video; `GET /frame/<id>/<k>` its frame `k`.
+//! shows of a rollout; `GET /video/<id>` its video; `GET /media/<id>/<k>` its media `k` (0 the
+//! video, `1 + i` frame `i`).
 
 use std::fmt::Write as _;
 use std::io::Read;
@@ -296,7 +297,7 @@ impl Server {
                     None => text(404, "no such rollout"),
                 }
             }
-            (Method::Get, p) if p.starts_with("/frame/") => self.frame(&p["/frame/".len()..]),
+            (Method::Get, p) if p.starts_with("/media/") => self.media(&p["/media/".len()..]),
             (Method::Get, p) if p.starts_with("/video/") => {
                 let id = p.trim_start_matches("/video/").parse::<usize>().ok();
                 self.video(id, range)
@@ -417,20 +418,21 @@ impl Server {
 }
 
 impl Server {
-    /// Frame `k` of rollout `id`, asked as `<id>/<k>`: only files named in the rollouts file.
-    fn frame(&self, spec: &str) -> Reply {
+    /// Media `k` of rollout `id` (0 its video, `1 + i` frame `i`), asked as `<id>/<k>`: only
+    /// files named in the rollouts file, whole (the page seeks videos through `/video/<id>`).
+    fn media(&self, spec: &str) -> Reply {
         let path = spec
             .split_once('/')
             .and_then(|(id, k)| Some((id.parse().ok()?, k.parse().ok()?)))
-            .and_then(|(id, k)| self.rollouts.frame(id, k));
+            .and_then(|(id, k)| self.rollouts.media(id, k));
         let Some(path) = path else {
-            return text(404, "no such frame");
+            return text(404, "no such media");
         };
         let Ok(bytes) = std::fs::read(path) else {
-            return text(404, "frame unreadable");
+            return text(404, "media unreadable");
         };
         let mut r = Response::from_data(bytes);
-        let kind = image_type(path).unwrap_or("application/octet-stream");
+        let kind = image_type(path).unwrap_or_else(|| video_type(path));
         // The page preloads a rollout's frames once; the browser may keep them.
         for (k, v) in [
             ("Content-Type", kind),

@@ -121,7 +121,7 @@ function images(r) {
   if (!r.images) {
     r.images = Array.from({ length: r.frames }, (_, i) => {
       const im = new Image();
-      im.src = `/frame/${r.id}/${i}?token=${encodeURIComponent(TOKEN)}`;
+      im.src = `/media/${r.id}/${i + 1}?token=${encodeURIComponent(TOKEN)}`; // media 0: the video
       return im;
     });
   }
