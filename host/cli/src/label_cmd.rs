@@ -16,7 +16,6 @@ use tp2p_label::session::run as run_session;
 use tp2p_label::simulated::{Simulated, SimulatedHuman, answer_rng};
 use tp2p_label::store::Store;
 use tp2p_label::{Session, SessionConfig, Status, Stop};
-use tp2p_pipeline::rollouts::hidden_returns;
 
 use crate::cli::{LabelArgs, LabelStudyArgs};
 use crate::commands::line;
@@ -97,7 +96,7 @@ pub(crate) fn label(a: &LabelArgs, out: &mut dyn Write, err: &mut dyn Write) -> 
     if let Some(preset) = a.simulate {
         let mut who = Simulated::new(
             SimulatedHuman::preset(preset),
-            hidden_returns(&set.rollouts),
+            set.hidden_returns()?,
             answer_rng(a.seed),
         );
         let status = run_session(&mut session, &mut who)?;

@@ -82,16 +82,15 @@ impl MediaTable {
         Self::default()
     }
 
-    /// The table of `set`: each rollout's video as its entry 0.
+    /// The table of `set`: each rollout's video as its entry 0, its frame `i` as entry `1 + i`
+    /// ([`RolloutSet::media_entries`]).
     ///
     /// # Errors
     /// As [`MediaTable::insert`].
     pub fn from_rollouts(set: &RolloutSet) -> Result<Self, MediaError> {
         let mut table = Self::new();
-        for b in &set.behaviours {
-            if let Some(v) = &b.video {
-                table.insert(b.id, 0, v)?;
-            }
+        for (id, k, path) in set.media_entries() {
+            table.insert(id, k, path)?;
         }
         Ok(table)
     }
