@@ -25,6 +25,7 @@ import numpy as np
 
 import tp2p.record
 from tp2p.record._video import VideoWriter
+from tp2p.record.parallel import record_rollouts_parallel
 
 ENV = "MiniGrid-DoorKey-8x8-v0"
 STEPS = 200
@@ -50,6 +51,20 @@ def record_rate(n: int, out: Path, video: bool):
     rows = p.read_text().splitlines()
     assert len(rows) == n and all('"steps": 200' in r for r in rows), "every rollout must be 200 steps"
     return n / dt * 60, n / cpu * 60
+
+
+def null_labeler(env):
+    return doorkey_labeler
+
+
+def parallel_rate(n: int, out: Path, workers: int) -> float:
+    shutil.rmtree(out, ignore_errors=True)
+    t0 = time.perf_counter()
+    p = record_rollouts_parallel(make, out, make_labeler=null_labeler, episodes=n, seed=0, workers=workers,
+                                 progress=False)
+    dt = time.perf_counter() - t0
+    assert len(p.read_text().splitlines()) == n
+    return n / dt * 60
 
 
 def split(n: int, out: Path) -> dict:
@@ -87,10 +102,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rollouts", type=int, default=30)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=2, help="also time record_rollouts_parallel with this many (0: skip)")
     a = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="tp2p-record-bench-"))
     try:
-        rates, cpu_rates = [], []
+        rates, cpu_rates, prates = [], [], []
         for r in range(a.repeat):
             load = os.getloadavg()[0]
             rate, cpu_rate = record_rate(a.rollouts, tmp / "run", True)
@@ -98,6 +114,11 @@ def main() -> None:
             cpu_rates.append(cpu_rate)
             print(f"run {r + 1}: {rate:6.1f} rollouts/min ({a.rollouts} x {STEPS} steps, videos on; load {load:.1f}); "
                   f"per minute of CPU time {cpu_rate:.1f}")
+            if a.workers:
+                load = os.getloadavg()[0]
+                prate = parallel_rate(a.rollouts, tmp / "par", a.workers)
+                prates.append(prate)
+                print(f"run {r + 1}: {prate:6.1f} rollouts/min with record_rollouts_parallel, {a.workers} workers (load {load:.1f})")
         ev, _ = record_rate(a.rollouts, tmp / "events", False)
         (tmp / "split").mkdir()
         s = split(min(a.rollouts, 10), tmp / "split")
@@ -106,6 +127,9 @@ def main() -> None:
         print(f"median {med:.1f} rollouts/min with videos (target >= 100: {'met' if med >= 100 else 'NOT met'}); "
               f"events only (video=False) {ev:.1f}; per minute of one core's CPU time {statistics.median(cpu_rates):.1f} "
               f"(what one process on an idle core would reach)")
+        if prates:
+            pm = statistics.median(prates)
+            print(f"median {pm:.1f} rollouts/min with {a.workers} workers (target >= 100: {'met' if pm >= 100 else 'NOT met'})")
         print("one rollout alone: " + ", ".join(f"{k} {v * 1000:.0f} ms ({v / total:.0%})" for k, v in s.items())
               + f"; sum {total * 1000:.0f} ms = {60 / total:.0f} rollouts/min")
         print(f"load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (the machine is shared)")

@@ -389,3 +389,68 @@ def test_minigrid_doorkey_videos(tmp_path):
         assert r["env"]["id"] == "MiniGrid-DoorKey-5x5-v0" and r["fps"] == 10.0
         fps, frames = decode(tmp_path / r["video"])
         assert len(frames) == r["steps"] + 1 and frames[0].shape == (160, 160, 3)
+
+
+def _make_walk():
+    return Walk(render_mode="rgb_array", limit=12)
+
+
+def _make_labeler(env):
+    return Labeler()
+
+
+class _SeededPolicy:
+    """Right with probability 0.6 else random, from its own seed (so episode i's policy depends
+    only on seed + i)."""
+
+    name = "seeded"
+
+    def __init__(self, env, seed):
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, obs, info):
+        return 1 if self.rng.random() < 0.6 else int(self.rng.integers(3))
+
+
+@pytest.mark.parametrize("policy", [None, "seeded"])
+def test_parallel_recording_equals_the_serial_one(tmp_path, policy):
+    need_av()
+    from tp2p.record.parallel import record_rollouts_parallel
+
+    if policy is None:
+        serial = record_rollouts(_make_walk(), tmp_path / "s", label_fn=Labeler(), episodes=7, seed=4,
+                                 score_fn=lambda w, i, r: len(w))
+    else:  # the serial run with the same per-episode policies
+        env = _make_walk()
+        serial = tmp_path / "s" / "rollouts.jsonl"
+        rec = RecordRollouts(env, tmp_path / "s", Labeler(), policy="seeded", score_fn=lambda w, i, r: len(w))
+        for i in range(7):
+            obs, info = rec.reset(seed=4 + i)
+            pol = _SeededPolicy(env, 4 + i)
+            while True:
+                obs, _, te, tr, info = rec.step(pol(obs, info))
+                if te or tr:
+                    break
+        rec.close()
+    par = record_rollouts_parallel(_make_walk, tmp_path / "p", make_labeler=_make_labeler, episodes=7, seed=4,
+                                   workers=3, make_policy=None if policy is None else _SeededPolicy,
+                                   score_fn=_len_score)
+    a, b = lines(serial), check_v2(par)
+    assert a == b and len(b) == 7
+    for r in b:
+        fa, fb = decode(serial.parent / r["video"])[1], decode(par.parent / r["video"])[1]
+        assert len(fa) == len(fb) == r["steps"] + 1 and all(np.array_equal(x, y) for x, y in zip(fa, fb))
+
+
+def _len_score(word, infos, ret):
+    return len(word)
+
+
+def test_parallel_worker_errors_are_raised(tmp_path):
+    from tp2p.record.parallel import record_rollouts_parallel
+
+    def bad_labeler(env):
+        return lambda *a: 3
+
+    with pytest.raises(RuntimeError, match="label_fn returned 3"):
+        record_rollouts_parallel(lambda: Walk(), tmp_path, make_labeler=bad_labeler, episodes=3, video=False)

@@ -189,6 +189,7 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
         policy: str = "unknown",
         source: str = "tp2p.record",
         if_exists: str = "error",
+        _sink=None,
     ):
         RecordConstructorArgs.__init__(
             self, out_dir=out_dir, label_fn=label_fn, video=video, score_fn=score_fn, fps=fps,
@@ -215,7 +216,8 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
         self.label_fn, self.score_fn = label_fn, score_fn
         self.episode_trigger = episode_trigger
         self.policy_name, self.source = policy, source
-        self.file = RolloutsFile(self.out_dir / ROLLOUTS, if_exists)
+        # `_sink` (tp2p.record.parallel): a worker hands finished rollouts to the writing process.
+        self.file = _sink if _sink is not None else RolloutsFile(self.out_dir / ROLLOUTS, if_exists)
         if self.video:
             (self.out_dir / VIDEOS).mkdir(exist_ok=True)
         self.episode_index = -1
@@ -314,7 +316,9 @@ def record_rollouts(
     """Runs ``episodes`` episodes of ``env`` and records them; returns ``out_dir/rollouts.jsonl``.
 
     Episode ``i`` starts with ``env.reset(seed=seed + i)``. ``policy(obs, info) -> action``
-    chooses the actions (``None``: ``env.action_space`` sampled from a copy seeded with ``seed``),
+    chooses the actions (``None``: ``env.action_space`` sampled from a copy seeded with
+    ``seed + i`` at episode ``i``, so :func:`tp2p.record.parallel.record_rollouts_parallel` gives
+    the same rollouts),
     and ``policy.reset(obs, info)`` is called at each episode start when it exists, as is
     ``label_fn.reset``. An episode ends when the environment terminates or truncates it, after
     ``max_steps`` steps, or when the policy returns :data:`STOP` (then ``truncated`` is true). ``progress`` shows a bar on stderr (tqdm if
@@ -330,13 +334,12 @@ def record_rollouts(
         env, out_dir, label_fn, video=video, score_fn=score_fn, fps=fps,
         policy=_policy_name(policy), if_exists=if_exists,
     )
-    space = None
-    if policy is None:
-        space = copy.deepcopy(env.action_space)
-        space.seed(seed)
+    space = copy.deepcopy(env.action_space) if policy is None else None
     bar = Progress(episodes, "recording", progress)
     try:
         for i in range(episodes):
+            if space is not None:
+                space.seed(seed + i)
             steps = _episode(rec, policy, space, seed + i, max_steps)
             bar.update(steps)
     finally:
