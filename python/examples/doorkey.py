@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import multiprocessing
 import json
 import os
 import shutil
@@ -28,6 +29,7 @@ import subprocess
 import sys
 import time
 from collections import deque
+from concurrent import futures
 from pathlib import Path
 from typing import List, Optional
 
@@ -302,6 +304,15 @@ def train(task, arm: str, frames: int, seed: int, eval_episodes: int) -> dict:
                             seed=seed, eval_episodes=eval_episodes)
 
 
+def _train_job(job) -> dict:
+    arm, seed, task_path, frames, eval_episodes = job
+    import warnings  # noqa: PLC0415
+
+    with warnings.catch_warnings():  # Minigrid's `mission` text is not an input (tp2p.learn warns once)
+        warnings.simplefilter("ignore", UserWarning)
+        return train(tp2p.TaskFile.load(task_path), arm, frames, seed, eval_episodes)
+
+
 def have_learner() -> bool:
     try:
         import tp2p.learn  # noqa: F401, PLC0415
@@ -366,6 +377,8 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=300_000)
     ap.add_argument("--eval-episodes", type=int, default=100)
     ap.add_argument("--arms", default="wfa-paper,plain")
+    ap.add_argument("--jobs", type=int, default=1, help="training runs at once (processes)")
+    ap.add_argument("--need-learner", action="store_true", help="fail (exit 1) when tp2p.learn.train is missing")
     ap.add_argument("--short", action="store_true", help="CI: 12 candidates, 2 pipeline seeds, 1 train seed, 4,096 frames")
     ap.add_argument("--tp2p", default=os.environ.get("TP2P_BIN") or shutil.which("tp2p"), help="the tp2p CLI")
     a = ap.parse_args(argv)
@@ -385,14 +398,15 @@ def main(argv=None) -> int:
         print("tp2p.learn.train is not available in this build: training skipped (record → simulate → "
               "infer → compile done)")
         (a.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-        return 0
-    for arm in a.arms.split(","):
-        for s in range(a.train_seeds):
-            task = tp2p.TaskFile.load(str(a.out / f"seed{s % a.pipeline_seeds}" / "task.wfa"))
-            r = train(task, arm, a.frames, s, a.eval_episodes)
+        return 1 if a.need_learner else 0
+    jobs = [(arm, s, str(a.out / f"seed{s % a.pipeline_seeds}" / "task.wfa"), a.frames, a.eval_episodes)
+            for arm in a.arms.split(",") for s in range(a.train_seeds)]
+    with futures.ProcessPoolExecutor(a.jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        for r in pool.map(_train_job, jobs):
             summary["runs"].append(r)
-            print(f"{arm} seed {s}: eval success {r['success_rate']:.0%}, frames to 90% {r['frames_to_90']}, "
-                  f"{r['frames_per_s']:,.0f} frames/s", flush=True)
+            print(f"{r['arm']} seed {r['seed']}: eval success {r['success_rate']:.0%}, frames to 90% "
+                  f"{r['frames_to_90']}, {r['frames_per_s']:,.0f} frames/s, sigma_max {' '.join(r['sigma_max'])}",
+                  flush=True)
     curves_svg(summary["runs"], a.out / "doorkey.svg", a.frames)
     (a.out / "doorkey.md").write_text(table(summary["runs"], a.frames))
     (a.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
