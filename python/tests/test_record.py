@@ -454,3 +454,30 @@ def test_parallel_worker_errors_are_raised(tmp_path):
 
     with pytest.raises(RuntimeError, match="label_fn returned 3"):
         record_rollouts_parallel(lambda: Walk(), tmp_path, make_labeler=bad_labeler, episodes=3, video=False)
+
+
+def test_a_failing_episode_leaves_nothing_half_written(tmp_path):
+    """score_fn raising: no line, no video (neither finished nor partial); a reset right after a
+    reset writes no empty rollout."""
+    need_av()
+    calls = {"n": 0}
+
+    def score(word, infos, ret):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise RuntimeError("boom")
+        return 1.0
+
+    env = RecordRollouts(Walk(render_mode="rgb_array", limit=3), tmp_path, Labeler(), score_fn=score)
+    env.reset(seed=0)
+    env.reset(seed=0)  # no step taken: nothing written
+    for _ in range(3):
+        env.step(1)
+    env.reset(seed=1)
+    with pytest.raises(RuntimeError, match="boom"):
+        for _ in range(3):
+            env.step(1)
+    env.close()
+    rows = check_v2(env.path)
+    assert len(rows) == 1 and rows[0]["steps"] == 3
+    assert sorted(v.name for v in (tmp_path / "videos").iterdir()) == ["000000.mp4"]

@@ -142,6 +142,7 @@ class _Episode:
     def record(self, terminated: bool, truncated: bool, policy: str, source: str,
                score_fn: Optional[ScoreFn]) -> dict:
         word = [e["event"] for e in self.events]
+        hidden = None if score_fn is None else _hidden(score_fn, word, self.infos, self.env_return, self.rid)
         rec = {"events": self.events, "word": word, "steps": self.steps}
         if self.video is not None:
             self.video.close()
@@ -153,8 +154,8 @@ class _Episode:
         rec["env_return"] = self.env_return
         rec["policy"] = policy
         rec["source"] = source
-        if score_fn is not None:
-            rec["hidden"] = _hidden(score_fn, word, self.infos, self.env_return, self.rid)
+        if hidden is not None:
+            rec["hidden"] = hidden
         return rec
 
 
@@ -172,7 +173,8 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
     ``score_fn(word, infos, env_return)`` sets ``hidden.return`` (a number, or a dict with
     ``"return"``; the simulated ground truth). ``episode_trigger(i)`` picks which episodes
     (counted from 0) are recorded (default: all). An episode cut short by a reset is written with
-    ``terminated`` and ``truncated`` both false; :meth:`close` writes the open one the same way.
+    ``terminated`` and ``truncated`` both false (dropped if it took no step); :meth:`close` writes
+    the open one the same way.
     ``fps`` defaults to ``env.metadata["render_fps"]`` (else 30).
     """
 
@@ -230,7 +232,7 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
         return self.file.path
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
-        self._finish(False, False)
+        self._cut()
         obs, info = self.env.reset(seed=seed, options=options)
         self.episode_index += 1
         if self.episode_trigger is None or self.episode_trigger(self.episode_index):
@@ -286,11 +288,15 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
         if ep is not None and ep.video is not None:
             ep.video.abort()
 
-    def stop_recording(self) -> None:
-        """Writes the open rollout (if it took a step) and closes the file; the env stays open."""
+    def _cut(self) -> None:
+        """The open episode ends without the environment ending it: written if it took a step."""
         if self._ep is not None and self._ep.steps == 0:
             self._abort()
         self._finish(False, False)
+
+    def stop_recording(self) -> None:
+        """Writes the open rollout (if it took a step) and closes the file; the env stays open."""
+        self._cut()
         self.file.close()
 
     def close(self):
