@@ -223,16 +223,9 @@ def record_candidates(out: Path, n: int, seed: int, video: bool) -> Path:
     )
 
 
-def cli_reads_v2(tp2p_bin: Optional[str], rollouts: Path) -> bool:
-    if not tp2p_bin:
-        return False
-    probe = subprocess.run([tp2p_bin, "label", str(rollouts), "--simulate", "oracle", "--budget", "1",
-                            "--out", os.devnull + ".tp2p-probe"], capture_output=True, text=True)
-    return probe.returncode == 0
-
-
 def simulate(tp2p_bin: Optional[str], rollouts: Path, prefs: Path, budget: int, seed: int) -> str:
-    """15 (budget) simulated oracle answers → prefs; the CLI when it reads v2 files."""
+    """15 (budget) simulated oracle answers → prefs: `tp2p label --simulate oracle` (its default
+    pair strategy) when the CLI reads v2 files, else the stand-in (the returned text says which)."""
     if prefs.exists():
         prefs.unlink()
     if tp2p_bin is not None:
