@@ -353,7 +353,7 @@ def table(runs: List[dict], horizon: int) -> str:
     for arm in COLOURS:
         mine = [r for r in runs if r["arm"] == arm]
         if mine:
-            ok = sum(1 for r in mine if r["success_rate"] >= 0.9 and r["frames"] <= horizon)
+            ok = sum(1 for r in mine if r["success_rate"] >= 0.9)  # after `horizon` frames (rounded up to a batch)
             lines.append(f"| **{arm}** | {len(mine)} seeds | | reached 90%: "
                          f"{sum(1 for r in mine if r.get('frames_to_90') is not None)} | "
                          f"≥ 90% eval at {horizon:,}: {ok} of {len(mine)} | |")
