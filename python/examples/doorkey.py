@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import multiprocessing
 import json
 import os
 import shutil
@@ -28,6 +29,7 @@ import subprocess
 import sys
 import time
 from collections import deque
+from concurrent import futures
 from pathlib import Path
 from typing import List, Optional
 
@@ -221,16 +223,9 @@ def record_candidates(out: Path, n: int, seed: int, video: bool) -> Path:
     )
 
 
-def cli_reads_v2(tp2p_bin: Optional[str], rollouts: Path) -> bool:
-    if not tp2p_bin:
-        return False
-    probe = subprocess.run([tp2p_bin, "label", str(rollouts), "--simulate", "oracle", "--budget", "1",
-                            "--out", os.devnull + ".tp2p-probe"], capture_output=True, text=True)
-    return probe.returncode == 0
-
-
 def simulate(tp2p_bin: Optional[str], rollouts: Path, prefs: Path, budget: int, seed: int) -> str:
-    """15 (budget) simulated oracle answers → prefs; the CLI when it reads v2 files."""
+    """15 (budget) simulated oracle answers → prefs: `tp2p label --simulate oracle` (its default
+    pair strategy) when the CLI reads v2 files, else the stand-in (the returned text says which)."""
     if prefs.exists():
         prefs.unlink()
     if tp2p_bin is not None:
@@ -302,6 +297,15 @@ def train(task, arm: str, frames: int, seed: int, eval_episodes: int) -> dict:
                             seed=seed, eval_episodes=eval_episodes)
 
 
+def _train_job(job) -> dict:
+    arm, seed, task_path, frames, eval_episodes = job
+    import warnings  # noqa: PLC0415
+
+    with warnings.catch_warnings():  # Minigrid's `mission` text is not an input (tp2p.learn warns once)
+        warnings.simplefilter("ignore", UserWarning)
+        return train(tp2p.TaskFile.load(task_path), arm, frames, seed, eval_episodes)
+
+
 def have_learner() -> bool:
     try:
         import tp2p.learn  # noqa: F401, PLC0415
@@ -349,7 +353,7 @@ def table(runs: List[dict], horizon: int) -> str:
     for arm in COLOURS:
         mine = [r for r in runs if r["arm"] == arm]
         if mine:
-            ok = sum(1 for r in mine if r["success_rate"] >= 0.9 and r["frames"] <= horizon)
+            ok = sum(1 for r in mine if r["success_rate"] >= 0.9)  # after `horizon` frames (rounded up to a batch)
             lines.append(f"| **{arm}** | {len(mine)} seeds | | reached 90%: "
                          f"{sum(1 for r in mine if r.get('frames_to_90') is not None)} | "
                          f"≥ 90% eval at {horizon:,}: {ok} of {len(mine)} | |")
@@ -366,6 +370,8 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=300_000)
     ap.add_argument("--eval-episodes", type=int, default=100)
     ap.add_argument("--arms", default="wfa-paper,plain")
+    ap.add_argument("--jobs", type=int, default=1, help="training runs at once (processes)")
+    ap.add_argument("--need-learner", action="store_true", help="fail (exit 1) when tp2p.learn.train is missing")
     ap.add_argument("--short", action="store_true", help="CI: 12 candidates, 2 pipeline seeds, 1 train seed, 4,096 frames")
     ap.add_argument("--tp2p", default=os.environ.get("TP2P_BIN") or shutil.which("tp2p"), help="the tp2p CLI")
     a = ap.parse_args(argv)
@@ -385,14 +391,15 @@ def main(argv=None) -> int:
         print("tp2p.learn.train is not available in this build: training skipped (record → simulate → "
               "infer → compile done)")
         (a.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-        return 0
-    for arm in a.arms.split(","):
-        for s in range(a.train_seeds):
-            task = tp2p.TaskFile.load(str(a.out / f"seed{s % a.pipeline_seeds}" / "task.wfa"))
-            r = train(task, arm, a.frames, s, a.eval_episodes)
+        return 1 if a.need_learner else 0
+    jobs = [(arm, s, str(a.out / f"seed{s % a.pipeline_seeds}" / "task.wfa"), a.frames, a.eval_episodes)
+            for arm in a.arms.split(",") for s in range(a.train_seeds)]
+    with futures.ProcessPoolExecutor(a.jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        for r in pool.map(_train_job, jobs):
             summary["runs"].append(r)
-            print(f"{arm} seed {s}: eval success {r['success_rate']:.0%}, frames to 90% {r['frames_to_90']}, "
-                  f"{r['frames_per_s']:,.0f} frames/s", flush=True)
+            print(f"{r['arm']} seed {r['seed']}: eval success {r['success_rate']:.0%}, frames to 90% "
+                  f"{r['frames_to_90']}, {r['frames_per_s']:,.0f} frames/s, sigma_max {' '.join(r['sigma_max'])}",
+                  flush=True)
     curves_svg(summary["runs"], a.out / "doorkey.svg", a.frames)
     (a.out / "doorkey.md").write_text(table(summary["runs"], a.frames))
     (a.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")

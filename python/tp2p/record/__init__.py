@@ -142,6 +142,7 @@ class _Episode:
     def record(self, terminated: bool, truncated: bool, policy: str, source: str,
                score_fn: Optional[ScoreFn]) -> dict:
         word = [e["event"] for e in self.events]
+        hidden = None if score_fn is None else _hidden(score_fn, word, self.infos, self.env_return, self.rid)
         rec = {"events": self.events, "word": word, "steps": self.steps}
         if self.video is not None:
             self.video.close()
@@ -153,8 +154,8 @@ class _Episode:
         rec["env_return"] = self.env_return
         rec["policy"] = policy
         rec["source"] = source
-        if score_fn is not None:
-            rec["hidden"] = _hidden(score_fn, word, self.infos, self.env_return, self.rid)
+        if hidden is not None:
+            rec["hidden"] = hidden
         return rec
 
 
@@ -172,7 +173,8 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
     ``score_fn(word, infos, env_return)`` sets ``hidden.return`` (a number, or a dict with
     ``"return"``; the simulated ground truth). ``episode_trigger(i)`` picks which episodes
     (counted from 0) are recorded (default: all). An episode cut short by a reset is written with
-    ``terminated`` and ``truncated`` both false; :meth:`close` writes the open one the same way.
+    ``terminated`` and ``truncated`` both false (dropped if it took no step); :meth:`close` writes
+    the open one the same way.
     ``fps`` defaults to ``env.metadata["render_fps"]`` (else 30).
     """
 
@@ -189,6 +191,7 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
         policy: str = "unknown",
         source: str = "tp2p.record",
         if_exists: str = "error",
+        _sink=None,
     ):
         RecordConstructorArgs.__init__(
             self, out_dir=out_dir, label_fn=label_fn, video=video, score_fn=score_fn, fps=fps,
@@ -215,7 +218,8 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
         self.label_fn, self.score_fn = label_fn, score_fn
         self.episode_trigger = episode_trigger
         self.policy_name, self.source = policy, source
-        self.file = RolloutsFile(self.out_dir / ROLLOUTS, if_exists)
+        # `_sink` (tp2p.record.parallel): a worker hands finished rollouts to the writing process.
+        self.file = _sink if _sink is not None else RolloutsFile(self.out_dir / ROLLOUTS, if_exists)
         if self.video:
             (self.out_dir / VIDEOS).mkdir(exist_ok=True)
         self.episode_index = -1
@@ -228,7 +232,7 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
         return self.file.path
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
-        self._finish(False, False)
+        self._cut()
         obs, info = self.env.reset(seed=seed, options=options)
         self.episode_index += 1
         if self.episode_trigger is None or self.episode_trigger(self.episode_index):
@@ -284,11 +288,15 @@ class RecordRollouts(gymnasium.Wrapper, RecordConstructorArgs):
         if ep is not None and ep.video is not None:
             ep.video.abort()
 
-    def stop_recording(self) -> None:
-        """Writes the open rollout (if it took a step) and closes the file; the env stays open."""
+    def _cut(self) -> None:
+        """The open episode ends without the environment ending it: written if it took a step."""
         if self._ep is not None and self._ep.steps == 0:
             self._abort()
         self._finish(False, False)
+
+    def stop_recording(self) -> None:
+        """Writes the open rollout (if it took a step) and closes the file; the env stays open."""
+        self._cut()
         self.file.close()
 
     def close(self):
@@ -314,7 +322,9 @@ def record_rollouts(
     """Runs ``episodes`` episodes of ``env`` and records them; returns ``out_dir/rollouts.jsonl``.
 
     Episode ``i`` starts with ``env.reset(seed=seed + i)``. ``policy(obs, info) -> action``
-    chooses the actions (``None``: ``env.action_space`` sampled from a copy seeded with ``seed``),
+    chooses the actions (``None``: ``env.action_space`` sampled from a copy seeded with
+    ``seed + i`` at episode ``i``, so :func:`tp2p.record.parallel.record_rollouts_parallel` gives
+    the same rollouts),
     and ``policy.reset(obs, info)`` is called at each episode start when it exists, as is
     ``label_fn.reset``. An episode ends when the environment terminates or truncates it, after
     ``max_steps`` steps, or when the policy returns :data:`STOP` (then ``truncated`` is true). ``progress`` shows a bar on stderr (tqdm if
@@ -330,13 +340,12 @@ def record_rollouts(
         env, out_dir, label_fn, video=video, score_fn=score_fn, fps=fps,
         policy=_policy_name(policy), if_exists=if_exists,
     )
-    space = None
-    if policy is None:
-        space = copy.deepcopy(env.action_space)
-        space.seed(seed)
+    space = copy.deepcopy(env.action_space) if policy is None else None
     bar = Progress(episodes, "recording", progress)
     try:
         for i in range(episodes):
+            if space is not None:
+                space.seed(seed + i)
             steps = _episode(rec, policy, space, seed + i, max_steps)
             bar.update(steps)
     finally:
