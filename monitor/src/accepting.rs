@@ -419,7 +419,9 @@ impl<const L: usize> Monitor<L> {
             });
         }
         // `Event::OTHER` (a name outside the vocabulary, kept as off-task) deviates too.
-        if e.id() < self.wfa.n_events || e.is_other() {
+        // One compare for both: shifted by 2, OTHER (`u16::MAX - 1`) is 0 and the alphabet
+        // `2..n + 2` (ε, which would be 1, returned above); u32, so `n + 2` cannot wrap.
+        if u32::from(e.id().wrapping_add(2)) < u32::from(self.wfa.n_events) + 2 {
             self.deviations.increment();
             self.last = Some(StepKind::Deviated);
             return Ok(Step {
