@@ -33,7 +33,7 @@ from tp2p._tp2p import (
     Step,
     TaskFile,
     __version__,
-    infer_json,
+    infer_ranking,
 )
 
 __all__ = [
@@ -48,6 +48,7 @@ __all__ = [
     "WAREHOUSE_TASK",
     "__version__",
     "infer",
+    "pipeline",
 ]
 
 
@@ -74,16 +75,14 @@ class InferResult:
     margin: Optional[float]
     warnings: List[str]
     report: dict = field(repr=False)
+    _inference: Any = field(default=None, repr=False, compare=False)
 
     def compile(self, p: float = 1.25, c: float = 0.75, events: Optional[Sequence[str]] = None) -> TaskFile:
         """sigma_max as a task file; the vocabulary is every event of the dataset, then
-        ``events`` (as ``tp2p compile PREFS`` does)."""
-        seen: List[str] = []
-        for word in self.report["words"]:
-            for e in word:
-                if e not in seen:
-                    seen.append(e)
-        return TaskFile.compile(self.sigma_max, p=p, c=c, events=seen + list(events or []))
+        ``events`` (``tp2p compile PREFS``'s ``task_from_ranking``, in Rust)."""
+        if self._inference is None:
+            raise ValueError("this InferResult was not made by tp2p.infer; it has no dataset to compile")
+        return self._inference.compile(p=p, c=c, events=events)
 
 
 Judgment = Union[dict, Sequence[Any]]
@@ -124,19 +123,20 @@ def infer(
     """
     kw = dict(format=format, method=method, alpha=alpha, skip_invalid=skip_invalid)
     if isinstance(data, (str, os.PathLike)):
-        text = infer_json(path=os.fspath(data), **kw)
+        inference = infer_ranking(path=os.fspath(data), **kw)
     elif isinstance(data, (bytes, bytearray)):
         try:
             decoded = bytes(data).decode("utf-8")
         except UnicodeDecodeError as e:
             raise ValueError(f"<bytes>: not UTF-8 ({e})") from None
-        text = infer_json(text=decoded, source="<bytes>", **kw)
+        inference = infer_ranking(text=decoded, source="<bytes>", **kw)
     else:
-        text = infer_json(text=_judgments_text(data), source="<judgments>", **kw)
-    return _result(json.loads(text))
+        inference = infer_ranking(text=_judgments_text(data), source="<judgments>", **kw)
+    return _result(inference)
 
 
-def _result(report: dict) -> InferResult:
+def _result(inference: Any) -> InferResult:
+    report = json.loads(inference.report_json())
     s = report["summary"]
     words = report["words"]
     ranking = []
@@ -161,7 +161,9 @@ def _result(report: dict) -> InferResult:
         margin=top.get("margin"),
         warnings=report["warnings"],
         report=report,
+        _inference=inference,
     )
 
 
 from tp2p import gym  # noqa: E402  (registers tp2p/Warehouse-v0)
+from tp2p import pipeline  # noqa: E402

@@ -110,7 +110,18 @@ class RewardShaper:
     def potential(gamma: float = 0.99, scale: float = 1.0) -> RewardShaper: ...
     def reward(self, env_reward: float, step: Step, terminal: bool = False) -> Reward: ...
 
-def infer_json(
+class Inference:
+    """A ranked dataset: the dataset and its Bradley–Terry ranking."""
+
+    def report_json(self) -> str: ...
+    def compile(
+        self,
+        p: float = 1.25,
+        c: float = 0.75,
+        events: Optional[Union[Sequence[str], str]] = None,
+    ) -> TaskFile: ...
+
+def infer_ranking(
     *,
     path: Optional[Union[str, os.PathLike[str]]] = None,
     text: Optional[str] = None,
@@ -119,7 +130,42 @@ def infer_json(
     method: str = "map",
     alpha: Optional[float] = None,
     skip_invalid: bool = False,
-) -> str: ...
+) -> Inference: ...
+
+class Learned:
+    """What the answers say the task is (tp2p.pipeline.run)."""
+
+    @property
+    def asked(self) -> int: ...
+    @property
+    def answered(self) -> int: ...
+    @property
+    def skipped(self) -> int: ...
+    @property
+    def ties(self) -> int: ...
+    @property
+    def stop(self) -> Optional[str]: ...
+    @property
+    def answers(self) -> str: ...
+    @property
+    def inference(self) -> Optional[Inference]: ...
+    @property
+    def task(self) -> Optional[TaskFile]: ...
+
+def learn_from_files(
+    rollouts: Union[str, os.PathLike[str]],
+    answers: Union[str, os.PathLike[str]],
+    *,
+    simulate: Optional[str] = None,
+    strategy: str = "auto",
+    budget: int = 15,
+    stop_at: float = 0.9,
+    seed: int = 0,
+    p: float = 1.25,
+    c: float = 0.75,
+    method: str = "map",
+    alpha: Optional[float] = None,
+) -> Learned: ...
 
 class WarehouseCore:
     def __init__(

@@ -252,6 +252,9 @@ pub struct DemoArgs {
     /// The simulated human.
     #[arg(long, value_enum, default_value_t = Preset::Oracle)]
     pub human: Preset,
+    /// Pair selection, as in tp2p label (auto may stop before --judgments).
+    #[arg(long, value_enum, default_value_t = Strategy::Random)]
+    pub strategy: Strategy,
     /// Use the built-in layout instead of the one drawn from the seed.
     #[arg(long)]
     pub fixed: bool,

@@ -24,6 +24,7 @@ use tp2p_warehouse::record::write_jsonl;
 use crate::cli::DemoArgs;
 use crate::commands::emit;
 use crate::render::Example2Table;
+use tp2p_label::Strategy;
 use tp2p_label::simulated::{Preset, SimulatedHuman};
 use tp2p_pipeline::rollouts::RolloutConfig;
 use tp2p_pipeline::{self as pipeline, Execution, Judgments, PipelineConfig, RunResult, Stage};
@@ -43,6 +44,8 @@ pub struct DemoOptions {
     pub rollouts: usize,
     /// The simulated human.
     pub human: Preset,
+    /// How the pairs are chosen.
+    pub strategy: Strategy,
     /// Use the built-in layout instead of one drawn from the seed.
     pub fixed: bool,
     /// Show progress bars (on a terminal, without `--json`).
@@ -69,6 +72,7 @@ pub(crate) fn run(a: &DemoArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         judgments: a.judgments,
         rollouts: a.rollouts,
         human: a.human,
+        strategy: a.strategy,
         fixed: a.fixed,
         progress: !a.json,
     };
@@ -91,6 +95,7 @@ fn config(o: &DemoOptions, seed: u64) -> PipelineConfig {
             ..RolloutConfig::default()
         },
         judgments: o.judgments,
+        strategy: o.strategy,
         human: SimulatedHuman::preset(o.human),
         ..PipelineConfig::default()
     }
@@ -219,12 +224,7 @@ fn write_files(dir: &Path, r: &RunResult) -> anyhow::Result<(DemoFiles, Option<S
     let mut buf = Vec::new();
     write_jsonl(&r.rollouts, &mut buf).context("cannot encode the rollouts")?;
     write_atomic(&dir.join("rollouts.jsonl"), &buf, &[])?;
-    let mut prefs = Vec::new();
-    if let Some(d) = &r.judgments.dataset {
-        d.write_jsonl(&mut prefs)
-            .context("cannot encode the judgments")?;
-    }
-    write_atomic(&dir.join("prefs.jsonl"), &prefs, &[])?;
+    write_atomic(&dir.join("prefs.jsonl"), &r.answers, &[])?;
     let mut files = DemoFiles {
         dir: dir.display().to_string(),
         rollouts: name("rollouts.jsonl"),

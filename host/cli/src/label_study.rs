@@ -4,40 +4,27 @@
 
 use std::io::Write;
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use tp2p_label::rollouts::Behaviour;
 use tp2p_label::study::{Row, Synthetic, Trial, TrialResult, markdown, plot, rows, run_trial};
-use tp2p_warehouse::Warehouse;
 use tp2p_warehouse::record::Rollout;
 
 use crate::cli::LabelStudyArgs;
 use crate::commands::{line, print, print_json};
 use tp2p_label::simulated::{Simulated, SimulatedHuman, answer_rng};
-use tp2p_pipeline::rollouts::{RolloutConfig, generate, hidden_returns};
-use tp2p_pipeline::true_word;
+use tp2p_pipeline::rollouts::hidden_returns;
+use tp2p_pipeline::{PipelineConfig, behaviours, candidates, true_word};
 
+/// The candidates of `tp2p demo --seed S` (a seeded layout, the default rollouts).
 fn warehouse_trial(seed: u64) -> (Trial, Vec<Rollout>) {
-    let env = Warehouse::from_seed(seed);
-    // Stream 1 of the seed: the session's stream 0 and the answers' stream 2 share nothing with it.
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(1);
-    let rollouts = generate(&env, &RolloutConfig::default(), &mut rng);
-    let behaviours = rollouts
-        .iter()
-        .map(|r| Behaviour {
-            id: r.id,
-            word: r.word.clone(),
-            video: None,
-        })
-        .collect();
-    (
-        Trial {
-            behaviours,
-            truth: true_word(),
-        },
-        rollouts,
-    )
+    let config = PipelineConfig {
+        seed,
+        ..PipelineConfig::default()
+    };
+    let (_, rollouts) = candidates(&config, |_| {});
+    let trial = Trial {
+        behaviours: behaviours(&rollouts),
+        truth: true_word(),
+    };
+    (trial, rollouts)
 }
 
 fn warehouse_rows(a: &LabelStudyArgs, max: usize) -> anyhow::Result<Vec<Row>> {

@@ -15,6 +15,7 @@ use rand::seq::IndexedRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use tp2p_prefs::{Dataset, DatasetBuilder, DatasetError, NewJudgment};
 
 use crate::posterior::{Outcome, Posterior};
 use crate::rollouts::Behaviour;
@@ -138,6 +139,7 @@ struct Given {
     judged: bool,
     id: String,
     annotator: Option<String>,
+    time_s: Option<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -234,7 +236,7 @@ impl Session {
             line,
             message,
         };
-        let (words, tie, judged, id, annotator) = match record {
+        let (words, tie, judged, id, annotator, time_s) = match record {
             Record::Retract(r) => {
                 let Some(i) = self.live.iter().rposition(|g| g.id == r.retract) else {
                     return Err(bad(format!(
@@ -245,8 +247,11 @@ impl Session {
                 self.live.remove(i);
                 return Ok(());
             }
-            Record::Answer(a) => ((a.preferred, a.rejected), a.tie, true, a.id, a.annotator),
-            Record::CannotTell(c) => (c.cannot_tell, false, false, c.id, c.annotator),
+            Record::Answer(a) => {
+                let words = (a.preferred, a.rejected);
+                (words, a.tie, true, a.id, a.annotator, a.time_s)
+            }
+            Record::CannotTell(c) => (c.cannot_tell, false, false, c.id, c.annotator, c.time_s),
         };
         let find = |w: &[String]| self.words.iter().position(|x| x.as_slice() == w);
         let (Some(p), Some(q)) = (find(&words.0), find(&words.1)) else {
@@ -270,6 +275,7 @@ impl Session {
             judged,
             id,
             annotator,
+            time_s,
         });
         Ok(())
     }
@@ -279,6 +285,29 @@ impl Session {
         let judged = self.live.iter().filter(|g| g.judged).map(|g| g.outcome);
         self.posterior = Posterior::from_outcomes(self.words.len(), judged);
         self.p_best = self.posterior.p_best();
+    }
+
+    /// The judgments given so far (can't-tells and retracted answers excluded) as a dataset
+    /// named `source`, built in memory under the dataset readers' rules: what `tp2p infer`
+    /// reads from the answer file. `Ok(None)` without judgments.
+    ///
+    /// # Errors
+    /// [`DatasetError`] if the dataset rules refuse a judgment (a word compared with itself
+    /// cannot be asked, so only on a bug).
+    pub fn dataset(&self, source: &str) -> Result<Option<Dataset>, DatasetError> {
+        let mut data = DatasetBuilder::new(source);
+        let word = |w: usize| self.words.get(w).map_or(&[][..], Vec::as_slice);
+        for g in self.live.iter().filter(|g| g.judged) {
+            data.push(&NewJudgment {
+                preferred: word(g.outcome.winner),
+                rejected: word(g.outcome.loser),
+                tie: g.outcome.tie,
+                annotator: g.annotator.as_deref(),
+                time_s: g.time_s,
+                id: Some(&g.id),
+            })?;
+        }
+        (!data.is_empty()).then(|| data.build()).transpose()
     }
 
     /// The candidate words, by word index.
@@ -519,6 +548,7 @@ impl Session {
             judged,
             id,
             annotator,
+            time_s,
         });
         if judged {
             self.posterior.update(outcome);
@@ -758,6 +788,10 @@ mod tests {
             c.id.as_deref(),
             Some(format!("q{}:r{}-r{}", q2.q, q2.left, q2.right).as_str())
         );
+        // The session's dataset is what the reader makes of the answer file.
+        let own = s.dataset("a").unwrap().unwrap();
+        assert_eq!(own.judgments(), d.judgments());
+        assert_eq!(own.items(), d.items());
         // A restart counts it: the budget is not handed out again.
         let opened = Opened {
             store: Store::memory(),

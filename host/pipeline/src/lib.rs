@@ -20,31 +20,42 @@
 
 pub mod rollouts;
 
-use std::collections::HashMap;
+use std::path::Path;
 
 use rand::SeedableRng;
-use rand::seq::IndexedRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use tp2p_bt::{FitParams, RankError, Ranking, SummaryOptions};
-use tp2p_label::Verdict;
-use tp2p_label::simulated::{Preset, SimulatedHuman};
+use tp2p_label::rollouts::{Behaviour, RolloutSet, RolloutsError};
+use tp2p_label::session::{SessionError, run as run_session};
+use tp2p_label::simulated::{Preset, Simulated, SimulatedHuman, answer_rng};
+use tp2p_label::store::{Opened, Store, StoreError};
+use tp2p_label::{Answerer, Session, SessionConfig, Strategy};
 use tp2p_monitor::Params;
 use tp2p_plan::warehouse::WarehouseSystem;
 use tp2p_plan::{EventMap, Objective, PlanConfig, PlanError, PlanOutcome, TransitionSystem, plan};
-use tp2p_prefs::{Dataset, DatasetBuilder, DatasetError, NewJudgment};
+use tp2p_prefs::{Dataset, DatasetError};
 use tp2p_task::{CompileError, Compiled, task_from_ranking};
 use tp2p_warehouse::record::Rollout;
 use tp2p_warehouse::{Action, LayoutChoice, TRUE_TASK, Warehouse};
 
-use rollouts::{RolloutConfig, hidden_return};
+use rollouts::{RolloutConfig, hidden_returns};
 
 /// Why a run failed. On generated candidates and simulated answers each is a bug; on a
 /// caller's own rollouts and answers the cause says which input was refused.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum PipelineError {
-    /// The answers did not make a dataset (Alg. 1 line 2).
+    /// The rollouts file was refused (Alg. 1 line 1).
+    #[error("cannot read the rollouts")]
+    Rollouts(#[source] RolloutsError),
+    /// The answer file cannot be opened or read.
+    #[error("cannot open the answers")]
+    Answers(#[source] StoreError),
+    /// The labelling session refused an answer or its answer file (Alg. 1 line 2).
+    #[error("the labelling session failed")]
+    Session(#[source] SessionError),
+    /// The answers did not make a dataset (line 2).
     #[error("the answers are not a preference dataset")]
     Judgments(#[source] DatasetError),
     /// Bradley–Terry refused the answers (line 3).
@@ -64,7 +75,8 @@ pub const PAPER_JUDGMENTS: usize = 15;
 /// Settings of one run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PipelineConfig {
-    /// Seeds the layout (with [`LayoutChoice::Seeded`]), the rollouts and the simulated answers.
+    /// Seeds the layout (with [`LayoutChoice::Seeded`]), the rollouts, the session's pair
+    /// choices and the simulated answers ([`candidates`]).
     pub seed: u64,
     /// The layout: fixed, or drawn from [`PipelineConfig::seed`].
     pub layout: LayoutChoice,
@@ -72,6 +84,10 @@ pub struct PipelineConfig {
     pub rollouts: RolloutConfig,
     /// Questions asked of the simulated human. Defaults to [`PAPER_JUDGMENTS`].
     pub judgments: usize,
+    /// How the session chooses the pairs. Defaults to [`Strategy::Random`] (uniform among
+    /// pairs of distinct words, each pair once before any repeats), which never stops before
+    /// the budget.
+    pub strategy: Strategy,
     /// The simulated human.
     pub human: SimulatedHuman,
     /// Bradley–Terry settings.
@@ -87,6 +103,7 @@ impl Default for PipelineConfig {
             layout: LayoutChoice::Seeded,
             rollouts: RolloutConfig::default(),
             judgments: PAPER_JUDGMENTS,
+            strategy: Strategy::Random,
             human: SimulatedHuman::preset(Preset::Oracle),
             fit: FitParams::default(),
             params: Params::paper(),
@@ -99,9 +116,10 @@ impl Default for PipelineConfig {
 pub enum Stage {
     /// Rollout `i` of `n` was generated.
     Rollout(usize, usize),
-    /// The simulated human answered.
+    /// The simulated human answered, Bradley–Terry ranked the answers and `sigma_max` was
+    /// compiled.
     Judged,
-    /// Bradley–Terry and the WFA are done.
+    /// The result is assembled; planning starts.
     Inferred,
     /// The plan was found and executed.
     Planned,
@@ -118,8 +136,7 @@ pub struct Judgments {
     pub ties: usize,
     /// Skipped.
     pub skipped: usize,
-    /// The answers as a dataset (`None` when nothing was answered); `tp2p demo` writes it as
-    /// the prefs JSON Lines that `tp2p infer` reads.
+    /// The judgments as a dataset (`None` when nothing was answered).
     #[serde(skip)]
     pub dataset: Option<Dataset>,
 }
@@ -154,6 +171,9 @@ pub struct RunResult {
     pub rollouts: Vec<Rollout>,
     /// The simulated judgments.
     pub judgments: Judgments,
+    /// The answer file the session wrote (prefs JSON Lines, can't-tell records included):
+    /// what `tp2p label --simulate` writes, and what `tp2p infer` reads.
+    pub answers: Vec<u8>,
     /// The ranking (`None` if the human answered nothing).
     pub inference: Option<Ranking>,
     /// The compiled task (`None` without a non-empty `sigma_max`).
@@ -173,99 +193,127 @@ pub fn true_word() -> Vec<String> {
     TRUE_TASK.iter().map(|e| e.name().to_owned()).collect()
 }
 
-/// Distinct words of `rollouts`, each with the rollouts showing it, in order of first
-/// appearance.
-fn by_word(rollouts: &[Rollout]) -> Vec<(&[String], Vec<&Rollout>)> {
-    let mut out: Vec<(&[String], Vec<&Rollout>)> = Vec::new();
-    let mut index: HashMap<&[String], usize> = HashMap::new();
-    for r in rollouts {
-        let i = *index.entry(r.word.as_slice()).or_insert_with(|| {
-            out.push((r.word.as_slice(), Vec::new()));
-            out.len() - 1
-        });
-        if let Some(entry) = out.get_mut(i) {
-            entry.1.push(r);
-        }
-    }
-    out
+/// The candidates of a run: the layout and `config.rollouts.count` rollouts in it, drawn on
+/// stream 1 of the seed (the session's pair choices use stream 0 and the simulated answers
+/// stream 2, so the three share no draws; `tp2p label-study` draws its warehouse trials the
+/// same way).
+pub fn candidates(
+    config: &PipelineConfig,
+    progress: impl FnMut(usize),
+) -> (Warehouse, Vec<Rollout>) {
+    let env = config.layout.build(config.seed);
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    rng.set_stream(1);
+    let rollouts = rollouts::generate_with(&env, &config.rollouts, &mut rng, progress);
+    (env, rollouts)
 }
 
-/// Asks the simulated human `budget` questions about pairs of rollouts with different words
-/// (uniformly among pairs of distinct words, each pair at most once while unasked pairs
-/// remain) and returns the answers as a dataset.
-fn ask(
-    rollouts: &[Rollout],
-    budget: usize,
-    human: &SimulatedHuman,
-    rng: &mut ChaCha8Rng,
-) -> Result<Judgments, PipelineError> {
-    let words = by_word(rollouts);
-    let pairs: Vec<(usize, usize)> = (0..words.len())
-        .flat_map(|i| (i + 1..words.len()).map(move |j| (i, j)))
-        .collect();
-    let mut out = Judgments {
-        asked: 0,
-        preferred: 0,
-        ties: 0,
-        skipped: 0,
-        dataset: None,
-    };
-    if pairs.is_empty() {
-        return Ok(out);
-    }
-    let annotator = human.annotator();
-    let mut data = DatasetBuilder::new("simulated prefs.jsonl");
-    let mut unasked = pairs.clone();
-    for q in 0..budget {
-        if unasked.is_empty() {
-            unasked.clone_from(&pairs);
-        }
-        let pick = rand::Rng::random_range(rng, 0..unasked.len());
-        let (i, j) = unasked.swap_remove(pick);
-        let (Some((wa, ra)), Some((wb, rb))) = (words.get(i), words.get(j)) else {
-            continue;
-        };
-        let (Some(a), Some(b)) = (ra.choose(rng), rb.choose(rng)) else {
-            continue;
-        };
-        // Show the pair in random order, as a labelling UI would.
-        let (a, b, wa, wb) = if rand::Rng::random_bool(rng, 0.5) {
-            (a, b, wa, wb)
-        } else {
-            (b, a, wb, wa)
-        };
-        out.asked += 1;
-        let (preferred, rejected, tie) = match human.answer(hidden_return(a), hidden_return(b), rng)
-        {
-            Verdict::Left => (wa, wb, false),
-            Verdict::Right => (wb, wa, false),
-            Verdict::Equal => (wa, wb, true),
-            Verdict::Skip => {
-                out.skipped += 1;
-                continue;
-            }
-        };
-        *(if tie {
-            &mut out.ties
-        } else {
-            &mut out.preferred
-        }) += 1;
-        let id = format!("q{}:r{}-r{}", q + 1, a.id, b.id);
-        data.push(&NewJudgment {
-            preferred,
-            rejected,
-            tie,
-            annotator: Some(&annotator),
-            time_s: None,
-            id: Some(&id),
+/// What a labelling session shows of each rollout: its id and word.
+pub fn behaviours(rollouts: &[Rollout]) -> Vec<Behaviour> {
+    rollouts
+        .iter()
+        .map(|r| Behaviour {
+            id: r.id,
+            word: r.word.clone(),
+            video: None,
         })
-        .map_err(PipelineError::Judgments)?;
+        .collect()
+}
+
+/// Alg. 1 lines 2–4 on any candidates: what the answers say the task is.
+#[derive(Debug)]
+pub struct Learned {
+    /// The session, with its answer file.
+    pub session: Session,
+    /// The questions and answers.
+    pub judgments: Judgments,
+    /// The ranking (`None` without judgments).
+    pub ranking: Option<Ranking>,
+    /// The compiled `sigma_max` (`None` without judgments or when it is the empty word).
+    pub task: Option<Compiled>,
+}
+
+/// Alg. 1 lines 2–4 on any candidates: asks `answerer` (if any) through `session` until it
+/// stops (one question at a time, so each choice sees every earlier answer), ranks the
+/// session's judgments with Bradley–Terry and compiles `sigma_max` with the dataset's events
+/// and `extra` as the vocabulary ([`task_from_ranking`]). Without an answerer the answers
+/// already in the session's file are used.
+///
+/// # Errors
+/// [`PipelineError::Session`] if an answer cannot be recorded, and the ranking's and the
+/// compiler's errors.
+pub fn learn_task(
+    mut session: Session,
+    answerer: Option<&mut dyn Answerer>,
+    fit: &FitParams,
+    params: Params,
+    extra: &[String],
+) -> Result<Learned, PipelineError> {
+    if let Some(who) = answerer {
+        run_session(&mut session, who).map_err(PipelineError::Session)?;
     }
-    out.dataset = (!data.is_empty())
-        .then(|| data.build())
-        .transpose()
+    let dataset = session
+        .dataset(session.store().path())
         .map_err(PipelineError::Judgments)?;
-    Ok(out)
+    let status = session.status();
+    let ties = dataset
+        .as_ref()
+        .map_or(0, |d| d.judgments().iter().filter(|j| j.tie).count());
+    let judgments = Judgments {
+        asked: status.answered + status.skipped,
+        preferred: status.answered - ties,
+        ties,
+        skipped: status.skipped,
+        dataset,
+    };
+    let mut learned = Learned {
+        session,
+        judgments,
+        ranking: None,
+        task: None,
+    };
+    if let Some(data) = &learned.judgments.dataset {
+        let ranking =
+            tp2p_bt::rank(data, fit, &SummaryOptions::default()).map_err(PipelineError::Rank)?;
+        if !ranking.sigma_max.is_empty() {
+            let task = task_from_ranking(data, &ranking.sigma_max, params, extra)
+                .map_err(PipelineError::Compile)?;
+            learned.task = Some(task);
+        }
+        learned.ranking = Some(ranking);
+    }
+    Ok(learned)
+}
+
+/// Alg. 1 lines 2–4 on a rollouts file and its answer file: reads the candidates, opens (or
+/// resumes) the answers at `answers`, lets `simulate` (if any) answer from the rollouts'
+/// hidden returns until the session stops, then ranks and compiles as [`learn_task`]. Every
+/// answer is on disk before the next question. Without `simulate` the answers already in the
+/// file are used (e.g. a person's, from `tp2p label`).
+///
+/// # Errors
+/// [`PipelineError::Rollouts`] for a rollouts file that is refused, [`PipelineError::Answers`]
+/// for an answer file that cannot be opened or read, and [`learn_task`]'s errors.
+pub fn learn_from_files(
+    rollouts: &Path,
+    answers: &Path,
+    simulate: Option<SimulatedHuman>,
+    session: SessionConfig,
+    fit: &FitParams,
+    params: Params,
+) -> Result<Learned, PipelineError> {
+    let set = RolloutSet::read(rollouts).map_err(PipelineError::Rollouts)?;
+    let opened = Store::open(answers).map_err(PipelineError::Answers)?;
+    let session = Session::new(&set.behaviours, opened, session).map_err(PipelineError::Session)?;
+    let mut who = simulate.map(|h| {
+        Simulated::new(
+            h,
+            hidden_returns(&set.rollouts),
+            answer_rng(session.config().seed),
+        )
+    });
+    let answerer = who.as_mut().map(|w| w as &mut dyn Answerer);
+    learn_task(session, answerer, fit, params, &[])
 }
 
 /// Runs the pipeline once; `progress` hears about each stage.
@@ -277,61 +325,70 @@ pub fn run(
     config: &PipelineConfig,
     mut progress: impl FnMut(Stage),
 ) -> Result<RunResult, PipelineError> {
-    let env = config.layout.build(config.seed);
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let n = config.rollouts.count;
-    let rollouts = rollouts::generate_with(&env, &config.rollouts, &mut rng, |i| {
-        progress(Stage::Rollout(i + 1, n));
-    });
-    let judgments = ask(&rollouts, config.judgments, &config.human, &mut rng)?;
-    progress(Stage::Judged);
-    let mut result = RunResult {
+    let (env, rollouts) = candidates(config, |i| progress(Stage::Rollout(i + 1, n)));
+    let session_config = SessionConfig {
+        strategy: config.strategy,
+        budget: config.judgments,
         seed: config.seed,
-        env: env.clone(),
-        rollouts,
-        judgments,
-        inference: None,
-        task: None,
-        sigma_max: Vec::new(),
-        p_best: None,
-        correct: false,
-        execution: None,
+        prefetch: 1,
+        ..SessionConfig::default()
     };
-    if let Some(data) = result.judgments.dataset.clone() {
-        learn(config, &data, &mut result)?;
-    }
-    progress(Stage::Inferred);
-    if let Some(task) = &result.task {
-        result.execution = Some(execute(&env, task)?);
-    }
-    progress(Stage::Planned);
-    Ok(result)
-}
-
-/// Bradley–Terry on the answers, `sigma_max`, and its task (Alg. 1 lines 3–4).
-fn learn(
-    config: &PipelineConfig,
-    data: &Dataset,
-    result: &mut RunResult,
-) -> Result<(), PipelineError> {
-    let ranking = tp2p_bt::rank(data, &config.fit, &SummaryOptions::default())
-        .map_err(PipelineError::Rank)?;
-    result.sigma_max.clone_from(&ranking.sigma_max);
-    result.p_best = ranking.summary.top.p_best;
-    result.correct = ranking.sigma_max == true_word();
+    let opened = Opened {
+        store: Store::memory(),
+        records: Vec::new(),
+        torn: None,
+    };
+    let session = Session::new(&behaviours(&rollouts), opened, session_config)
+        .map_err(PipelineError::Session)?;
+    let mut who = Simulated::new(
+        config.human,
+        hidden_returns(&rollouts),
+        answer_rng(config.seed),
+    );
     let observed: Vec<String> = config
         .rollouts
         .observed
         .iter()
         .map(|&e| e.to_owned())
         .collect();
-    if !ranking.sigma_max.is_empty() {
-        let task = task_from_ranking(data, &ranking.sigma_max, config.params, &observed)
-            .map_err(PipelineError::Compile)?;
-        result.task = Some(task);
+    let learned = learn_task(
+        session,
+        Some(&mut who),
+        &config.fit,
+        config.params,
+        &observed,
+    )?;
+    progress(Stage::Judged);
+    let sigma_max = learned
+        .ranking
+        .as_ref()
+        .map(|r| r.sigma_max.clone())
+        .unwrap_or_default();
+    let mut result = RunResult {
+        seed: config.seed,
+        env: env.clone(),
+        rollouts,
+        answers: learned
+            .session
+            .store()
+            .memory_bytes()
+            .unwrap_or_default()
+            .to_vec(),
+        judgments: learned.judgments,
+        p_best: learned.ranking.as_ref().and_then(|r| r.summary.top.p_best),
+        inference: learned.ranking,
+        task: learned.task,
+        correct: sigma_max == true_word(),
+        sigma_max,
+        execution: None,
+    };
+    progress(Stage::Inferred);
+    if let Some(task) = &result.task {
+        result.execution = Some(execute(&env, task)?);
     }
-    result.inference = Some(ranking);
-    Ok(())
+    progress(Stage::Planned);
+    Ok(result)
 }
 
 /// Plans for `task` on the warehouse (exact, else soft) and runs the plan in the environment.
@@ -394,11 +451,73 @@ mod tests {
         assert_eq!(a.judgments.asked, PAPER_JUDGMENTS);
         let lines = a.judgments.dataset.as_ref().unwrap().judgments().len();
         assert_eq!(lines, a.judgments.preferred + a.judgments.ties);
+        // The answer file the session wrote reads back as the dataset that was ranked.
+        let read = Dataset::read(
+            a.answers.as_slice(),
+            "answers",
+            tp2p_prefs::Format::Jsonl,
+            &tp2p_prefs::ReadOptions::default(),
+        )
+        .unwrap();
+        let own = a.judgments.dataset.as_ref().unwrap();
+        assert_eq!(read.judgments(), own.judgments());
+        assert_eq!(read.items(), own.items());
         // Success in the environment agrees with following the true task: if sigma_max is
         // the true word, the plan does the task.
         if a.correct {
             assert!(a.execution.as_ref().unwrap().success);
         }
+    }
+
+    #[test]
+    fn a_rollouts_file_is_labelled_durably_and_resumed() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = PipelineConfig {
+            seed: 2,
+            ..PipelineConfig::default()
+        };
+        let (_, rollouts) = candidates(&config, |_| {});
+        let path = dir.path().join("rollouts.jsonl");
+        let mut buf = Vec::new();
+        tp2p_warehouse::record::write_jsonl(&rollouts, &mut buf).unwrap();
+        std::fs::write(&path, buf).unwrap();
+        let answers = dir.path().join("prefs.jsonl");
+        let session = SessionConfig {
+            strategy: Strategy::Auto,
+            ..SessionConfig::default()
+        };
+        let fit = FitParams::default();
+        let oracle = SimulatedHuman::preset(Preset::Oracle);
+        let first = learn_from_files(
+            &path,
+            &answers,
+            Some(oracle),
+            session,
+            &fit,
+            Params::paper(),
+        )
+        .unwrap();
+        let ranking = first.ranking.as_ref().unwrap();
+        assert_eq!(ranking.sigma_max, true_word());
+        assert!(first.judgments.asked <= session.budget);
+        // The file on disk is the dataset, ranked as `tp2p infer` ranks it.
+        let read = Dataset::read_path(&answers, &tp2p_prefs::ReadOptions::default()).unwrap();
+        let again = tp2p_bt::rank(&read, &fit, &SummaryOptions::default()).unwrap();
+        assert_eq!(again.sigma_max, ranking.sigma_max);
+        let size = std::fs::metadata(&answers).unwrap().len();
+        // Without an answerer the file's answers are used as they are: nothing is appended.
+        let resumed =
+            learn_from_files(&path, &answers, None, session, &fit, Params::paper()).unwrap();
+        assert_eq!(resumed.judgments, first.judgments);
+        assert_eq!(std::fs::metadata(&answers).unwrap().len(), size);
+        assert_eq!(
+            resumed.task.unwrap().to_bytes().unwrap(),
+            first.task.unwrap().to_bytes().unwrap()
+        );
+        // A rollouts file that is not one is refused, naming it.
+        let err =
+            learn_from_files(&answers, &answers, None, session, &fit, Params::paper()).unwrap_err();
+        assert!(matches!(err, PipelineError::Rollouts(_)), "{err}");
     }
 
     #[test]

@@ -1,23 +1,58 @@
-//! `tp2p.infer`: Bradley–Terry over a preference dataset (paper Sec. 4.1, eq. 5/6), the report
-//! of `tp2p infer --json` as JSON text (the Python side parses it), so both give the same
-//! numbers by construction.
+//! `tp2p.infer`: Bradley–Terry over a preference dataset (paper Sec. 4.1, eq. 5/6). The
+//! report is that of `tp2p infer --json`, as JSON text (the Python side parses it), so both
+//! give the same numbers by construction; [`PyInference::compile`] is `tp2p compile PREFS`'s
+//! [`tp2p_task::task_from_ranking`].
 
 use std::io::Cursor;
 use std::path::PathBuf;
 
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
-use tp2p_bt::{FitParams, Method, SummaryOptions, rank};
+use tp2p_bt::{FitParams, Method, Ranking, SummaryOptions, rank};
 use tp2p_prefs::{Dataset, DatasetError, Format, ReadOptions};
 
 use super::chain;
+use super::task::{PyTaskFile, names_arg, params_arg};
 
-/// Reads the dataset from `path` or from `text` (named `source` in messages), fits it and
-/// returns the report as JSON. The GIL is released while reading and fitting.
+/// A ranked dataset: the dataset and its Bradley–Terry ranking.
+#[pyclass(frozen, module = "tp2p._tp2p", name = "Inference")]
+pub(crate) struct PyInference {
+    pub(crate) dataset: Dataset,
+    pub(crate) ranking: Ranking,
+}
+
+#[pymethods]
+impl PyInference {
+    /// The report of `tp2p infer --json`, as JSON text.
+    fn report_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.ranking).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// `sigma_max` as a task file with weights `p` and `c`; the vocabulary is every event of
+    /// the dataset, then `events` (as `tp2p compile PREFS --events` does).
+    #[pyo3(signature = (p = tp2p_monitor::Params::PAPER_PROGRESS, c = tp2p_monitor::Params::PAPER_STATIONARY, events = None))]
+    fn compile(&self, p: f64, c: f64, events: Option<&Bound<'_, PyAny>>) -> PyResult<PyTaskFile> {
+        let extra = match events {
+            Some(e) => names_arg(e, "events")?,
+            None => Vec::new(),
+        };
+        let task = tp2p_task::task_from_ranking(
+            &self.dataset,
+            &self.ranking.sigma_max,
+            params_arg(p, c)?,
+            &extra,
+        )
+        .map_err(|e| PyValueError::new_err(chain(&e)))?;
+        PyTaskFile::new(task)
+    }
+}
+
+/// Reads the dataset from `path` or from `text` (named `source` in messages) and fits it.
+/// The GIL is released while reading and fitting.
 #[pyfunction]
 #[pyo3(signature = (*, path = None, text = None, source = "<judgments>".to_owned(), format = None, method = "map".to_owned(), alpha = None, skip_invalid = false))]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn infer_json(
+pub(crate) fn infer_ranking(
     py: Python<'_>,
     path: Option<PathBuf>,
     text: Option<String>,
@@ -26,7 +61,7 @@ pub(crate) fn infer_json(
     method: String,
     alpha: Option<f64>,
     skip_invalid: bool,
-) -> PyResult<String> {
+) -> PyResult<PyInference> {
     let method: Method = method
         .parse()
         .map_err(|e| PyValueError::new_err(format!("method: {e}")))?;
@@ -60,6 +95,6 @@ pub(crate) fn infer_json(
         })?;
         let ranking = rank(&dataset, &params, &SummaryOptions::default())
             .map_err(|e| PyValueError::new_err(chain(&e)))?;
-        serde_json::to_string(&ranking).map_err(|e| PyValueError::new_err(e.to_string()))
+        Ok(PyInference { dataset, ranking })
     })
 }

@@ -6,6 +6,7 @@
 
 mod env;
 mod infer;
+mod pipeline;
 mod task;
 
 use pyo3::prelude::*;
@@ -33,7 +34,10 @@ fn tp2p_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<task::PyReward>()?;
     m.add_class::<env::WarehouseCore>()?;
     m.add_class::<env::VecWarehouseCore>()?;
-    m.add_function(wrap_pyfunction!(infer::infer_json, m)?)?;
+    m.add_class::<infer::PyInference>()?;
+    m.add_function(wrap_pyfunction!(infer::infer_ranking, m)?)?;
+    m.add_class::<pipeline::PyLearned>()?;
+    m.add_function(wrap_pyfunction!(pipeline::learn_from_files, m)?)?;
     m.add("WAREHOUSE_EVENTS", env::event_names())?;
     m.add(
         "WAREHOUSE_TASK",

@@ -21,7 +21,8 @@ pub(crate) struct PyTaskFile {
 }
 
 impl PyTaskFile {
-    fn new(task: Compiled) -> PyResult<Self> {
+    /// The task and its encoded bytes.
+    pub(crate) fn new(task: Compiled) -> PyResult<Self> {
         let bytes = task
             .to_bytes()
             .map_err(|e| PyValueError::new_err(chain(&e)))?;
@@ -105,14 +106,7 @@ impl PyTaskFile {
             Some(e) => names_arg(e, "events")?,
             None => Vec::new(),
         };
-        let params = Params::new(p, c).map_err(|e| {
-            let (field, value) = match e {
-                ParamError::Stationary => ("c", c),
-                _ => ("p", p),
-            };
-            PyValueError::new_err(format!("{field} = {value}: {e}"))
-        })?;
-        let task = tp2p_task::compile(&names, &extra, params)
+        let task = tp2p_task::compile(&names, &extra, params_arg(p, c)?)
             .map_err(|e| PyValueError::new_err(chain(&e)))?;
         Self::new(task)
     }
@@ -234,8 +228,19 @@ impl PyTaskFile {
     }
 }
 
+/// `p` and `c`, naming the argument a bad value came from.
+pub(crate) fn params_arg(p: f64, c: f64) -> PyResult<Params> {
+    Params::new(p, c).map_err(|e| {
+        let (field, value) = match e {
+            ParamError::Stationary => ("c", c),
+            _ => ("p", p),
+        };
+        PyValueError::new_err(format!("{field} = {value}: {e}"))
+    })
+}
+
 /// A list of names, or one comma-separated string.
-fn names_arg(v: &Bound<'_, PyAny>, field: &'static str) -> PyResult<Vec<String>> {
+pub(crate) fn names_arg(v: &Bound<'_, PyAny>, field: &'static str) -> PyResult<Vec<String>> {
     let names: Vec<String> = if let Ok(s) = v.extract::<String>() {
         if s.trim().is_empty() {
             Vec::new()
