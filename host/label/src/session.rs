@@ -287,9 +287,10 @@ impl Session {
         self.p_best = self.posterior.p_best();
     }
 
-    /// The judgments given so far (can't-tells and retracted answers excluded) as a dataset
-    /// named `source`, built in memory under the dataset readers' rules: what `tp2p infer`
-    /// reads from the answer file. `Ok(None)` without judgments.
+    /// The judgments given so far (retracted ones excluded) as a dataset named `source`, built
+    /// in memory under the dataset readers' rules: the judgments `tp2p infer` reads from the
+    /// answer file. Can't-tell answers are not in it (Bradley–Terry never ranks them; the
+    /// answer file keeps them). `Ok(None)` without judgments.
     ///
     /// # Errors
     /// [`DatasetError`] if the dataset rules refuse a judgment (a word compared with itself
