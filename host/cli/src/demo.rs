@@ -323,42 +323,33 @@ pub struct DemoSeeds {
     pub wrong_seeds: Vec<u64>,
 }
 
-/// Runs `o.seeds` seeds.
+/// Runs `o.seeds` seeds ([`pipeline::over_seeds`]) with a progress bar.
 ///
 /// # Errors
 /// The pipeline's errors (bugs).
 pub fn seeds(o: &DemoOptions, n: u64) -> anyhow::Result<DemoSeeds> {
     let pb = bar(o.progress, n, "seeds");
-    let mut out = DemoSeeds {
+    let rates = pipeline::over_seeds(
+        o.seed..o.seed.saturating_add(n),
+        |seed| config(o, seed),
+        |_, r| {
+            pb.inc(1);
+            pb.set_message(format!("sigma_max right {}/{}", r.correct, pb.position()));
+        },
+    )?;
+    pb.finish_and_clear();
+    Ok(DemoSeeds {
         first_seed: o.seed,
         runs: n,
         judgments: o.judgments,
         rollouts: o.rollouts,
         human: SimulatedHuman::preset(o.human),
         layout: config(o, o.seed).layout,
-        correct: 0,
-        success: 0,
-        mean_p_best: None,
-        wrong_seeds: Vec::new(),
-    };
-    let (mut p_sum, mut p_n) = (0.0, 0u32);
-    for seed in o.seed..o.seed.saturating_add(n) {
-        let r = pipeline::run(&config(o, seed), |_| {})?;
-        out.correct += u64::from(r.correct);
-        if !r.correct {
-            out.wrong_seeds.push(seed);
-        }
-        out.success += u64::from(r.execution.as_ref().is_some_and(|e| e.success));
-        if let Some(p) = r.p_best {
-            p_sum += p;
-            p_n += 1;
-        }
-        pb.inc(1);
-        pb.set_message(format!("sigma_max right {}/{}", out.correct, pb.position()));
-    }
-    pb.finish_and_clear();
-    out.mean_p_best = (p_n > 0).then(|| p_sum / f64::from(p_n));
-    Ok(out)
+        correct: rates.correct,
+        success: rates.success,
+        mean_p_best: rates.mean_p_best,
+        wrong_seeds: rates.wrong_seeds,
+    })
 }
 
 fn frac(k: u64, n: u64) -> f64 {

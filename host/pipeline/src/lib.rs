@@ -391,6 +391,53 @@ pub fn run(
     Ok(result)
 }
 
+/// How often a run's `sigma_max` was the true task over a range of seeds ([`over_seeds`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SeedRates {
+    /// Runs whose `sigma_max` is the true task.
+    pub correct: u64,
+    /// Runs whose plan did the task in the environment.
+    pub success: u64,
+    /// Mean P(best) over the runs that learned a task.
+    pub mean_p_best: Option<f64>,
+    /// Seeds where `sigma_max` was wrong.
+    pub wrong_seeds: Vec<u64>,
+}
+
+/// Runs `config(seed)` for every seed of `seeds` and counts how often `sigma_max` was the
+/// true task and the plan did it; `progress(seed, &rates)` hears about each finished run.
+///
+/// # Errors
+/// [`run`]'s errors (bugs).
+pub fn over_seeds(
+    seeds: std::ops::Range<u64>,
+    config: impl Fn(u64) -> PipelineConfig,
+    mut progress: impl FnMut(u64, &SeedRates),
+) -> Result<SeedRates, PipelineError> {
+    let mut out = SeedRates {
+        correct: 0,
+        success: 0,
+        mean_p_best: None,
+        wrong_seeds: Vec::new(),
+    };
+    let (mut p_sum, mut p_n) = (0.0, 0u32);
+    for seed in seeds {
+        let r = run(&config(seed), |_| {})?;
+        out.correct += u64::from(r.correct);
+        if !r.correct {
+            out.wrong_seeds.push(seed);
+        }
+        out.success += u64::from(r.execution.as_ref().is_some_and(|e| e.success));
+        if let Some(p) = r.p_best {
+            p_sum += p;
+            p_n += 1;
+        }
+        progress(seed, &out);
+    }
+    out.mean_p_best = (p_n > 0).then(|| p_sum / f64::from(p_n));
+    Ok(out)
+}
+
 /// Plans for `task` on the warehouse (exact, else soft) and runs the plan in the environment.
 ///
 /// # Errors
@@ -536,5 +583,22 @@ mod tests {
         }
         assert!(correct >= 5, "sigma_max correct in {correct}/10");
         assert!(success >= correct, "{success} < {correct}");
+        // over_seeds counts the same runs.
+        let mut heard = 0;
+        let rates = over_seeds(
+            0..10,
+            |seed| PipelineConfig {
+                seed,
+                ..PipelineConfig::default()
+            },
+            |_, _| heard += 1,
+        )
+        .unwrap();
+        assert_eq!(
+            (rates.correct, rates.success),
+            (correct as u64, success as u64)
+        );
+        assert_eq!(rates.wrong_seeds.len() as u64, 10 - rates.correct);
+        assert_eq!(heard, 10);
     }
 }
