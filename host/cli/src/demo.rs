@@ -24,6 +24,7 @@ use tp2p_warehouse::record::write_jsonl;
 use crate::cli::DemoArgs;
 use crate::commands::emit;
 use crate::render::Example2Table;
+use tp2p_label::Strategy;
 use tp2p_label::simulated::{Preset, SimulatedHuman};
 use tp2p_pipeline::rollouts::RolloutConfig;
 use tp2p_pipeline::{self as pipeline, Execution, Judgments, PipelineConfig, RunResult, Stage};
@@ -43,6 +44,8 @@ pub struct DemoOptions {
     pub rollouts: usize,
     /// The simulated human.
     pub human: Preset,
+    /// How the pairs are chosen.
+    pub strategy: Strategy,
     /// Use the built-in layout instead of one drawn from the seed.
     pub fixed: bool,
     /// Show progress bars (on a terminal, without `--json`).
@@ -69,6 +72,7 @@ pub(crate) fn run(a: &DemoArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         judgments: a.judgments,
         rollouts: a.rollouts,
         human: a.human,
+        strategy: a.strategy,
         fixed: a.fixed,
         progress: !a.json,
     };
@@ -91,6 +95,7 @@ fn config(o: &DemoOptions, seed: u64) -> PipelineConfig {
             ..RolloutConfig::default()
         },
         judgments: o.judgments,
+        strategy: o.strategy,
         human: SimulatedHuman::preset(o.human),
         ..PipelineConfig::default()
     }
@@ -219,12 +224,7 @@ fn write_files(dir: &Path, r: &RunResult) -> anyhow::Result<(DemoFiles, Option<S
     let mut buf = Vec::new();
     write_jsonl(&r.rollouts, &mut buf).context("cannot encode the rollouts")?;
     write_atomic(&dir.join("rollouts.jsonl"), &buf, &[])?;
-    let mut prefs = Vec::new();
-    if let Some(d) = &r.judgments.dataset {
-        d.write_jsonl(&mut prefs)
-            .context("cannot encode the judgments")?;
-    }
-    write_atomic(&dir.join("prefs.jsonl"), &prefs, &[])?;
+    write_atomic(&dir.join("prefs.jsonl"), &r.answers, &[])?;
     let mut files = DemoFiles {
         dir: dir.display().to_string(),
         rollouts: name("rollouts.jsonl"),
@@ -323,42 +323,33 @@ pub struct DemoSeeds {
     pub wrong_seeds: Vec<u64>,
 }
 
-/// Runs `o.seeds` seeds.
+/// Runs `o.seeds` seeds ([`pipeline::over_seeds`]) with a progress bar.
 ///
 /// # Errors
 /// The pipeline's errors (bugs).
 pub fn seeds(o: &DemoOptions, n: u64) -> anyhow::Result<DemoSeeds> {
     let pb = bar(o.progress, n, "seeds");
-    let mut out = DemoSeeds {
+    let rates = pipeline::over_seeds(
+        o.seed..o.seed.saturating_add(n),
+        |seed| config(o, seed),
+        |_, r| {
+            pb.inc(1);
+            pb.set_message(format!("sigma_max right {}/{}", r.correct, pb.position()));
+        },
+    )?;
+    pb.finish_and_clear();
+    Ok(DemoSeeds {
         first_seed: o.seed,
         runs: n,
         judgments: o.judgments,
         rollouts: o.rollouts,
         human: SimulatedHuman::preset(o.human),
         layout: config(o, o.seed).layout,
-        correct: 0,
-        success: 0,
-        mean_p_best: None,
-        wrong_seeds: Vec::new(),
-    };
-    let (mut p_sum, mut p_n) = (0.0, 0u32);
-    for seed in o.seed..o.seed.saturating_add(n) {
-        let r = pipeline::run(&config(o, seed), |_| {})?;
-        out.correct += u64::from(r.correct);
-        if !r.correct {
-            out.wrong_seeds.push(seed);
-        }
-        out.success += u64::from(r.execution.as_ref().is_some_and(|e| e.success));
-        if let Some(p) = r.p_best {
-            p_sum += p;
-            p_n += 1;
-        }
-        pb.inc(1);
-        pb.set_message(format!("sigma_max right {}/{}", out.correct, pb.position()));
-    }
-    pb.finish_and_clear();
-    out.mean_p_best = (p_n > 0).then(|| p_sum / f64::from(p_n));
-    Ok(out)
+        correct: rates.correct,
+        success: rates.success,
+        mean_p_best: rates.mean_p_best,
+        wrong_seeds: rates.wrong_seeds,
+    })
 }
 
 fn frac(k: u64, n: u64) -> f64 {

@@ -15,6 +15,7 @@ use rand::seq::IndexedRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use tp2p_prefs::{Dataset, DatasetBuilder, DatasetError, NewJudgment};
 
 use crate::posterior::{Outcome, Posterior};
 use crate::rollouts::Behaviour;
@@ -152,6 +153,7 @@ struct Given {
     judged: bool,
     id: String,
     annotator: Option<String>,
+    time_s: Option<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -248,7 +250,7 @@ impl Session {
             line,
             message,
         };
-        let (words, tie, judged, id, annotator) = match record {
+        let (words, tie, judged, id, annotator, time_s) = match record {
             Record::Retract(r) => {
                 let Some(i) = self.live.iter().rposition(|g| g.id == r.retract) else {
                     return Err(bad(format!(
@@ -259,8 +261,11 @@ impl Session {
                 self.live.remove(i);
                 return Ok(());
             }
-            Record::Answer(a) => ((a.preferred, a.rejected), a.tie, true, a.id, a.annotator),
-            Record::CannotTell(c) => (c.cannot_tell, false, false, c.id, c.annotator),
+            Record::Answer(a) => {
+                let words = (a.preferred, a.rejected);
+                (words, a.tie, true, a.id, a.annotator, a.time_s)
+            }
+            Record::CannotTell(c) => (c.cannot_tell, false, false, c.id, c.annotator, c.time_s),
         };
         let find = |w: &[String]| self.words.iter().position(|x| x.as_slice() == w);
         let (Some(p), Some(q)) = (find(&words.0), find(&words.1)) else {
@@ -284,6 +289,7 @@ impl Session {
             judged,
             id,
             annotator,
+            time_s,
         });
         Ok(())
     }
@@ -293,6 +299,30 @@ impl Session {
         let judged = self.live.iter().filter(|g| g.judged).map(|g| g.outcome);
         self.posterior = Posterior::from_outcomes(self.words.len(), judged);
         self.p_best = self.posterior.p_best();
+    }
+
+    /// The judgments given so far (retracted ones excluded) as a dataset named `source`, built
+    /// in memory under the dataset readers' rules: the judgments `tp2p infer` reads from the
+    /// answer file. Can't-tell answers are not in it (Bradley–Terry never ranks them; the
+    /// answer file keeps them). `Ok(None)` without judgments.
+    ///
+    /// # Errors
+    /// [`DatasetError`] if the dataset rules refuse a judgment (a word compared with itself
+    /// cannot be asked, so only on a bug).
+    pub fn dataset(&self, source: &str) -> Result<Option<Dataset>, DatasetError> {
+        let mut data = DatasetBuilder::new(source);
+        let word = |w: usize| self.words.get(w).map_or(&[][..], Vec::as_slice);
+        for g in self.live.iter().filter(|g| g.judged) {
+            data.push(&NewJudgment {
+                preferred: word(g.outcome.winner),
+                rejected: word(g.outcome.loser),
+                tie: g.outcome.tie,
+                annotator: g.annotator.as_deref(),
+                time_s: g.time_s,
+                id: Some(&g.id),
+            })?;
+        }
+        (!data.is_empty()).then(|| data.build()).transpose()
     }
 
     /// The candidate words, by word index.
@@ -569,6 +599,7 @@ impl Session {
             judged,
             id,
             annotator,
+            time_s,
         });
         if judged {
             self.posterior.update(outcome);
@@ -825,6 +856,10 @@ mod tests {
             c.id.as_deref(),
             Some(format!("q{}:r{}-r{}", q2.q, q2.left, q2.right).as_str())
         );
+        // The session's dataset is what the reader makes of the answer file.
+        let own = s.dataset("a").unwrap().unwrap();
+        assert_eq!(own.judgments(), d.judgments());
+        assert_eq!(own.items(), d.items());
         // A restart counts it: the budget is not handed out again.
         let opened = Opened {
             store: Store::memory(),
