@@ -23,7 +23,8 @@ use crate::{BuildError, Event, Params, StepError};
 pub enum StepKind {
     /// The event was the next one of `sigma_max`: progress rose by one, the score by `p`.
     Advanced,
-    /// Any other non-ε event (including events after completion): the score fell by `c`.
+    /// Any other non-ε event (including events after completion and [`Event::OTHER`]): the
+    /// score fell by `c`.
     Deviated,
     /// ε: nothing changed.
     Epsilon,
@@ -200,7 +201,7 @@ impl<const L: usize> AcceptingWfa<L> {
             Ok((k, StepKind::Epsilon))
         } else if self.expected_at(usize::from(k)) == e {
             Ok((k + 1, StepKind::Advanced))
-        } else if e.id() < self.n_events {
+        } else if e.id() < self.n_events || e.is_other() {
             Ok((k, StepKind::Deviated))
         } else {
             Err(StepError::UnknownEvent)
@@ -417,7 +418,8 @@ impl<const L: usize> Monitor<L> {
                 to: from + 1,
             });
         }
-        if e.id() < self.wfa.n_events {
+        // `Event::OTHER` (a name outside the vocabulary, kept as off-task) deviates too.
+        if e.id() < self.wfa.n_events || e.is_other() {
             self.deviations.increment();
             self.last = Some(StepKind::Deviated);
             return Ok(Step {

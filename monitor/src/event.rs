@@ -15,7 +15,8 @@
 
 use serde::{Deserialize, Serialize};
 
-/// An event id. Ids `0..n_events` index the task's vocabulary; `u16::MAX` is ε.
+/// An event id. Ids `0..n_events` index the task's vocabulary; `u16::MAX` is ε and
+/// `u16::MAX - 1` is [`Event::OTHER`], an event outside the vocabulary.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[serde(transparent)]
@@ -24,7 +25,15 @@ pub struct Event(u16);
 impl Event {
     /// The empty event ε: the identity for every automaton.
     pub const EPSILON: Self = Self(u16::MAX);
-    /// The largest number of distinct non-ε events any automaton here can have.
+    /// "Something happened that the task has no name for": an event outside the task's
+    /// vocabulary, kept by [`UnknownEvent::OffTask`]. The accepting WFA and its [`Monitor`]
+    /// read it as an off-task event (a deviation: the score falls by `c`), whatever the
+    /// alphabet; a [`DenseWfa`](crate::DenseWfa) has no such letter and refuses it.
+    ///
+    /// [`Monitor`]: crate::Monitor
+    pub const OTHER: Self = Self(u16::MAX - 1);
+    /// One more than the largest alphabet size any automaton here can have (alphabets hold
+    /// fewer than this many events, so no id of theirs is [`Event::OTHER`] or ε).
     pub const MAX_EVENTS: u16 = u16::MAX;
 
     /// The event with this id. `Event::new(u16::MAX)` is ε.
@@ -50,7 +59,85 @@ impl Event {
     pub const fn is_epsilon(self) -> bool {
         self.0 == u16::MAX
     }
+
+    /// Whether this is [`Event::OTHER`].
+    pub const fn is_other(self) -> bool {
+        self.0 == u16::MAX - 1
+    }
 }
+
+/// The one rule for an event *name* outside the task's vocabulary, used by every consumer
+/// (planner, learner, vector env, `TaskMonitor`, the IPC daemon, scoring). The paper's
+/// alphabet is the task's; a robot's labeller may name more than `sigma_max` mentions, and
+/// those events are something the robot did that the task did not ask for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum UnknownEvent {
+    /// An off-task event: [`Event::OTHER`], a deviation (the score falls by `c`; Def. 4.7's
+    /// shaping charges `r_c`). The default: doing things the task did not ask for counts.
+    #[default]
+    OffTask,
+    /// ε: as if nothing happened.
+    Ignore,
+    /// Refused: the caller reports the name as an error.
+    Error,
+}
+
+impl UnknownEvent {
+    /// Every rule, in the order of the docs.
+    pub const ALL: [Self; 3] = [Self::OffTask, Self::Ignore, Self::Error];
+
+    /// Its name in files and on command lines: `off-task`, `ignore`, `error`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::OffTask => "off-task",
+            Self::Ignore => "ignore",
+            Self::Error => "error",
+        }
+    }
+
+    /// The event a name stands for, given what the vocabulary says (`known`, `None` when the
+    /// name is not in it): `known` itself, else [`Event::OTHER`], ε, or `None` (refused).
+    pub const fn resolve(self, known: Option<Event>) -> Option<Event> {
+        match (known, self) {
+            (Some(e), _) => Some(e),
+            (None, Self::OffTask) => Some(Event::OTHER),
+            (None, Self::Ignore) => Some(Event::EPSILON),
+            (None, Self::Error) => None,
+        }
+    }
+}
+
+impl core::fmt::Display for UnknownEvent {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl core::str::FromStr for UnknownEvent {
+    type Err = UnknownRuleName;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|r| r.name() == s)
+            .ok_or(UnknownRuleName)
+    }
+}
+
+/// A name that is not an [`UnknownEvent`] rule (expected `off-task`, `ignore` or `error`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct UnknownRuleName;
+
+impl core::fmt::Display for UnknownRuleName {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("expected one of off-task, ignore, error")
+    }
+}
+
+impl core::error::Error for UnknownRuleName {}
 
 impl From<u16> for Event {
     fn from(id: u16) -> Self {

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{AcceptingWfa, Event, LoadError, Monitor, Params, StoreError};
+use crate::{AcceptingWfa, Event, LoadError, Monitor, Params, StoreError, UnknownEvent};
 
 /// First four bytes of every task file.
 pub const FORMAT_MAGIC: [u8; 4] = *b"TP2P";
@@ -209,6 +209,12 @@ impl<'a, const L: usize, const V: usize> TaskFile<'a, L, V> {
     pub fn event(&self, name: &str) -> Option<Event> {
         let i = self.vocabulary.iter().position(|n| *n == name)?;
         u16::try_from(i).ok().map(Event::new)
+    }
+
+    /// The event `name` stands for under `rule` ([`UnknownEvent::resolve`]): its id if the
+    /// vocabulary has it, else [`Event::OTHER`], ε, or `None` (refused).
+    pub fn resolve(&self, name: &str, rule: UnknownEvent) -> Option<Event> {
+        rule.resolve(self.event(name))
     }
 
     /// The name of `e`, or `None` for ε and unknown ids.

@@ -7,7 +7,7 @@
 //! firmware, controllers, trainers and the IPC daemon.
 //!
 //! ```
-//! use tp2p_monitor::{Event, Params, AcceptingWfa, RewardShaper, TaskFile};
+//! use tp2p_monitor::{AcceptingWfa, EpisodeEnd, Event, Params, RewardShaper, TaskFile};
 //! // The paper's Example 2: sigma_max = (pickup_box, open_door), p = 1.25, c = 0.75.
 //! let wfa = AcceptingWfa::new(&[Event::new(0), Event::new(1)], 2, Params::paper())?;
 //! let task: TaskFile = TaskFile::new(&["pickup_box", "open_door"], wfa)?;
@@ -19,7 +19,7 @@
 //! let mut total = 0.0;
 //! for e in [pickup_box, pickup_box, Event::EPSILON, open_door] {
 //!     let step = m.step(e)?;
-//!     total += shaper.reward(0.0, &step, m.len(), false).total();
+//!     total += shaper.reward(0.0, &step, m.len(), EpisodeEnd::Running).total();
 //! }
 //! assert!(m.is_done());
 //! assert_eq!(m.score(), 1.171875); // f(pickup_box pickup_box open_door) in the paper
@@ -33,11 +33,14 @@
 //! - [`DenseWfa`]: any WFA (Def. 4.2) as nalgebra fixed-size matrices, for learned automata and
 //!   as the reference the monitor is tested against.
 //! - [`RewardShaper`]: Def. 4.7 and potential-based shaping; see [`shaper`] for which to use.
+//! - [`ProductRule`]: one product step (Def. 4.5 priced by Def. 4.7): event and environment
+//!   outcome in; progress, step kind, shaping and episode end out. Every consumer steps with it.
 //! - [`Event`], [`EdgeTrigger`], [`RisingEdges`]: event ids with ε, and level-to-edge helpers.
 //! - [`TaskFile`]: the postcard task file (`docs/format.md`), loaded without a heap.
 //!
 //! ## Features
 //! - `defmt`: derive `defmt::Format` for the error and report types.
+//! - `clap`: derive `clap::ValueEnum` on [`UnknownEvent`] (host tools only; needs `std`).
 //!
 //! ## MSRV
 //! Rust 1.89 (nalgebra 0.35's).
@@ -61,7 +64,8 @@
 )]
 #![warn(clippy::std_instead_of_core, clippy::alloc_instead_of_core)]
 
-#[cfg(test)]
+// Tests and clap's derive (host tools only) use std.
+#[cfg(any(test, feature = "clap"))]
 extern crate std;
 
 mod accepting;
@@ -70,12 +74,14 @@ mod error;
 mod event;
 pub mod format;
 mod params;
+mod product;
 pub mod shaper;
 
 pub use accepting::{AcceptingWfa, Monitor, MonitorState, ScoreChange, Step, StepKind};
 pub use dense::DenseWfa;
 pub use error::{BuildError, LoadError, ParamError, ShapeError, StepError, StoreError};
-pub use event::{EdgeTrigger, Event, RisingEdges};
+pub use event::{EdgeTrigger, Event, RisingEdges, UnknownEvent, UnknownRuleName};
 pub use format::{FORMAT_MAGIC, FORMAT_VERSION, TaskFile};
 pub use params::Params;
-pub use shaper::{Reward, RewardShaper, Shaping};
+pub use product::{EnvStep, ProductRule, ProductStep};
+pub use shaper::{EpisodeEnd, Reward, RewardShaper, Shaping};

@@ -9,14 +9,54 @@
 //!   reward is 0 or only a success bonus), as in the paper.
 //! - [`Shaping::Potential`] is `F = γ Φ(k') − Φ(k)` with `Φ(k) = scale · k / n` (Ng, Harada &
 //!   Russell 1999). It provably keeps the optimal policies of the environment reward `R`; use it
-//!   when `R` already defines the task and the monitor should only speed learning up. Pass
-//!   `terminal = true` on the last step of an episode so that `Φ = 0` there (the condition for
-//!   policy invariance in episodic tasks); the shaping terms then telescope to `−Φ(k_0) = 0`
-//!   from the start state in the undiscounted case.
+//!   when `R` already defines the task and the monitor should only speed learning up.
+//!
+//! # Episode ends ([`EpisodeEnd`])
+//! Each step says how the episode stands after it, as Gymnasium's `terminated`/`truncated`
+//! do. The potential rule sets `Φ(k') = 0` only at [`EpisodeEnd::Terminated`], a terminal
+//! state (the condition for policy invariance in episodic tasks: the terms telescope to
+//! `−Φ(k_0) = 0` from the start state in the undiscounted case). A time-out
+//! ([`EpisodeEnd::Truncated`]) is not a terminal state (Pardo et al., 2018, "Time limits in
+//! reinforcement learning"): the shaping stays `γΦ(k') − Φ(k)`, and a learner keeps policy
+//! invariance by bootstrapping the value of the state it was cut off in, as tp2p's PPO and
+//! Stable-Baselines3 do. Def. 4.7's rule does not look at the end.
 //!
 //! Either way the shaping term and the environment reward are reported separately in [`Reward`].
 
 use crate::{ScoreChange, ShapeError, Step};
+
+/// How an episode stands after a step (Gymnasium's `terminated` / `truncated` as one value).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum EpisodeEnd {
+    /// The episode goes on.
+    #[default]
+    Running,
+    /// It ended in a terminal state of the environment (success or failure).
+    Terminated,
+    /// It was cut off (a time limit) in a state that is not terminal.
+    Truncated,
+}
+
+impl EpisodeEnd {
+    /// From Gymnasium's two flags; `terminated` wins when both are set (the state is terminal
+    /// whatever the clock says).
+    pub const fn from_flags(terminated: bool, truncated: bool) -> Self {
+        match (terminated, truncated) {
+            (true, _) => Self::Terminated,
+            (false, true) => Self::Truncated,
+            (false, false) => Self::Running,
+        }
+    }
+
+    /// Whether the episode ended, either way.
+    pub const fn is_done(self) -> bool {
+        !matches!(self, Self::Running)
+    }
+}
 
 /// The shaping rule and its constants.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,9 +147,9 @@ impl RewardShaper {
         self.shaping
     }
 
-    /// The shaped reward for one monitor step of a task of length `n`. `terminal` marks the
-    /// last transition of an episode (used by the potential rule only).
-    pub fn reward(&self, env: f64, step: &Step, n: u16, terminal: bool) -> Reward {
+    /// The shaped reward for one monitor step of a task of length `n`, the episode standing at
+    /// `end` after it (the potential rule only looks at it: see [the module docs](self)).
+    pub fn reward(&self, env: f64, step: &Step, n: u16, end: EpisodeEnd) -> Reward {
         let shaping = match self.shaping {
             Shaping::Paper { r_p, r_c } => Self::paper_term(r_p, r_c, step.kind.score_change()),
             Shaping::Potential { gamma, scale } => {
@@ -120,7 +160,10 @@ impl RewardShaper {
                         scale * f64::from(k) / f64::from(n)
                     }
                 };
-                let next = if terminal { 0.0 } else { phi(step.to) };
+                let next = match end {
+                    EpisodeEnd::Terminated => 0.0,
+                    EpisodeEnd::Running | EpisodeEnd::Truncated => phi(step.to),
+                };
                 gamma * next - phi(step.from)
             }
         };

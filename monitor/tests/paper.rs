@@ -4,7 +4,7 @@
 
 use tp2p_monitor::{
     AcceptingWfa, BuildError, DenseWfa, EdgeTrigger, Event, Monitor, MonitorState, ParamError,
-    Params, ScoreChange, StepError, StepKind,
+    Params, ScoreChange, StepError, StepKind, UnknownEvent,
 };
 
 const PICKUP_BOX: Event = Event::new(0);
@@ -135,13 +135,55 @@ fn million_off_task_events_keep_sign_and_do_not_underflow_log() {
     );
 }
 
+/// The paper's Example 2 with a name outside the vocabulary kept as off-task: `Event::OTHER`
+/// scores as any other deviation (f(pickup_box OTHER open_door) = 1.25 · 0.75 · 1.25).
+#[test]
+fn other_is_an_off_task_event_under_each_rule() {
+    let mut m = example2().monitor();
+    for (e, kind) in [
+        (PICKUP_BOX, StepKind::Advanced),
+        (Event::OTHER, StepKind::Deviated),
+        (OPEN_DOOR, StepKind::Advanced),
+        (Event::OTHER, StepKind::Deviated),
+    ] {
+        assert_eq!(m.step(e).unwrap().kind, kind);
+    }
+    assert_eq!(m.score(), 1.25 * 0.75 * 1.25 * 0.75);
+    assert_eq!(Event::new(65_534), Event::OTHER);
+    let d = DenseWfa::<f64, 3, 2>::from_accepting(&example2()).unwrap();
+    assert_eq!(d.score(&[Event::OTHER]), Err(StepError::UnknownEvent));
+    let known = Some(OPEN_DOOR);
+    for (rule, unknown) in [
+        (UnknownEvent::OffTask, Some(Event::OTHER)),
+        (UnknownEvent::Ignore, Some(EPS)),
+        (UnknownEvent::Error, None),
+    ] {
+        assert_eq!(rule.resolve(known), known);
+        assert_eq!(rule.resolve(None), unknown);
+        assert_eq!(rule.name().parse::<UnknownEvent>(), Ok(rule));
+    }
+    assert_eq!(UnknownEvent::default(), UnknownEvent::OffTask);
+    assert!("offtask".parse::<UnknownEvent>().is_err());
+}
+
+/// Gymnasium's two flags as one value: terminated wins.
+#[test]
+fn episode_end_from_flags() {
+    use tp2p_monitor::EpisodeEnd;
+    assert_eq!(EpisodeEnd::from_flags(false, false), EpisodeEnd::Running);
+    assert_eq!(EpisodeEnd::from_flags(true, false), EpisodeEnd::Terminated);
+    assert_eq!(EpisodeEnd::from_flags(false, true), EpisodeEnd::Truncated);
+    assert_eq!(EpisodeEnd::from_flags(true, true), EpisodeEnd::Terminated);
+    assert!(!EpisodeEnd::Running.is_done() && EpisodeEnd::Truncated.is_done());
+}
+
 #[test]
 fn unknown_events_are_errors_and_change_nothing() {
     let mut m = example2().monitor();
     m.step(PICKUP_BOX).unwrap();
     let before = m.clone();
     assert_eq!(m.step(Event::new(2)), Err(StepError::UnknownEvent));
-    assert_eq!(m.step(Event::new(65_534)), Err(StepError::UnknownEvent));
+    assert_eq!(m.step(Event::new(65_533)), Err(StepError::UnknownEvent));
     assert_eq!(m, before);
     assert_eq!(
         m.set_state(MonitorState {

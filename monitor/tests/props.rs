@@ -5,8 +5,8 @@
 
 use proptest::prelude::*;
 use tp2p_monitor::{
-    AcceptingWfa, DenseWfa, EdgeTrigger, Event, MonitorState, Params, RewardShaper, ScoreChange,
-    Step, StepError, StepKind, TaskFile,
+    AcceptingWfa, DenseWfa, EdgeTrigger, EpisodeEnd, Event, MonitorState, Params, RewardShaper,
+    ScoreChange, Step, StepError, StepKind, TaskFile,
 };
 
 const K: u16 = 5; // alphabet size used by the generators
@@ -222,11 +222,46 @@ proptest! {
         let word: Vec<Event> = word.into_iter().chain([Event::EPSILON]).collect();
         for (t, &e) in word.iter().enumerate() {
             let step = m.step(e).unwrap();
-            let terminal = t + 1 == word.len();
-            total += discount * shaper.reward(0.0, &step, m.len(), terminal).shaping;
+            let end = if t + 1 == word.len() { EpisodeEnd::Terminated } else { EpisodeEnd::Running };
+            total += discount * shaper.reward(0.0, &step, m.len(), end).shaping;
             discount *= gamma;
         }
         prop_assert!(total.abs() < 1e-9, "{total}");
+    }
+
+    /// Cut off by a time limit instead, the sum is γ^T Φ(k_T) − Φ(k_0): the potential of the
+    /// state the run was cut off in stays, for the learner's bootstrap to balance.
+    #[test]
+    fn potential_shaping_at_a_time_out_keeps_the_last_potential((wfa, word) in task_and_word(), gamma in 0.5f64..=1.0) {
+        let shaper = RewardShaper::potential(gamma, 10.0).unwrap();
+        let mut m = wfa.monitor();
+        let (mut total, mut discount) = (0.0, 1.0);
+        for (t, &e) in word.iter().enumerate() {
+            let step = m.step(e).unwrap();
+            let end = if t + 1 == word.len() { EpisodeEnd::Truncated } else { EpisodeEnd::Running };
+            total += discount * shaper.reward(0.0, &step, m.len(), end).shaping;
+            discount *= gamma;
+        }
+        let k = f64::from(m.state().progress);
+        let want = if m.len() == 0 { 0.0 } else { discount * 10.0 * k / f64::from(m.len()) };
+        prop_assert!((total - want).abs() < 1e-9, "{total} vs {want}");
+    }
+
+    /// `Event::OTHER` is a deviation for every task, exactly as an alphabet event that is not
+    /// the expected one: same kind, same score as the dense reference reading that event.
+    #[test]
+    fn other_deviates_like_an_off_task_letter((wfa, word) in task_and_word()) {
+        let mut m = wfa.monitor();
+        for &e in &word {
+            m.step(e).unwrap();
+        }
+        let before = m.log_score();
+        let s = m.step(Event::OTHER).unwrap();
+        prop_assert_eq!(s.kind, StepKind::Deviated);
+        prop_assert_eq!((s.from, s.to), (m.state().progress, m.state().progress));
+        let c = wfa.params().stationary().ln();
+        prop_assert!((m.log_score() - (before + c)).abs() < 1e-9);
+        prop_assert_eq!(wfa.next(s.from, Event::OTHER), Ok((s.from, StepKind::Deviated)));
     }
 
     /// Def. 4.7 pays r_p per advance and r_c per deviation, nothing for ε.
@@ -237,7 +272,7 @@ proptest! {
         let mut total = 0.0;
         for &e in &word {
             let step = m.step(e).unwrap();
-            let r = shaper.reward(1.0, &step, m.len(), false);
+            let r = shaper.reward(1.0, &step, m.len(), EpisodeEnd::Running);
             prop_assert_eq!(r.env, 1.0);
             total += r.shaping;
         }

@@ -31,8 +31,10 @@
 //!   of torch-ac's CNN: it learns the warehouse in the pilot and is cheap on a CPU.
 //! - The 4 environments are stepped in turn in one thread; runs, not environments, use the
 //!   cores (one run per core in a study), which is what makes the study fast.
-//! - Time-outs are not bootstrapped and advantages are not normalised, as in torch-ac.
+//! - Advantages are not normalised, as in torch-ac; time-outs are bootstrapped (unlike
+//!   torch-ac, as Stable-Baselines3 does), see [`ppo`].
 
+mod batch;
 mod env;
 pub mod figure;
 pub mod nn;
@@ -43,12 +45,14 @@ pub mod study;
 pub mod tabular;
 mod warehouse;
 
+pub use batch::{ProductEnvs, Products};
 pub use env::{Corridor, Env, Outcome};
 pub use ppo::{PpoConfig, Progress};
-pub use product::{Arm, CAPACITY, Product, ProductStep, ShapingParams, Task};
+pub use product::{Arm, CAPACITY, Product, ProductStep, ShapingParams, Task, TaskState};
 pub(crate) use run::train_layout;
 pub use run::{
     Evaluation, Learner, RunReport, RunSpec, TRAIN_LAYOUT_FLOOR, evaluate, frames_to_90, run,
+    run_ppo,
 };
 pub use tabular::QConfig;
 pub use warehouse::WarehouseEnv;
@@ -68,6 +72,21 @@ pub enum LearnError {
         /// What the environment emits.
         known: String,
     },
+    /// The environment emits event names the task does not know, and the rule refuses them
+    /// ([`tp2p_monitor::UnknownEvent::Error`]).
+    #[error(
+        "the environment emits {events}, which the task's vocabulary lacks (it has: {known}); \
+         choose off-task or ignore for events outside the vocabulary"
+    )]
+    OutsideVocabulary {
+        /// The names refused.
+        events: String,
+        /// The vocabulary.
+        known: String,
+    },
+    /// An environment failed during a step or a reset.
+    #[error("the environment failed")]
+    Step(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// The shaping constants are invalid.
     #[error("invalid shaping constants: {0}")]
     Shaping(tp2p_monitor::ShapeError),

@@ -3,11 +3,20 @@
 //! The defaults are torch-ac's as rl-starter-files runs them (the paper's most likely setup):
 //! 4 environments × 128 frames per update, 4 epochs over minibatches of 256, `γ = 0.99`,
 //! GAE `λ = 0.95`, clip 0.2 on the ratio and on the value, entropy 0.01, value 0.5,
-//! gradient norm 0.5, Adam with lr 1e-3 and eps 1e-8; advantages are not normalised and a
-//! time-out is not bootstrapped (the mask is `1 − (terminated ∨ truncated)`, as in torch-ac).
-//! Differences: an MLP on the flattened codes instead of the CNN ([`crate::nn`] says why), and
+//! gradient norm 0.5, Adam with lr 1e-3 and eps 1e-8; advantages are not normalised.
+//! Differences: an MLP on the flattened codes instead of the CNN ([`crate::nn`] says why),
 //! one Rust process stepping the 4 environments in turn (torch-ac's `ParallelEnv` uses a process
-//! per environment; the arithmetic is the same).
+//! per environment; the arithmetic is the same), and time-outs are bootstrapped.
+//!
+//! # Episode ends and the potential rule
+//! A step that ends the episode by the environment's rules ([`EpisodeEnd::Terminated`]) cuts
+//! the return there. A time-out ([`EpisodeEnd::Truncated`]) is not a state of the task (Pardo
+//! et al., *Time Limits in Reinforcement Learning*, ICML 2018): its reward gains `γ V(s_T)`,
+//! the value of the final observation, and only then is the trace cut, as Stable-Baselines3
+//! does (torch-ac cuts it without the bootstrap). The monitor's potential rule prices a time-out
+//! as a running step (`γΦ(k') − Φ(k)`, with `Φ = 0` only at `Terminated`), so with this
+//! bootstrap the shaping terms telescope along every trajectory and the potential arm keeps the
+//! optimal policies of the environment reward (Ng, Harada & Russell 1999).
 
 use std::collections::VecDeque;
 
@@ -16,9 +25,11 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::env::Env;
+use tp2p_monitor::EpisodeEnd;
+
+use crate::batch::ProductEnvs;
 use crate::nn::{Adam, Cache, Mlp, clip_grad_norm};
-use crate::product::Product;
+use crate::product::ProductStep;
 
 /// PPO's hyperparameters (torch-ac's defaults; see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -281,31 +292,32 @@ impl Progress {
 }
 
 /// The acting side of the trainer: environments, their running returns, the layout stream.
-struct Actors<E> {
-    envs: Vec<Product<E>>,
+struct Actors<B> {
+    envs: B,
     running: Vec<Episode>,
     window: Window,
     obs_len: usize,
+    steps: Vec<ProductStep>,
+    actions: Vec<usize>,
+    /// Final observations at time-outs (bootstrapped).
+    finals: Vec<f32>,
 }
 
-impl<E: Env> Actors<E> {
-    fn new(template: &Product<E>, n: usize, rng: &mut ChaCha8Rng) -> Self {
-        let mut envs = vec![template.clone(); n];
-        for e in &mut envs {
-            e.reset(crate::train_layout(rng));
+impl<B: ProductEnvs> Actors<B> {
+    fn new(mut envs: B, rng: &mut ChaCha8Rng) -> Result<Self, B::Error> {
+        let n = envs.len();
+        for i in 0..n {
+            envs.start(i, crate::train_layout(rng))?;
         }
-        Self {
+        Ok(Self {
+            obs_len: envs.obs_len(),
             envs,
             running: vec![Episode::default(); n],
             window: Window::default(),
-            obs_len: template.obs_len(),
-        }
-    }
-
-    fn observe_all(&self, out: &mut [f32]) {
-        for (e, row) in self.envs.iter().zip(out.chunks_exact_mut(self.obs_len)) {
-            e.observe(row);
-        }
+            steps: vec![ProductStep::default(); n],
+            actions: vec![0; n],
+            finals: Vec::new(),
+        })
     }
 }
 
@@ -325,13 +337,13 @@ pub(crate) fn sample(logits: &[f32], probs: &mut [f32], rng: &mut impl Rng) -> (
     (pick, logits[pick] - lse)
 }
 
-/// A PPO learner on one product environment.
-pub struct Ppo<E> {
+/// A PPO learner on a batch of product environments.
+pub struct Ppo<B> {
     cfg: PpoConfig,
     /// The actor-critic network.
     pub net: Mlp,
     adam: Adam,
-    actors: Actors<E>,
+    actors: Actors<B>,
     buf: Buffer,
     cache: Cache,
     mb: MiniBatch,
@@ -341,14 +353,22 @@ pub struct Ppo<E> {
     pub frames: u64,
 }
 
-impl<E: Env> Ppo<E> {
-    /// A fresh learner on copies of `template`.
-    pub fn new(template: &Product<E>, cfg: PpoConfig, rng: &mut ChaCha8Rng) -> Self {
-        let net = Mlp::new(template.obs_len(), template.n_actions() + 1, rng);
+impl<B: ProductEnvs> Ppo<B> {
+    /// A fresh learner on `envs` (their number replaces `cfg.envs`), each started on a
+    /// training layout.
+    ///
+    /// # Errors
+    /// As the environments' [`ProductEnvs::start`].
+    pub fn new(envs: B, cfg: PpoConfig, rng: &mut ChaCha8Rng) -> Result<Self, B::Error> {
+        let cfg = PpoConfig {
+            envs: envs.len(),
+            ..cfg
+        };
+        let net = Mlp::new(envs.obs_len(), envs.n_actions() + 1, rng);
         let len = net.len();
-        Self {
+        Ok(Self {
             adam: Adam::new(len, cfg.lr, cfg.adam_eps),
-            actors: Actors::new(template, cfg.envs, rng),
+            actors: Actors::new(envs, rng)?,
             net,
             cfg,
             buf: Buffer::default(),
@@ -357,7 +377,7 @@ impl<E: Env> Ppo<E> {
             grad: vec![0.0; len],
             d_out: Vec::new(),
             frames: 0,
-        }
+        })
     }
 
     /// Training statistics so far.
@@ -370,13 +390,22 @@ impl<E: Env> Ppo<E> {
         (self.cfg.envs * self.cfg.frames_per_env) as u64
     }
 
-    /// Collects one batch of experience, then optimises on it.
-    pub fn update(&mut self, rng: &mut ChaCha8Rng) {
-        self.collect(rng);
-        self.optimise(rng);
+    /// The environments (for an evaluation on the same ones).
+    pub fn envs_mut(&mut self) -> &mut B {
+        &mut self.actors.envs
     }
 
-    fn collect(&mut self, rng: &mut ChaCha8Rng) {
+    /// Collects one batch of experience, then optimises on it.
+    ///
+    /// # Errors
+    /// As the environments.
+    pub fn update(&mut self, rng: &mut ChaCha8Rng) -> Result<(), B::Error> {
+        self.collect(rng)?;
+        self.optimise(rng);
+        Ok(())
+    }
+
+    fn collect(&mut self, rng: &mut ChaCha8Rng) -> Result<(), B::Error> {
         let (n_env, t_max) = (self.cfg.envs, self.cfg.frames_per_env);
         let (d, outs) = (self.actors.obs_len, self.net.outputs());
         let rows = n_env * t_max;
@@ -389,40 +418,60 @@ impl<E: Env> Ppo<E> {
         let mut probs = vec![0.0; outs - 1];
         for t in 0..t_max {
             let obs = &mut b.obs[t * n_env * d..(t + 1) * n_env * d];
-            self.actors.observe_all(obs);
+            self.actors.envs.observe(obs);
             self.net.forward(obs, n_env, &mut self.cache);
             for e in 0..n_env {
                 let out = &self.cache.out[e * outs..(e + 1) * outs];
                 let (a, logp) = sample(&out[..outs - 1], &mut probs, rng);
                 let r = t * n_env + e;
                 (b.actions[r], b.logp[r], b.values[r]) = (a, logp, out[outs - 1]);
-                let env = &mut self.actors.envs[e];
-                let step = env.step(a, rng);
+                self.actors.actions[e] = a;
+            }
+            let actors = &mut self.actors;
+            actors.envs.step(&actors.actions, rng, &mut actors.steps)?;
+            // A time-out is not a terminal state: bootstrap it with the value of its final
+            // observation, as Stable-Baselines3 does (the potential rule's `Truncated`
+            // convention relies on it; see the module docs).
+            let timed_out = actors.steps.iter().any(|s| s.end == EpisodeEnd::Truncated);
+            if timed_out {
+                actors.finals.resize(n_env * d, 0.0);
+                actors.envs.observe(&mut actors.finals);
+                self.net.forward(&actors.finals, n_env, &mut self.cache);
+            }
+            for e in 0..n_env {
+                let step = actors.steps[e];
+                let r = t * n_env + e;
+                let bootstrap = if step.end == EpisodeEnd::Truncated {
+                    self.cfg.gamma * self.cache.out[e * outs + outs - 1]
+                } else {
+                    0.0
+                };
                 #[allow(clippy::cast_possible_truncation)]
                 let reward = step.reward() as f32;
-                b.rewards[r] = reward;
+                b.rewards[r] = reward + bootstrap;
                 b.masks[r] = if step.done() { 0.0 } else { 1.0 };
-                let run = &mut self.actors.running[e];
+                let run = &mut actors.running[e];
                 run.env_return += step.outcome.reward;
                 run.shaped_return += step.reward();
                 run.progress = step.progress;
                 run.success |= step.outcome.success;
                 if step.done() {
-                    self.actors.window.push(*run);
+                    actors.window.push(*run);
                     *run = Episode::default();
-                    env.reset(crate::train_layout(rng));
+                    actors.envs.start(e, crate::train_layout(rng))?;
                 }
             }
         }
         self.frames += rows as u64;
         // Values of the states after the last step, for bootstrapping.
         let mut last = vec![0.0; n_env * d];
-        self.actors.observe_all(&mut last);
+        self.actors.envs.observe(&mut last);
         self.net.forward(&last, n_env, &mut self.cache);
         let next: Vec<f32> = (0..n_env)
             .map(|e| self.cache.out[e * outs + outs - 1])
             .collect();
         gae(&self.cfg, &mut self.buf, &next);
+        Ok(())
     }
 
     fn optimise(&mut self, rng: &mut ChaCha8Rng) {
@@ -463,11 +512,16 @@ impl<E: Env> Ppo<E> {
 
     /// The policy's action for one observation, sampled.
     pub fn act(&mut self, obs: &[f32], rng: &mut impl Rng) -> usize {
-        let outs = self.net.outputs();
-        self.net.forward(obs, 1, &mut self.cache);
-        let mut probs = vec![0.0; outs - 1];
-        sample(&self.cache.out[..outs - 1], &mut probs, rng).0
+        act(&self.net, &mut self.cache, obs, rng)
     }
+}
+
+/// `net`'s action for one observation, sampled.
+pub(crate) fn act(net: &Mlp, cache: &mut Cache, obs: &[f32], rng: &mut impl Rng) -> usize {
+    let outs = net.outputs();
+    net.forward(obs, 1, cache);
+    let mut probs = vec![0.0; outs - 1];
+    sample(&cache.out[..outs - 1], &mut probs, rng).0
 }
 
 #[cfg(test)]

@@ -9,7 +9,9 @@
 //! vary, so the study can say which part of the WFA helps.
 
 use serde::{Deserialize, Serialize};
-use tp2p_monitor::{AcceptingWfa, Event, Monitor, RewardShaper};
+use tp2p_monitor::{
+    AcceptingWfa, EnvStep, EpisodeEnd, Event, Monitor, ProductRule, RewardShaper, UnknownEvent,
+};
 
 use crate::LearnError;
 use crate::env::{Env, Outcome};
@@ -53,9 +55,66 @@ impl Task {
         self.wfa.is_empty()
     }
 
-    fn event(&self, name: &str) -> Option<Event> {
+    /// The event `name` stands for in the task's vocabulary, or `None`.
+    pub fn event(&self, name: &str) -> Option<Event> {
         let i = self.vocabulary.iter().position(|v| v == name)?;
         Some(Event::new(u16::try_from(i).ok()?))
+    }
+
+    /// The names of the task's events; `vocabulary()[i]` names event `i`.
+    pub fn vocabulary(&self) -> &[String] {
+        &self.vocabulary
+    }
+
+    /// `name` by the rule `unknown` ([`UnknownEvent::resolve`]): its event if the vocabulary
+    /// has it, else [`Event::OTHER`], ε, or `None` (refused).
+    pub fn resolve(&self, name: &str, unknown: UnknownEvent) -> Option<Event> {
+        unknown.resolve(self.event(name))
+    }
+
+    /// Checks that every event of `sigma_max` is among `emitted` (else the task could never
+    /// advance).
+    ///
+    /// # Errors
+    /// [`LearnError::UnknownEvent`] naming the first one missing.
+    pub fn check_emitted(&self, emitted: &[String]) -> Result<&Self, LearnError> {
+        let missing = self
+            .sigma_max()
+            .into_iter()
+            .find(|s| !emitted.iter().any(|n| n == s));
+        match missing {
+            Some(event) => Err(LearnError::UnknownEvent {
+                event: event.to_owned(),
+                known: emitted.join(", "),
+            }),
+            None => Ok(self),
+        }
+    }
+
+    /// Every name of `emitted` by the rule `unknown`.
+    ///
+    /// # Errors
+    /// [`LearnError::OutsideVocabulary`] listing the names refused under
+    /// [`UnknownEvent::Error`].
+    pub fn resolve_all(
+        &self,
+        emitted: &[String],
+        unknown: UnknownEvent,
+    ) -> Result<Vec<Event>, LearnError> {
+        let map: Vec<Option<Event>> = emitted.iter().map(|n| self.resolve(n, unknown)).collect();
+        let refused: Vec<&str> = emitted
+            .iter()
+            .zip(&map)
+            .filter(|(_, e)| e.is_none())
+            .map(|(n, _)| n.as_str())
+            .collect();
+        if !refused.is_empty() {
+            return Err(LearnError::OutsideVocabulary {
+                events: refused.join(", "),
+                known: self.vocabulary.join(", "),
+            });
+        }
+        Ok(map.into_iter().flatten().collect())
     }
 }
 
@@ -164,6 +223,8 @@ pub struct ProductStep {
     pub shaping: f64,
     /// The monitor's progress after the step (0 without a task).
     pub progress: u16,
+    /// How the step left the episode ([`EpisodeEnd::from_flags`] of the outcome).
+    pub end: EpisodeEnd,
 }
 
 impl ProductStep {
@@ -174,7 +235,140 @@ impl ProductStep {
 
     /// Whether the episode ended (either way).
     pub fn done(&self) -> bool {
-        self.outcome.terminated || self.outcome.truncated
+        self.end.is_done()
+    }
+}
+
+/// The task side of one product environment: the monitor of `sigma_max`, the arm's rule for
+/// pricing its steps ([`ProductRule`], the one product step of every consumer) and what the
+/// learner sees of it. [`Product`] pairs it with an [`Env`]; a batch stepped elsewhere (the
+/// Python learner's environments) keeps one per environment.
+#[derive(Debug, Clone)]
+pub struct TaskState {
+    monitor: Option<Monitor<CAPACITY>>,
+    wfa: Option<AcceptingWfa<CAPACITY>>,
+    rule: ProductRule,
+    /// The last step's event and the progress before it (for counterfactual experiences).
+    last: (Event, u16),
+    sees_state: bool,
+    n: u16,
+}
+
+impl TaskState {
+    /// The task side for `arm`.
+    ///
+    /// # Errors
+    /// [`LearnError::NoTask`] if the arm needs a task and none is given;
+    /// [`LearnError::Shaping`] for bad constants.
+    pub fn new(arm: Arm, task: Option<&Task>, shaping: &ShapingParams) -> Result<Self, LearnError> {
+        if arm.needs_task() && task.is_none() {
+            return Err(LearnError::NoTask(arm));
+        }
+        Ok(Self {
+            monitor: task.map(|t| t.wfa.monitor()),
+            wfa: task.map(|t| t.wfa.clone()),
+            rule: ProductRule::new(shaping.shaper(arm)?, false),
+            last: (Event::EPSILON, 0),
+            sees_state: arm.sees_state() && task.is_some(),
+            n: task.map_or(0, Task::len),
+        })
+    }
+
+    /// Length of the WFA-state part of the observation: `n + 1` if the arm sees it, else 0.
+    pub fn obs_len(&self) -> usize {
+        if self.sees_state {
+            usize::from(self.n) + 1
+        } else {
+            0
+        }
+    }
+
+    /// Whether the observation includes the WFA state.
+    pub fn sees_state(&self) -> bool {
+        self.sees_state
+    }
+
+    /// Length of `sigma_max` (0 without a task).
+    pub fn task_len(&self) -> u16 {
+        self.n
+    }
+
+    /// Back to `e_0`, for a new episode.
+    pub fn reset(&mut self) {
+        if let Some(m) = &mut self.monitor {
+            m.reset();
+        }
+    }
+
+    /// The monitor's progress `k` (0 without a task).
+    pub fn progress(&self) -> u16 {
+        self.monitor.as_ref().map_or(0, Monitor::progress)
+    }
+
+    /// Writes the one-hot of `k` into `out` ([`TaskState::obs_len`] values; nothing if 0).
+    pub fn write_state(&self, out: &mut [f32], k: u16) {
+        out.fill(0.0);
+        if let Some(x) = out.get_mut(usize::from(k)) {
+            *x = 1.0;
+        }
+    }
+
+    /// Writes the current WFA-state part of the observation.
+    pub fn observe(&self, out: &mut [f32]) {
+        self.write_state(out, self.progress());
+    }
+
+    /// One product step: the environment's `outcome`, labelled `event` (already resolved with
+    /// the task's [`tp2p_monitor::UnknownEvent`] rule), steps the monitor, and the arm's shaper
+    /// prices the monitor's step ([`ProductRule::step`]).
+    pub fn step(&mut self, outcome: Outcome, event: Event) -> ProductStep {
+        let end = EpisodeEnd::from_flags(outcome.terminated, outcome.truncated);
+        let Some(m) = &mut self.monitor else {
+            return ProductStep {
+                outcome,
+                end,
+                ..ProductStep::default()
+            };
+        };
+        let before = m.progress();
+        self.last = (event, before);
+        let env = EnvStep {
+            reward: outcome.reward,
+            end,
+        };
+        // Events come resolved against the task's vocabulary, so the monitor accepts them; a
+        // refusal would be a bug, and is priced as ε rather than a panic.
+        let p = self
+            .rule
+            .step(m, event, env)
+            .unwrap_or_else(|_| self.rule.epsilon(before, self.n, env));
+        ProductStep {
+            outcome,
+            shaping: p.reward.shaping,
+            progress: p.step.to,
+            end: p.end,
+        }
+    }
+
+    /// The progress before the last step.
+    pub fn last_from(&self) -> u16 {
+        self.last.1
+    }
+
+    /// The last step seen from every WFA state `k` (`0..=n`): `(k, k', reward)` with `k'` where
+    /// the automaton would have gone on the same event and the reward the rule would have paid.
+    pub fn counterfactuals(&self, real: &ProductStep, out: &mut Vec<(u16, u16, f64)>) {
+        out.clear();
+        let Some(wfa) = &self.wfa else { return };
+        let env = EnvStep {
+            reward: real.outcome.reward,
+            end: EpisodeEnd::from_flags(real.outcome.terminated, real.outcome.truncated),
+        };
+        for k in 0..=self.n {
+            if let Ok(p) = self.rule.step_from(wfa, k, self.last.0, env) {
+                out.push((k, p.step.to, p.reward.total()));
+            }
+        }
     }
 }
 
@@ -182,71 +376,44 @@ impl ProductStep {
 #[derive(Debug, Clone)]
 pub struct Product<E> {
     env: E,
-    monitor: Option<Monitor<CAPACITY>>,
-    wfa: Option<AcceptingWfa<CAPACITY>>,
-    /// The last step's event and the progress before it (for counterfactual experiences).
-    last: (Event, u16),
-    /// Environment event index → monitor event (ε for names the task does not know).
+    task: TaskState,
+    /// Environment event index → monitor event, by the task's [`UnknownEvent`] rule.
     map: Vec<Event>,
-    shaper: Option<RewardShaper>,
-    sees_state: bool,
-    n: u16,
 }
 
 impl<E: Env> Product<E> {
-    /// `env` in product with `task` for `arm`.
+    /// `env` in product with `task` for `arm`; event names the task does not know follow
+    /// `unknown`.
     ///
     /// # Errors
     /// [`LearnError::NoTask`] if the arm needs a task and none is given;
     /// [`LearnError::UnknownEvent`] if `sigma_max` names an event the environment never emits
-    /// (it could never advance); [`LearnError::Shaping`] for bad constants.
+    /// (it could never advance); [`LearnError::OutsideVocabulary`] if the environment emits
+    /// names the task does not know and `unknown` is [`UnknownEvent::Error`];
+    /// [`LearnError::Shaping`] for bad constants.
     pub fn new(
         env: E,
         arm: Arm,
         task: Option<&Task>,
         shaping: &ShapingParams,
+        unknown: UnknownEvent,
     ) -> Result<Self, LearnError> {
-        let task = match (arm.needs_task(), task) {
-            (true, None) => return Err(LearnError::NoTask(arm)),
-            (_, t) => t,
-        };
+        let state = TaskState::new(arm, task, shaping)?;
         let names = env.events();
-        let missing = task.and_then(|t| {
-            t.sigma_max()
-                .into_iter()
-                .find(|s| !names.iter().any(|n| n == s))
-                .map(str::to_owned)
-        });
-        if let Some(event) = missing {
-            return Err(LearnError::UnknownEvent {
-                event,
-                known: names.join(", "),
-            });
-        }
-        let map = names
-            .iter()
-            .map(|n| task.and_then(|t| t.event(n)).unwrap_or(Event::EPSILON))
-            .collect();
+        let map = match task {
+            Some(t) => t.check_emitted(&names)?.resolve_all(&names, unknown)?,
+            None => vec![Event::EPSILON; names.len()],
+        };
         Ok(Self {
             env,
-            monitor: task.map(|t| t.wfa.monitor()),
-            wfa: task.map(|t| t.wfa.clone()),
-            last: (Event::EPSILON, 0),
+            task: state,
             map,
-            shaper: shaping.shaper(arm)?,
-            sees_state: arm.sees_state() && task.is_some(),
-            n: task.map_or(0, Task::len),
         })
     }
 
     /// Observation length: the environment's, plus `n + 1` for the one-hot WFA state.
     pub fn obs_len(&self) -> usize {
-        self.env.obs_len()
-            + if self.sees_state {
-                usize::from(self.n) + 1
-            } else {
-                0
-            }
+        self.env.obs_len() + self.task.obs_len()
     }
 
     /// Number of actions.
@@ -256,105 +423,53 @@ impl<E: Env> Product<E> {
 
     /// Whether the observation includes the WFA state.
     pub fn sees_state(&self) -> bool {
-        self.sees_state
+        self.task.sees_state()
     }
 
     /// The progress before the last step.
     pub fn last_from(&self) -> u16 {
-        self.last.1
+        self.task.last_from()
     }
 
     /// Overwrites the WFA-state part of a product observation with the one-hot of `k`.
     pub fn set_state_part(&self, obs: &mut [f32], k: u16) {
-        if !self.sees_state {
-            return;
-        }
         if let Some(part) = obs.get_mut(self.env.obs_len()..) {
-            part.fill(0.0);
-            if let Some(x) = part.get_mut(usize::from(k)) {
-                *x = 1.0;
-            }
+            self.task.write_state(part, k);
         }
     }
 
-    /// The last step seen from every WFA state `k` (`0..=n`): `(k, k', reward)` with `k'` where
-    /// the automaton would have gone on the same event and the reward the shaper would have paid.
+    /// The last step seen from every WFA state (see [`TaskState::counterfactuals`]).
     pub fn counterfactuals(&self, real: &ProductStep, out: &mut Vec<(u16, u16, f64)>) {
-        out.clear();
-        let Some(wfa) = &self.wfa else { return };
-        let terminal = real.done();
-        for k in 0..=self.n {
-            let Ok((to, kind)) = wfa.next(k, self.last.0) else {
-                continue;
-            };
-            let step = tp2p_monitor::Step { kind, from: k, to };
-            let r = self.shaper.map_or(real.outcome.reward, |s| {
-                s.reward(real.outcome.reward, &step, self.n, terminal)
-                    .total()
-            });
-            out.push((k, to, r));
-        }
+        self.task.counterfactuals(real, out);
     }
 
     /// Length of `sigma_max` (0 without a task).
     pub fn task_len(&self) -> u16 {
-        self.n
+        self.task.task_len()
     }
 
     /// Starts an episode on layout `layout_seed`, with the monitor at `e_0`.
     pub fn reset(&mut self, layout_seed: u64) {
         self.env.reset(layout_seed);
-        if let Some(m) = &mut self.monitor {
-            m.reset();
-        }
+        self.task.reset();
     }
 
     /// Writes the product observation into `out` (`obs_len` values).
     pub fn observe(&self, out: &mut [f32]) {
         let (env_part, wfa_part) = out.split_at_mut(self.env.obs_len());
         self.env.observe(env_part);
-        wfa_part.fill(0.0);
-        let k = self
-            .monitor
-            .as_ref()
-            .map(|m| usize::from(m.state().progress));
-        if let Some(x) = k.and_then(|k| wfa_part.get_mut(k)) {
-            *x = 1.0;
-        }
+        self.task.observe(wfa_part);
     }
 
     /// One product step: the environment moves, its label steps the monitor, the shaper prices
     /// the monitor's step.
     pub fn step(&mut self, action: usize, rng: &mut rand_chacha::ChaCha8Rng) -> ProductStep {
         let outcome = self.env.step(action, rng);
-        let Some(m) = &mut self.monitor else {
-            return ProductStep {
-                outcome,
-                ..ProductStep::default()
-            };
-        };
         let e = outcome
             .event
             .and_then(|i| self.map.get(i).copied())
             .unwrap_or(Event::EPSILON);
-        // Every id in `map` is in the task's vocabulary, so the monitor accepts it; a refusal
-        // would be a bug, and is priced as ε rather than a panic.
-        let before = m.state().progress;
-        let step = m.step(e).unwrap_or(tp2p_monitor::Step {
-            kind: tp2p_monitor::StepKind::Epsilon,
-            from: before,
-            to: before,
-        });
-        self.last = (e, before);
-        let terminal = outcome.terminated || outcome.truncated;
-        let shaping = self.shaper.map_or(0.0, |s| {
-            s.reward(outcome.reward, &step, self.n, terminal).shaping
-        });
-        ProductStep {
-            outcome,
-            shaping,
-            progress: step.to,
-        }
+        self.task.step(outcome, e)
     }
 }
 
@@ -375,7 +490,14 @@ mod tests {
     /// terms and the final observation.
     fn walk(arm: Arm, shaping: &ShapingParams, actions: &[usize]) -> (Vec<f64>, Vec<f32>) {
         let task = corridor_task();
-        let mut p = Product::new(Corridor::new(5, 100, 0.0), arm, Some(&task), shaping).unwrap();
+        let mut p = Product::new(
+            Corridor::new(5, 100, 0.0),
+            arm,
+            Some(&task),
+            shaping,
+            UnknownEvent::OffTask,
+        )
+        .unwrap();
         p.reset(0); // start at cell 1
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let terms = actions
@@ -436,12 +558,13 @@ mod tests {
         assert_eq!(obs.len(), 5);
         let env = Corridor::new(5, 10, 0.0);
         assert!(matches!(
-            Product::new(env.clone(), Arm::WfaPaper, None, &sp),
+            Product::new(env.clone(), Arm::WfaPaper, None, &sp, UnknownEvent::OffTask),
             Err(LearnError::NoTask(Arm::WfaPaper))
         ));
         let wfa = AcceptingWfa::new(&[Event::new(0)], 1, Params::paper()).unwrap();
         let bad = Task::new(vec!["fly".into()], wfa);
-        let e = Product::new(env, Arm::WfaPaper, Some(&bad), &sp).unwrap_err();
+        let e =
+            Product::new(env, Arm::WfaPaper, Some(&bad), &sp, UnknownEvent::OffTask).unwrap_err();
         assert!(e.to_string().contains("`fly`"), "{e}");
     }
 
@@ -453,8 +576,14 @@ mod tests {
             r_c: 0.5,
             ..ShapingParams::default()
         };
-        let mut p =
-            Product::new(Corridor::new(5, 100, 0.0), Arm::WfaPaper, Some(&task), &sp).unwrap();
+        let mut p = Product::new(
+            Corridor::new(5, 100, 0.0),
+            Arm::WfaPaper,
+            Some(&task),
+            &sp,
+            UnknownEvent::OffTask,
+        )
+        .unwrap();
         p.reset(0);
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let step = p.step(0, &mut rng); // into the left end: event left_end

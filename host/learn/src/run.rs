@@ -7,10 +7,13 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use tp2p_monitor::UnknownEvent;
+
 use crate::LearnError;
+use crate::batch::{ProductEnvs, Products};
 use crate::env::Env;
-use crate::ppo::{Episode, Ppo, PpoConfig, Progress, Window};
-use crate::product::{Arm, Product, ShapingParams, Task};
+use crate::ppo::{Episode, Ppo, PpoConfig, Progress};
+use crate::product::{Arm, Product, ProductStep, ShapingParams, Task};
 use crate::tabular::{QConfig, QLearner};
 
 /// Training layouts are drawn from `TRAIN_LAYOUT_FLOOR..u32::MAX`; evaluation uses
@@ -68,6 +71,9 @@ pub struct RunSpec {
     pub eval_layouts: u64,
     /// A log point every this many frames (rounded to whole updates).
     pub log_every: u64,
+    /// What an event name outside the task's vocabulary is (default: off-task).
+    #[serde(default)]
+    pub unknown: UnknownEvent,
 }
 
 impl Default for RunSpec {
@@ -82,6 +88,7 @@ impl Default for RunSpec {
             shaping: ShapingParams::default(),
             eval_layouts: 100,
             log_every: 20_480,
+            unknown: UnknownEvent::OffTask,
         }
     }
 }
@@ -139,52 +146,78 @@ pub fn frames_to_90(log: &[Progress]) -> Option<u64> {
         .map(|p| p.frames)
 }
 
-/// Runs `policy` for one episode on each layout `0..layouts`.
-pub fn evaluate<E: Env>(
-    template: &Product<E>,
+/// Runs `policy` for one episode on each layout `0..layouts`, on all of `envs` at once
+/// (environment `i` starts on layout `i`, and each environment whose episode ends takes the next
+/// layout not yet started; an environment left without one keeps stepping a spare episode whose
+/// result is dropped). On one environment the layouts run in order.
+///
+/// # Errors
+/// As the environments.
+pub fn evaluate<B: ProductEnvs>(
+    envs: &mut B,
     layouts: u64,
     seed: u64,
     mut policy: impl FnMut(&[f32], &mut ChaCha8Rng) -> usize,
-) -> Evaluation {
+) -> Result<Evaluation, B::Error> {
     // A stream of its own, so evaluating never shifts the training stream.
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_e7a1);
-    let mut env = template.clone();
-    let mut obs = vec![0.0; env.obs_len()];
-    let mut w = Window::default();
+    let (n, d) = (envs.len(), envs.obs_len());
+    let mut obs = vec![0.0; n * d];
+    let mut steps = vec![ProductStep::default(); n];
+    let mut actions = vec![0; n];
+    let mut running = vec![Episode::default(); n];
+    // The layout each environment plays (`None`: a spare episode).
+    let mut playing: Vec<Option<u64>> = vec![None; n];
+    let mut next = 0;
+    for (i, slot) in playing.iter_mut().enumerate() {
+        *slot = (next < layouts).then_some(next);
+        envs.start(i, next.min(layouts.saturating_sub(1)))?;
+        next += u64::from(next < layouts);
+    }
     let mut sums = (0.0, 0.0, 0.0, 0.0);
-    for layout in 0..layouts {
-        env.reset(layout);
-        let mut ep = Episode::default();
-        loop {
-            env.observe(&mut obs);
-            let a = policy(&obs, &mut rng);
-            let s = env.step(a, &mut rng);
+    let mut finished = 0;
+    while finished < layouts {
+        envs.observe(&mut obs);
+        for (a, row) in actions.iter_mut().zip(obs.chunks_exact(d.max(1))) {
+            *a = policy(row, &mut rng);
+        }
+        envs.step(&actions, &mut rng, &mut steps)?;
+        for (i, s) in steps.iter().enumerate() {
+            let ep = &mut running[i];
             ep.env_return += s.outcome.reward;
             ep.shaped_return += s.reward();
             ep.progress = s.progress;
             ep.success |= s.outcome.success;
-            if s.done() {
-                break;
+            if !s.done() {
+                continue;
             }
+            if playing[i].is_some() {
+                sums.0 += f64::from(u8::from(ep.success));
+                sums.1 += ep.env_return;
+                sums.2 += ep.shaped_return;
+                sums.3 += f64::from(ep.progress);
+                finished += 1;
+            }
+            *ep = Episode::default();
+            playing[i] = (next < layouts).then_some(next);
+            if finished < layouts {
+                envs.start(i, next.min(layouts.saturating_sub(1)))?;
+            }
+            next += u64::from(next < layouts);
         }
-        sums.0 += f64::from(u8::from(ep.success));
-        sums.1 += ep.env_return;
-        sums.2 += ep.shaped_return;
-        sums.3 += f64::from(ep.progress);
-        w.push(ep);
     }
     let n = layouts.max(1) as f64;
-    Evaluation {
+    Ok(Evaluation {
         episodes: layouts,
         success_rate: sums.0 / n,
         env_return: sums.1 / n,
         shaped_return: sums.2 / n,
         progress: sums.3 / n,
-    }
+    })
 }
 
-/// Trains `spec.arm` on `env` (with `task` for the WFA arms) and evaluates it. `progress` is
-/// called after every update.
+/// Trains `spec.arm` on `env` (with `task` for the WFA arms) and evaluates it on one copy of
+/// it, layout after layout. `progress` is called after every update.
 ///
 /// # Errors
 /// [`LearnError::EvalLayouts`] past [`TRAIN_LAYOUT_FLOOR`]; as [`Product::new`].
@@ -197,33 +230,26 @@ pub fn run<E: Env>(
     if spec.eval_layouts > TRAIN_LAYOUT_FLOOR {
         return Err(LearnError::EvalLayouts(spec.eval_layouts));
     }
-    let template = Product::new(env.clone(), spec.arm, task, &spec.shaping)?;
-    let start = Instant::now();
-    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-    let mut log = Vec::new();
-    let mut next_log = spec.log_every;
-    let (frames, train_s, eval) = match spec.learner {
-        Learner::Ppo => {
-            let mut ppo = Ppo::new(&template, spec.ppo, &mut rng);
-            while ppo.frames < spec.frames {
-                ppo.update(&mut rng);
-                let p = ppo.progress();
-                if ppo.frames >= next_log || ppo.frames >= spec.frames {
-                    log.push(p);
-                    next_log += spec.log_every;
-                }
-                progress(&p);
-            }
-            let train_s = start.elapsed().as_secs_f64();
-            let eval = evaluate(&template, spec.eval_layouts, spec.seed, |o, r| {
-                ppo.act(o, r)
-            });
-            (ppo.frames, train_s, eval)
-        }
+    let template = Product::new(env.clone(), spec.arm, task, &spec.shaping, spec.unknown)?;
+    let sigma_max = task.map_or_else(Vec::new, |t| {
+        t.sigma_max().into_iter().map(str::to_owned).collect()
+    });
+    let eval = Products::new(&template, 1);
+    match spec.learner {
+        Learner::Ppo => run_ppo(
+            Products::new(&template, spec.ppo.envs),
+            Some(eval),
+            spec,
+            sigma_max,
+            progress,
+        ),
         Learner::Q | Learner::QCrm => {
+            let start = Instant::now();
+            let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
             let crm = spec.learner == Learner::QCrm;
             let mut q = QLearner::new(&template, spec.q, crm, &mut rng);
             let chunk = spec.log_every.max(1);
+            let mut log = Vec::new();
             while q.frames < spec.frames {
                 q.train(chunk.min(spec.frames - q.frames), &mut rng);
                 let p = q.progress();
@@ -231,12 +257,68 @@ pub fn run<E: Env>(
                 progress(&p);
             }
             let train_s = start.elapsed().as_secs_f64();
-            let eval = evaluate(&template, spec.eval_layouts, spec.seed, |o, r| q.act(o, r));
-            (q.frames, train_s, eval)
+            let mut eval = eval;
+            let Ok(e) = evaluate(&mut eval, spec.eval_layouts, spec.seed, |o, r| q.act(o, r));
+            Ok(report(spec, q.frames, (start, train_s), e, log, sigma_max))
         }
-    };
-    let wall_s = start.elapsed().as_secs_f64();
-    Ok(RunReport {
+    }
+}
+
+/// Trains PPO for `spec.arm` on `envs` (already in product with the task; `spec.learner` is
+/// taken to be PPO) and evaluates it on `eval` (`None`: on `envs` themselves, all at once).
+/// `sigma_max` goes into the report. `progress` is called after every update.
+///
+/// # Errors
+/// [`LearnError::EvalLayouts`] past [`TRAIN_LAYOUT_FLOOR`]; [`LearnError::Step`] when an
+/// environment fails.
+pub fn run_ppo<B: ProductEnvs>(
+    envs: B,
+    eval: Option<B>,
+    spec: &RunSpec,
+    sigma_max: Vec<String>,
+    mut progress: impl FnMut(&Progress),
+) -> Result<RunReport, LearnError> {
+    if spec.eval_layouts > TRAIN_LAYOUT_FLOOR {
+        return Err(LearnError::EvalLayouts(spec.eval_layouts));
+    }
+    let step_err = |e: B::Error| LearnError::Step(Box::new(e));
+    let start = Instant::now();
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let mut log = Vec::new();
+    let mut next_log = spec.log_every;
+    let mut ppo = Ppo::new(envs, spec.ppo, &mut rng).map_err(step_err)?;
+    while ppo.frames < spec.frames {
+        ppo.update(&mut rng).map_err(step_err)?;
+        let p = ppo.progress();
+        if ppo.frames >= next_log || ppo.frames >= spec.frames {
+            log.push(p);
+            next_log += spec.log_every;
+        }
+        progress(&p);
+    }
+    let train_s = start.elapsed().as_secs_f64();
+    let frames = ppo.frames;
+    let net = ppo.net.clone();
+    let mut cache = crate::nn::Cache::default();
+    let mut act = |o: &[f32], r: &mut ChaCha8Rng| crate::ppo::act(&net, &mut cache, o, r);
+    let e = match eval {
+        Some(mut envs) => evaluate(&mut envs, spec.eval_layouts, spec.seed, &mut act),
+        None => evaluate(ppo.envs_mut(), spec.eval_layouts, spec.seed, &mut act),
+    }
+    .map_err(step_err)?;
+    Ok(report(spec, frames, (start, train_s), e, log, sigma_max))
+}
+
+/// The report of a finished run.
+fn report(
+    spec: &RunSpec,
+    frames: u64,
+    (start, train_s): (Instant, f64),
+    eval: Evaluation,
+    log: Vec<Progress>,
+    sigma_max: Vec<String>,
+) -> RunReport {
+    RunReport {
         arm: spec.arm,
         learner: spec.learner,
         frames,
@@ -246,13 +328,11 @@ pub fn run<E: Env>(
         shaped_return: eval.shaped_return,
         eval,
         frames_to_90: frames_to_90(&log),
-        wall_s,
+        wall_s: start.elapsed().as_secs_f64(),
         frames_per_s: frames as f64 / train_s.max(1e-9),
-        sigma_max: task.map_or_else(Vec::new, |t| {
-            t.sigma_max().into_iter().map(str::to_owned).collect()
-        }),
+        sigma_max,
         log,
-    })
+    }
 }
 
 #[cfg(test)]

@@ -115,7 +115,13 @@ pub fn run_study<E: Env + Sync>(
     on: &(dyn Fn(StudyEvent) + Sync),
 ) -> Result<Study, LearnError> {
     for &arm in &spec.arms {
-        Product::new(env.clone(), arm, task, &spec.base.shaping)?;
+        Product::new(
+            env.clone(),
+            arm,
+            task,
+            &spec.base.shaping,
+            spec.base.unknown,
+        )?;
     }
     let jobs: Vec<(Arm, u64)> = spec
         .arms
