@@ -14,7 +14,7 @@ use std::fs::{File, TryLockError};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
-use tp2p_monitor::{Monitor, RewardShaper, StepKind};
+use tp2p_monitor::{EnvStep, Monitor, ProductRule, RewardShaper, StepKind, UnknownEvent};
 
 use crate::{Event, Progress, Task, flags};
 
@@ -54,7 +54,8 @@ pub struct MonitorStats {
     pub gaps: u64,
     /// Events lost in those gaps.
     pub lost: u64,
-    /// Events whose id is outside the vocabulary (or ε): counted, not stepped.
+    /// Events whose id is outside the vocabulary (or ε): counted; stepped as off-task
+    /// ([`tp2p_monitor::Event::OTHER`]) under [`UnknownEvent::OffTask`], else not stepped.
     pub unknown: u64,
     /// Whether this instance found a crashed predecessor.
     pub restarted: bool,
@@ -123,7 +124,8 @@ impl Marker {
 /// The daemon's per-event logic, separate from the transport so it can be tested directly.
 pub struct Daemon<const L: usize> {
     monitor: Monitor<L>,
-    shaper: RewardShaper,
+    rule: ProductRule,
+    unknown: UnknownEvent,
     next_seq: HashMap<u128, u64>,
     gap_pending: bool,
     restarted: bool,
@@ -137,16 +139,19 @@ pub struct Daemon<const L: usize> {
 pub enum Outcome {
     /// Publish this progress.
     Progress(Progress),
-    /// The id is outside the vocabulary: counted, nothing published.
+    /// The id is outside the vocabulary and the rule ignores or refuses it (or it is ε):
+    /// counted, nothing published.
     Unknown,
 }
 
 impl<const L: usize> Daemon<L> {
     /// A daemon stepping `monitor` (usually at progress 0); `restarted` flags all its progress.
+    /// Ids outside the vocabulary are off-task ([`Daemon::with_unknown`] changes that).
     pub fn new(monitor: Monitor<L>, shaper: RewardShaper, restarted: bool) -> Self {
         Self {
             monitor,
-            shaper,
+            rule: ProductRule::new(Some(shaper), false),
+            unknown: UnknownEvent::OffTask,
             next_seq: HashMap::new(),
             gap_pending: false,
             restarted,
@@ -156,6 +161,15 @@ impl<const L: usize> Daemon<L> {
                 ..MonitorStats::default()
             },
         }
+    }
+
+    /// Ids outside the task's vocabulary follow `unknown`: off-task (stepped as
+    /// [`tp2p_monitor::Event::OTHER`], published with [`flags::DEVIATED`]), or ignored / refused
+    /// (counted, not published). Either way [`MonitorStats::unknown`] counts them.
+    #[must_use]
+    pub fn with_unknown(mut self, unknown: UnknownEvent) -> Self {
+        self.unknown = unknown;
+        self
     }
 
     /// Steps the monitor on `event` from `publisher`. Returns the lost-event count of a gap
@@ -172,19 +186,30 @@ impl<const L: usize> Daemon<L> {
         }
         self.next_seq.insert(publisher, event.seq.saturating_add(1));
         let e = tp2p_monitor::Event::new(event.event);
-        // Ids past the vocabulary (and ε, which is never sent) are not steps of this task.
-        // The monitor refuses ids past the vocabulary itself; ε it would accept as a no-op.
-        let Some(step) = self
-            .monitor
-            .step(e)
-            .ok()
-            .filter(|s| s.kind != StepKind::Epsilon)
-        else {
+        // ε is never sent; if it arrives it is not a step of the task. An id past the
+        // vocabulary is a name the task does not know: the rule decides.
+        let known = e
+            .index()
+            .is_some_and(|i| i < usize::from(self.monitor.wfa().n_events()));
+        if !known {
             self.stats.unknown += 1;
+        }
+        let e = if known || e.is_other() {
+            Some(e)
+        } else if e.is_epsilon() {
+            None
+        } else {
+            self.unknown.resolve(None).filter(|r| !r.is_epsilon())
+        };
+        let Some(p) = e.and_then(|e| {
+            self.rule
+                .step(&mut self.monitor, e, EnvStep::running(0.0))
+                .ok()
+        }) else {
             return (lost, Outcome::Unknown);
         };
+        let (step, reward) = (p.step, p.reward.shaping);
         let n = self.monitor.len();
-        let reward = self.shaper.reward(0.0, &step, n, false).shaping;
         let mut f = 0;
         if self.monitor.is_done() {
             f |= flags::DONE;
@@ -234,7 +259,8 @@ mod tests {
             paper_monitor(),
             RewardShaper::paper(1.0, 0.5).unwrap(),
             false,
-        );
+        )
+        .with_unknown(UnknownEvent::Ignore);
         let ev = |seq, id| Event::new(seq, 7, id);
         let (_, o) = d.handle(&ev(0, 0), 1);
         let Outcome::Progress(p) = o else { panic!() };
@@ -266,5 +292,31 @@ mod tests {
         let (lost, o) = d.handle(&ev(5, u16::MAX), 1);
         assert_eq!((lost, o), (0, Outcome::Unknown));
         assert_eq!((d.stats.unknown, d.stats.published), (2, 3));
+    }
+
+    #[test]
+    fn ids_outside_the_vocabulary_follow_the_rule() {
+        let ev = |seq, id| Event::new(seq, 7, id);
+        for rule in UnknownEvent::ALL {
+            let mut d = Daemon::new(
+                paper_monitor(),
+                RewardShaper::paper(1.0, 0.5).unwrap(),
+                false,
+            )
+            .with_unknown(rule);
+            let (_, o) = d.handle(&ev(0, 9), 1);
+            match (rule, o) {
+                (UnknownEvent::OffTask, Outcome::Progress(p)) => {
+                    assert_eq!(
+                        (p.flags, p.reward, p.progress, p.event),
+                        (flags::DEVIATED, -0.5, 0, 9)
+                    );
+                    assert!((p.log_score - 0.75f64.ln()).abs() < 1e-12);
+                }
+                (UnknownEvent::Ignore | UnknownEvent::Error, Outcome::Unknown) => {}
+                other => panic!("{other:?}"),
+            }
+            assert_eq!(d.stats.unknown, 1, "{rule}");
+        }
     }
 }

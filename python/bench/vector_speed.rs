@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
-use tp2p_python::vector::{VecWarehouse, VectorError};
+use tp2p_learn::vector::{VecWarehouse, VectorError};
 use tp2p_warehouse::Config;
 
 fn rate(num_envs: usize, steps: usize, threads: usize) -> Result<f64, VectorError> {

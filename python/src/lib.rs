@@ -11,17 +11,16 @@
 //!
 //! ```
 //! use tp2p_warehouse::Config;
-//! use tp2p_python::vector::{IMAGE_LEN, VecWarehouse};
+//! use tp2p_learn::vector::{IMAGE_LEN, VecWarehouse};
 //! let mut envs = VecWarehouse::new(4, Config::default(), None, 6, None)?;
 //! let first = envs.reset(0);
 //! assert_eq!(first.image.len(), 4 * IMAGE_LEN);
 //! let out = envs.step(&[2, 2, 1, 0])?; // forward, forward, right, left
 //! assert_eq!(out.reward, [0.0; 4]);
-//! # Ok::<(), tp2p_python::vector::VectorError>(())
+//! # Ok::<(), tp2p_learn::vector::VectorError>(())
 //! ```
 
 pub mod render;
-pub mod vector;
 
 #[cfg(feature = "python")]
 mod py;

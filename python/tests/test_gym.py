@@ -86,13 +86,20 @@ def test_task_monitor_needs_a_labeler_and_known_events():
     with pytest.raises(ValueError, match="label_fn"):
         TaskMonitor(Corridor(), tp2p.TaskFile.compile(["end"]))
     small = tp2p.TaskFile.compile(list(tp2p.WAREHOUSE_TASK))  # no enter_room2 etc.
-    env = TaskMonitor(WarehouseEnv(), small, label_fn=lambda o, a, n, i: "enter_room2")
+    env = TaskMonitor(WarehouseEnv(), small, label_fn=lambda o, a, n, i: "enter_room2", unknown="error")
     env.reset(seed=0)
     with pytest.raises(ValueError, match="enter_room2"):
         env.step(0)
     env = TaskMonitor(WarehouseEnv(), small, label_fn=lambda o, a, n, i: "enter_room2", unknown="ignore")
     env.reset(seed=0)
     assert env.step(0)[4]["wfa_kind"] == "epsilon"
+    # The default, off-task: a name outside the vocabulary is a deviation, charged r_c.
+    env = TaskMonitor(WarehouseEnv(), small, label_fn=lambda o, a, n, i: "enter_room2")
+    env.reset(seed=0)
+    info = env.step(0)[4]
+    assert (info["wfa_kind"], info["shaping"]) == ("deviated", -0.1)
+    with pytest.raises(ValueError, match="unknown"):
+        TaskMonitor(WarehouseEnv(), small, label_fn=lambda o, a, n, i: None, unknown="drop")
     with pytest.raises(ValueError, match="shaping"):
         TaskMonitor(WarehouseEnv(), small, shaping="sparse")
 

@@ -29,6 +29,7 @@ from tp2p._tp2p import (
     WAREHOUSE_TASK,
     RewardShaper,
     TaskFile,
+    TaskMonitorCore,
     VecWarehouseCore,
     WarehouseCore,
 )
@@ -182,8 +183,13 @@ class TaskMonitor(gymnasium.Wrapper, RecordConstructorArgs):
     a Dict observation gets a new key, any other becomes ``{"obs": ..., obs_key: ...}``.
     The reward is the environment's plus the shaping term; ``info`` reports ``env_reward``,
     ``shaping``, ``wfa_event``, ``wfa_kind`` and ``wfa_progress``. ``terminate_on_done`` ends
-    the episode when sigma_max is complete. ``unknown="ignore"`` reads events outside the
-    vocabulary as ε instead of raising ``ValueError``. With ``counterfactual=True``,
+    the episode when sigma_max is complete. An event name outside the task's vocabulary follows
+    ``unknown`` (tp2p's one rule, ``tp2p_monitor::UnknownEvent``): ``"off-task"`` (the default)
+    counts it as a deviation (the score falls by ``c``, Def. 4.7 charges ``r_c``), ``"ignore"``
+    reads it as ε, ``"error"`` raises ``ValueError``. The step itself (monitor, shaping, episode
+    end) is the Rust product step that the learner, the vector env and the daemon use;
+    ``truncated`` steps keep ``γΦ(k')`` under the potential rule (a time-out is not a terminal
+    state; bootstrap it in your learner). With ``counterfactual=True``,
     ``info["wfa_counterfactual"]`` lists ``(k, k', shaping)`` for every WFA state ``k``: what the
     same event would have done from there (counterfactual experiences for off-policy learners, as
     in reward machines' CRM).
@@ -200,7 +206,7 @@ class TaskMonitor(gymnasium.Wrapper, RecordConstructorArgs):
         gamma: float = 0.99,
         scale: float = 1.0,
         terminate_on_done: bool = False,
-        unknown: str = "raise",
+        unknown: str = "off-task",
         obs_key: str = "wfa",
         counterfactual: bool = False,
     ):
@@ -227,16 +233,12 @@ class TaskMonitor(gymnasium.Wrapper, RecordConstructorArgs):
                     "label_fn: required for environments other than tp2p's WarehouseEnv"
                 )
             label_fn = warehouse_labeler
-        if unknown not in ("raise", "ignore"):
-            raise ValueError(f"unknown = {unknown!r}: expected 'raise' or 'ignore'")
         self.label_fn = label_fn
         self.unknown = unknown
         self.terminate_on_done = bool(terminate_on_done)
         self.obs_key = obs_key
-        self._known = set(self.task.vocabulary)
-        self.monitor = self.task.monitor()
+        self.monitor = TaskMonitorCore(self.task, self.shaper, unknown, self.terminate_on_done)
         self.counterfactual = bool(counterfactual)
-        self._probe = self.task.monitor()
         wfa_space = spaces.Discrete(self.task.n_states)
         inner = env.observation_space
         self._dict_obs = isinstance(inner, spaces.Dict)
@@ -269,30 +271,18 @@ class TaskMonitor(gymnasium.Wrapper, RecordConstructorArgs):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         event = self.label_fn(self._last_obs, action, obs, info)
-        if self.unknown == "ignore" and isinstance(event, str) and event not in self._known:
-            event = None
-        step = self.monitor.step(event)
-        if self.terminate_on_done and step.done:
-            terminated = True
-        r = self.shaper.reward(float(reward), step, terminated)
+        env_end = (bool(terminated), bool(truncated))
+        kind, progress, shaping, terminated = self.monitor.step(event, float(reward), *env_end)
         self._last_obs = obs
         info = dict(info)
-        info["env_reward"] = r.env
-        info["shaping"] = r.shaping
+        info["env_reward"] = float(reward)
+        info["shaping"] = shaping
         info["wfa_event"] = event
-        info["wfa_kind"] = step.kind
-        info["wfa_progress"] = step.progress
+        info["wfa_kind"] = kind
+        info["wfa_progress"] = progress
         if self.counterfactual:
-            info["wfa_counterfactual"] = self._counterfactual(event, terminated)
-        return self._obs(obs, step.progress), r.total, terminated, truncated, info
-
-    def _counterfactual(self, event, terminated: bool) -> list:
-        out = []
-        for k in range(self.task.n_states):
-            self._probe.set_state((k, 0))
-            s = self._probe.step(event)
-            out.append((k, s.progress, self.shaper.reward(0.0, s, terminated).shaping))
-        return out
+            info["wfa_counterfactual"] = self.monitor.counterfactual(event, *env_end)
+        return self._obs(obs, progress), float(reward) + shaping, terminated, truncated, info
 
 
 class WarehouseVectorEnv(VectorEnv):
@@ -319,7 +309,7 @@ class WarehouseVectorEnv(VectorEnv):
         r_c: float = 0.1,
         gamma: float = 0.99,
         scale: float = 1.0,
-        unknown: str = "raise",
+        unknown: str = "off-task",
         terminate_on_done: bool = False,
         render_mode: Optional[str] = None,
         width: int = 11,

@@ -64,6 +64,10 @@ pub struct MonitorArgs {
     /// one core at 100 %).
     #[arg(long)]
     pub busy_poll: bool,
+    /// What an event id outside the task's vocabulary is: off-task (stepped as a deviation and
+    /// published), ignore or error (counted and reported, not published).
+    #[arg(long, value_enum, value_name = "RULE", default_value_t = tp2p_monitor::UnknownEvent::OffTask)]
+    pub unknown: tp2p_monitor::UnknownEvent,
 }
 
 /// `tp2p emit --wfa TASK.wfa EVENT...`.
@@ -154,7 +158,7 @@ pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result
     };
     let events = node.event_subscriber(&task, wait)?;
     let mut progress = node.progress_publisher(&task)?;
-    let mut daemon = Daemon::new(loaded.task.monitor(), shaper, crashed);
+    let mut daemon = Daemon::new(loaded.task.monitor(), shaper, crashed).with_unknown(args.unknown);
     let out = |err: &mut dyn Write, s: &str| say(err, &s);
     out(
         err,

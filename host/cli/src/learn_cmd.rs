@@ -16,6 +16,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use tp2p_learn::study::{StudyEvent, StudySpec};
 use tp2p_learn::{Arm, Learner, RunReport, RunSpec, ShapingParams, Task, WarehouseEnv};
+use tp2p_monitor::UnknownEvent;
 use tp2p_plan::warehouse::WarehouseSystem;
 
 use crate::commands::{line, print_json};
@@ -66,6 +67,10 @@ pub struct LearnArgs {
     /// Held-out layouts in the final evaluation (layout seeds 0..N; training never uses them).
     #[arg(long, value_name = "N", default_value_t = 100)]
     pub eval_layouts: u64,
+    /// What a warehouse event outside the task's vocabulary is: off-task (a deviation, charged
+    /// r_c), ignore (nothing happened) or error (refuse to train).
+    #[arg(long, value_enum, value_name = "RULE", default_value_t = UnknownEvent::OffTask)]
+    pub unknown: UnknownEvent,
 }
 
 /// `tp2p train`.
@@ -156,6 +161,7 @@ fn spec(args: &LearnArgs, arm: Arm, seed: u64) -> RunSpec {
             ..ShapingParams::default()
         },
         eval_layouts: args.eval_layouts,
+        unknown: args.unknown,
         ..RunSpec::default()
     }
 }

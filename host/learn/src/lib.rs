@@ -43,6 +43,7 @@ mod product;
 mod run;
 pub mod study;
 pub mod tabular;
+pub mod vector;
 mod warehouse;
 
 pub use batch::{ProductEnvs, Products};

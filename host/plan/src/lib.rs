@@ -63,7 +63,7 @@ pub mod warehouse;
 use std::hash::Hash;
 
 use serde::Serialize;
-use tp2p_monitor::{AcceptingWfa, Event, StepKind};
+use tp2p_monitor::{AcceptingWfa, EnvStep, Event, ProductRule, StepKind, UnknownEvent};
 
 /// A deterministic transition system with labels and rewards (the robot of Def. 4.5).
 pub trait TransitionSystem {
@@ -245,52 +245,103 @@ pub enum PlanOutcome<S, A> {
     },
 }
 
-/// How the system's events map to the automaton's: `map[i]` is the WFA event of system event
-/// `i`, or `None` if the task does not know it (then it is off-task: `T_σ = c·I` for any `σ`
-/// outside `sigma_max`, Def. 4.3).
+/// How the system's events map to the automaton's: each system event name resolved once with
+/// the [`UnknownEvent`] rule. A name the task does not know is off-task by default
+/// ([`Event::OTHER`]: `T_σ = c·I` for any `σ` outside `sigma_max`, Def. 4.3), ε under
+/// [`UnknownEvent::Ignore`], and refused under [`UnknownEvent::Error`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct EventMap {
-    map: Vec<Option<Event>>,
+    /// What `lookup` said (`None`: not in the task's vocabulary).
+    known: Vec<Option<Event>>,
+    unknown: UnknownEvent,
+}
+
+/// A system event name that the task does not know, refused by [`UnknownEvent::Error`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("the system's event `{name}` is not in the task's vocabulary (rule: {rule})")]
+pub struct OutsideVocabulary {
+    /// The first name refused.
+    pub name: String,
+    /// The rule that refused it.
+    pub rule: UnknownEvent,
 }
 
 impl EventMap {
-    /// Maps each system event name with `lookup` (e.g. `tp2p_task::Compiled::event`).
+    /// Maps each system event name with `lookup` (e.g. `tp2p_task::Compiled::event`); names it
+    /// does not know are off-task ([`UnknownEvent::OffTask`]).
     pub fn new(system_events: &[&str], lookup: impl Fn(&str) -> Option<Event>) -> Self {
         Self {
-            map: system_events.iter().map(|n| lookup(n)).collect(),
+            known: system_events.iter().map(|n| lookup(n)).collect(),
+            unknown: UnknownEvent::OffTask,
         }
     }
 
-    /// The WFA event for system event `i`; `None` for an event the task does not know.
+    /// As [`EventMap::new`], names the task does not know following `unknown`.
+    ///
+    /// # Errors
+    /// [`OutsideVocabulary`] for the first such name under [`UnknownEvent::Error`].
+    pub fn with_rule(
+        system_events: &[&str],
+        lookup: impl Fn(&str) -> Option<Event>,
+        unknown: UnknownEvent,
+    ) -> Result<Self, OutsideVocabulary> {
+        let map = Self {
+            unknown,
+            ..Self::new(system_events, lookup)
+        };
+        let refused = map
+            .unknown()
+            .next()
+            .filter(|_| unknown == UnknownEvent::Error);
+        match refused {
+            Some(i) => Err(OutsideVocabulary {
+                name: system_events.get(i).map_or("?", |n| *n).to_owned(),
+                rule: unknown,
+            }),
+            None => Ok(map),
+        }
+    }
+
+    /// The task's event for system event `i`; `None` for an event the task does not know.
     pub fn get(&self, i: usize) -> Option<Event> {
-        self.map.get(i).copied().flatten()
+        self.known.get(i).copied().flatten()
+    }
+
+    /// The event the automaton reads for system event `i`, by the rule (an index past the
+    /// system's events is a name the task does not know).
+    pub fn event(&self, i: usize) -> Event {
+        // `Error` refused every unknown name in `with_rule`; an index past the list is off-task.
+        self.unknown.resolve(self.get(i)).unwrap_or(Event::OTHER)
     }
 
     /// Indices of the system events the task does not know.
     pub fn unknown(&self) -> impl Iterator<Item = usize> + '_ {
-        self.map
+        self.known
             .iter()
             .enumerate()
             .filter_map(|(i, e)| e.is_none().then_some(i))
     }
+
+    /// The rule for names the task does not know.
+    pub fn rule(&self) -> UnknownEvent {
+        self.unknown
+    }
 }
 
 /// One product transition (Def. 4.5): progress `k` under the step's event (`label`, an index
-/// into the system's events, `None` for ε). The one step function of the product: the planner
-/// searches with it and a learner on the product state steps with it.
+/// into the system's events, `None` for ε), by the one product step of every consumer
+/// ([`ProductRule::step_from`], without shaping: the planner prices steps by its objective).
 pub fn product_next<const L: usize>(
     wfa: &AcceptingWfa<L>,
     events: &EventMap,
     k: u16,
     label: Option<usize>,
 ) -> (u16, StepKind) {
-    match label {
-        None => (k, StepKind::Epsilon),
-        // An event outside the task's alphabet is off-task, like any non-sigma event.
-        Some(i) => events.get(i).map_or((k, StepKind::Deviated), |e| {
-            wfa.next(k, e).unwrap_or((k, StepKind::Deviated))
-        }),
-    }
+    let e = label.map_or(Event::EPSILON, |i| events.event(i));
+    // Every event the map gives is in the alphabet, OTHER or ε, so the automaton accepts it.
+    ProductRule::default()
+        .step_from(wfa, k, e, EnvStep::running(0.0))
+        .map_or((k, StepKind::Deviated), |p| (p.step.to, p.step.kind))
 }
 
 /// Finds an optimal plan on the product of `system` with `wfa` (see the [module docs](self)).

@@ -237,6 +237,37 @@ fn budget_turns_a_huge_search_into_an_error() {
     );
 }
 
+#[test]
+fn the_unknown_event_rule_decides_names_outside_the_vocabulary() {
+    // System events `a` (in the task) and `z` (not); sigma_max = a.
+    let (wfa, _) = task(&["a"], &["a"]);
+    let lookup = |n: &str| (n == "a").then_some(Event::new(0));
+    let names = ["a", "z"];
+    let step = |rule| {
+        let map = super::EventMap::with_rule(&names, lookup, rule).unwrap();
+        super::product_next(&wfa, &map, 0, Some(1))
+    };
+    use tp2p_monitor::UnknownEvent;
+    assert_eq!(step(UnknownEvent::OffTask), (0, StepKind::Deviated));
+    assert_eq!(step(UnknownEvent::Ignore), (0, StepKind::Epsilon));
+    let e = super::EventMap::with_rule(&names, lookup, UnknownEvent::Error).unwrap_err();
+    assert_eq!(e.name, "z");
+    // The default map is off-task, and known events still advance.
+    let map = EventMap::new(&names, lookup);
+    assert_eq!(
+        super::product_next(&wfa, &map, 0, Some(1)),
+        (0, StepKind::Deviated)
+    );
+    assert_eq!(
+        super::product_next(&wfa, &map, 0, Some(0)),
+        (1, StepKind::Advanced)
+    );
+    assert_eq!(
+        super::product_next(&wfa, &map, 0, None),
+        (0, StepKind::Epsilon)
+    );
+}
+
 // ---- brute force -------------------------------------------------------------------------
 
 /// The best value over all action sequences of at most `depth` steps, by the objective's

@@ -17,7 +17,7 @@ use super::task::{PyRewardShaper, PyTaskFile};
 use tp2p_monitor::RewardShaper;
 
 use crate::render::rgb_array;
-use crate::vector::{Batch, NO_EVENT, TaskSpec, VecWarehouse};
+use tp2p_learn::vector::{Batch, NO_EVENT, TaskSpec, VecWarehouse};
 
 /// The reference's mission text (`WarehouseEnv._gen_mission`).
 pub(crate) const MISSION: &str =
@@ -289,7 +289,7 @@ fn batch_dict(py: Python<'_>, b: Batch) -> PyResult<Bound<'_, PyDict>> {
 #[pymethods]
 impl VecWarehouseCore {
     #[new]
-    #[pyo3(signature = (num_envs, width = 11, height = 6, max_steps = None, n_actions = 6, wrong_pickup = "terminate", layout_seed = None, task = None, shaper = None, unknown = "raise", terminate_on_done = false, num_threads = None))]
+    #[pyo3(signature = (num_envs, width = 11, height = 6, max_steps = None, n_actions = 6, wrong_pickup = "terminate", layout_seed = None, task = None, shaper = None, unknown = "off-task", terminate_on_done = false, num_threads = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         num_envs: usize,
@@ -306,15 +306,7 @@ impl VecWarehouseCore {
         num_threads: Option<usize>,
     ) -> PyResult<Self> {
         let config = config(width, height, max_steps, wrong_pickup)?;
-        let ignore = match unknown {
-            "raise" => false,
-            "ignore" => true,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "unknown = {other:?}: expected \"raise\" or \"ignore\""
-                )));
-            }
-        };
+        let unknown = super::task::unknown_rule(unknown)?;
         let spec = match task {
             Some(t) => {
                 let shaper = match shaper {
@@ -326,7 +318,7 @@ impl VecWarehouseCore {
                         t.task.wfa().clone(),
                         t.task.vocabulary(),
                         shaper,
-                        ignore,
+                        unknown,
                         terminate_on_done,
                     )
                     .map_err(value_error)?,

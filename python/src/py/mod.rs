@@ -6,6 +6,7 @@
 
 mod env;
 mod infer;
+mod learn;
 mod task;
 
 use pyo3::prelude::*;
@@ -31,9 +32,11 @@ fn tp2p_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<task::PyStep>()?;
     m.add_class::<task::PyRewardShaper>()?;
     m.add_class::<task::PyReward>()?;
+    m.add_class::<task::PyTaskMonitorCore>()?;
     m.add_class::<env::WarehouseCore>()?;
     m.add_class::<env::VecWarehouseCore>()?;
     m.add_function(wrap_pyfunction!(infer::infer_json, m)?)?;
+    m.add_function(wrap_pyfunction!(learn::train_json, m)?)?;
     m.add("WAREHOUSE_EVENTS", env::event_names())?;
     m.add(
         "WAREHOUSE_TASK",

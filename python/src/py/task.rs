@@ -7,7 +7,8 @@ use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyString};
 use tp2p_monitor::{
-    Event, Monitor, MonitorState, ParamError, Params, RewardShaper as Shaper, Step, StepKind,
+    EnvStep, EpisodeEnd, Event, Monitor, MonitorState, ParamError, Params, ProductRule,
+    RewardShaper as Shaper, Step, StepKind, UnknownEvent,
 };
 use tp2p_task::{Compiled, HOST_CAPACITY};
 
@@ -32,15 +33,20 @@ impl PyTaskFile {
     /// else one of the ε tokens; an id below the vocabulary size; `None` is ε. Dispatches on
     /// the type first: a failed extraction builds a Python exception, which costs microseconds.
     pub(crate) fn resolve(&self, e: &Bound<'_, PyAny>) -> PyResult<Event> {
+        self.resolve_with(e, UnknownEvent::Error)
+    }
+
+    /// As [`PyTaskFile::resolve`], a name outside the vocabulary following `rule` (refused:
+    /// `ValueError`).
+    pub(crate) fn resolve_with(&self, e: &Bound<'_, PyAny>, rule: UnknownEvent) -> PyResult<Event> {
         if e.is_none() {
             return Ok(Event::EPSILON);
         }
         if let Ok(s) = e.cast::<PyString>() {
             let name = s.to_cow()?;
             let name = name.as_ref();
-            return self
-                .task
-                .resolve_name(name)
+            return rule
+                .resolve(self.task.resolve_name(name))
                 .ok_or_else(|| self.unknown(name));
         }
         let id: i64 = e.extract().map_err(|_| {
@@ -64,9 +70,20 @@ impl PyTaskFile {
     fn unknown(&self, name: &str) -> PyErr {
         let known = self.task.known_events();
         PyValueError::new_err(format!(
-            "event {name:?} is not in the task's vocabulary ({known}); None is the empty event ε"
+            "event {name:?} is not in the task's vocabulary ({known}); None is the empty event ε \
+             (unknown=\"off-task\" or \"ignore\" accepts names outside the vocabulary)"
         ))
     }
+}
+
+/// The rule for event names outside the vocabulary, from its Python name: `"off-task"`,
+/// `"ignore"` or `"error"` (`"raise"` is the old name of `"error"`).
+pub(crate) fn unknown_rule(name: &str) -> PyResult<UnknownEvent> {
+    if name == "raise" {
+        return Ok(UnknownEvent::Error);
+    }
+    name.parse()
+        .map_err(|e| PyValueError::new_err(format!("unknown = {name:?}: {e}")))
 }
 
 #[pymethods]
@@ -505,12 +522,13 @@ impl PyRewardShaper {
             .map_err(|e| PyValueError::new_err(format!("gamma = {gamma}, scale = {scale}: {e}")))
     }
 
-    /// The shaped reward of one monitor step; `terminal` marks an episode's last step.
-    #[pyo3(signature = (env_reward, step, terminal = false))]
-    fn reward(&self, env_reward: f64, step: &PyStep, terminal: bool) -> PyReward {
-        let r = self
-            .shaper
-            .reward(env_reward, &step.step, step.length, terminal);
+    /// The shaped reward of one monitor step; `terminal` marks a step that ended the episode in
+    /// a terminal state, `truncated` one cut off by a time limit (the potential rule keeps
+    /// `γΦ(k')` there: see the docs of `tp2p_monitor::shaper`).
+    #[pyo3(signature = (env_reward, step, terminal = false, truncated = false))]
+    fn reward(&self, env_reward: f64, step: &PyStep, terminal: bool, truncated: bool) -> PyReward {
+        let end = EpisodeEnd::from_flags(terminal, truncated);
+        let r = self.shaper.reward(env_reward, &step.step, step.length, end);
         PyReward {
             env: r.env,
             shaping: r.shaping,
@@ -519,5 +537,105 @@ impl PyRewardShaper {
 
     fn __repr__(&self) -> String {
         format!("RewardShaper({:?})", self.shaper.shaping())
+    }
+}
+
+/// The core of `tp2p.gym.TaskMonitor`: the monitor of a task, the rule for names outside its
+/// vocabulary and the product step of every consumer ([`ProductRule::step`]), so the wrapper
+/// prices steps exactly as the learner, the vector environment and the daemon do.
+#[pyclass(module = "tp2p._tp2p", name = "TaskMonitorCore")]
+pub(crate) struct PyTaskMonitorCore {
+    task: Py<PyTaskFile>,
+    monitor: Monitor<HOST_CAPACITY>,
+    rule: ProductRule,
+    unknown: UnknownEvent,
+}
+
+#[pymethods]
+impl PyTaskMonitorCore {
+    #[new]
+    #[pyo3(signature = (task, shaper, unknown = "off-task", terminate_on_done = false))]
+    fn new(
+        task: Bound<'_, PyTaskFile>,
+        shaper: &PyRewardShaper,
+        unknown: &str,
+        terminate_on_done: bool,
+    ) -> PyResult<Self> {
+        Ok(Self {
+            monitor: task.get().task.wfa().monitor(),
+            task: task.unbind(),
+            rule: ProductRule::new(Some(shaper.shaper), terminate_on_done),
+            unknown: unknown_rule(unknown)?,
+        })
+    }
+
+    /// Back to the initial state.
+    fn reset(&mut self) {
+        self.monitor.reset();
+    }
+
+    /// One product step: `event` (a name, an id or `None`) after an environment step with
+    /// `env_reward`, `terminated`, `truncated`. Returns `(kind, progress, shaping, terminated)`;
+    /// `terminated` includes the end at completion. On error nothing changes.
+    fn step(
+        &mut self,
+        event: &Bound<'_, PyAny>,
+        env_reward: f64,
+        terminated: bool,
+        truncated: bool,
+    ) -> PyResult<(&'static str, u16, f64, bool)> {
+        let e = self.task.get().resolve_with(event, self.unknown)?;
+        let env = EnvStep {
+            reward: env_reward,
+            end: EpisodeEnd::from_flags(terminated, truncated),
+        };
+        let p = self
+            .rule
+            .step(&mut self.monitor, e, env)
+            .map_err(|err| PyValueError::new_err(err.to_string()))?;
+        let ended = p.end == EpisodeEnd::Terminated;
+        Ok((kind_name(p.step.kind), p.step.to, p.reward.shaping, ended))
+    }
+
+    /// `(k, k', shaping)` for every WFA state `k`: what the same step would have done there.
+    fn counterfactual(
+        &self,
+        event: &Bound<'_, PyAny>,
+        terminated: bool,
+        truncated: bool,
+    ) -> PyResult<Vec<(u16, u16, f64)>> {
+        let e = self.task.get().resolve_with(event, self.unknown)?;
+        let env = EnvStep {
+            reward: 0.0,
+            end: EpisodeEnd::from_flags(terminated, truncated),
+        };
+        let wfa = self.monitor.wfa();
+        (0..=wfa.len())
+            .map(|k| {
+                self.rule
+                    .step_from(wfa, k, e, env)
+                    .map(|p| (k, p.step.to, p.reward.shaping))
+                    .map_err(|err| PyValueError::new_err(err.to_string()))
+            })
+            .collect()
+    }
+
+    /// Progress `k`.
+    #[getter]
+    fn progress(&self) -> u16 {
+        self.monitor.progress()
+    }
+
+    /// The monitor's state `(progress, deviations)`.
+    #[getter]
+    fn state(&self) -> (u16, u64) {
+        let s = self.monitor.state();
+        (s.progress, s.deviations)
+    }
+
+    /// `f(w)` so far.
+    #[getter]
+    fn score(&self) -> f64 {
+        self.monitor.score()
     }
 }

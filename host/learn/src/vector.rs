@@ -2,9 +2,10 @@
 //!
 //! This is the Rust side of `tp2p.gym.WarehouseVectorEnv`: one call steps every environment
 //! (Minigrid's rules in [`Warehouse::step`], its view in [`Warehouse::observe`]), labels the step
-//! with the warehouse's labeling function L, advances the monitor of `sigma_max` (Def. 4.3) and
-//! adds the shaping term of Def. 4.7 or the potential rule ([`RewardShaper`]). Python releases
-//! the GIL around it. Episodes reset in gymnasium's `NEXT_STEP` autoreset mode: the step after a
+//! with the warehouse's labeling function L, and takes the product step of every consumer
+//! ([`ProductRule::step`]: the monitor of `sigma_max`, Def. 4.3, and the shaping term of
+//! Def. 4.7 or the potential rule, [`RewardShaper`]). Warehouse events outside the task's
+//! vocabulary follow the task's [`UnknownEvent`] rule. Python releases the GIL around it. Episodes reset in gymnasium's `NEXT_STEP` autoreset mode: the step after a
 //! terminal one resets that environment, ignores its action and reports reward 0.
 //!
 //! Layouts: `reset(seed)` gives environment `i` the layout of `Warehouse::from_seed(seed + i)`
@@ -14,8 +15,11 @@
 
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
-use tp2p_monitor::{AcceptingWfa, Event, Monitor, RewardShaper};
-use tp2p_task::HOST_CAPACITY;
+use tp2p_monitor::{
+    AcceptingWfa, EnvStep, EpisodeEnd, Event, Monitor, ProductRule, RewardShaper, UnknownEvent,
+};
+
+use crate::CAPACITY as HOST_CAPACITY;
 use tp2p_warehouse::{Action, Config, EVENTS, Observation, State, VIEW, Warehouse, WarehouseError};
 
 /// Bytes of one observation image (`VIEW × VIEW × 3`).
@@ -58,10 +62,10 @@ pub enum VectorError {
         /// The action space size.
         n_actions: u8,
     },
-    /// The task does not know a warehouse event and unknown events are refused.
+    /// The task does not know a warehouse event and the rule refuses such events.
     #[error(
         "task vocabulary lacks the warehouse event(s) {missing}; compile the task with \
-         events=tp2p.gym.WAREHOUSE_EVENTS or pass unknown=\"ignore\""
+         events=tp2p.gym.WAREHOUSE_EVENTS or pass unknown=\"off-task\" or \"ignore\""
     )]
     MissingEvents {
         /// The missing names, comma-separated.
@@ -69,40 +73,41 @@ pub enum VectorError {
     },
 }
 
-/// The monitor side of a vector environment: `sigma_max`, the mapping from warehouse events to
-/// task events, and the shaping rule.
+/// The monitor side of a vector environment: `sigma_max`, the warehouse events as task events
+/// (by the [`UnknownEvent`] rule), and the product rule (shaper, end at completion).
 #[derive(Debug, Clone)]
 pub struct TaskSpec {
     wfa: AcceptingWfa<HOST_CAPACITY>,
-    /// `map[e]` is the task event for warehouse event `e`; `None` is read as ε.
-    map: [Option<Event>; EVENTS.len()],
-    shaper: RewardShaper,
-    terminate_on_done: bool,
+    /// `map[e]` is the task event for warehouse event `e` (its own, [`Event::OTHER`] or ε).
+    map: [Event; EVENTS.len()],
+    rule: ProductRule,
 }
 
 impl TaskSpec {
-    /// Pairs the task (its vocabulary names events) with a shaper. With `ignore_unknown`,
-    /// warehouse events outside the vocabulary are ε; otherwise they are an error here.
+    /// Pairs the task (its vocabulary names events) with a shaper; warehouse events outside
+    /// the vocabulary follow `unknown`; `terminate_on_done` ends an episode at completion.
     ///
     /// # Errors
-    /// [`VectorError::MissingEvents`].
+    /// [`VectorError::MissingEvents`] under [`UnknownEvent::Error`] when the vocabulary lacks
+    /// warehouse events.
     pub fn new(
         wfa: AcceptingWfa<HOST_CAPACITY>,
         vocabulary: &[String],
         shaper: RewardShaper,
-        ignore_unknown: bool,
+        unknown: UnknownEvent,
         terminate_on_done: bool,
     ) -> Result<Self, VectorError> {
-        let mut map = [None; EVENTS.len()];
+        let mut map = [Event::EPSILON; EVENTS.len()];
         let mut missing = Vec::new();
         for (slot, name) in map.iter_mut().zip(EVENTS) {
             let id = vocabulary.iter().position(|v| v == name);
-            *slot = id.and_then(|i| u16::try_from(i).ok()).map(Event::new);
-            if slot.is_none() {
-                missing.push(name);
+            let known = id.and_then(|i| u16::try_from(i).ok()).map(Event::new);
+            match unknown.resolve(known) {
+                Some(e) => *slot = e,
+                None => missing.push(name),
             }
         }
-        if !ignore_unknown && !missing.is_empty() {
+        if !missing.is_empty() {
             return Err(VectorError::MissingEvents {
                 missing: missing.join(", "),
             });
@@ -110,8 +115,7 @@ impl TaskSpec {
         Ok(Self {
             wfa,
             map,
-            shaper,
-            terminate_on_done,
+            rule: ProductRule::new(Some(shaper), terminate_on_done),
         })
     }
 
@@ -541,20 +545,20 @@ impl VecWarehouse {
         let t = slot.world.step(&slot.state, a);
         let event = slot.world.label(&slot.state, a, &t.state);
         slot.state = t.state;
-        let mut terminated = t.terminated;
+        let mut end = EpisodeEnd::from_flags(t.terminated, t.truncated);
         let (mut shaping, mut progress) = (0.0, 0);
         if let (Some(task), Some(m)) = (task, slot.monitor.as_mut()) {
             let e = event
-                .and_then(|e| task.map.get(usize::from(e.index())).copied().flatten())
+                .and_then(|e| task.map.get(usize::from(e.index())).copied())
                 .unwrap_or(Event::EPSILON);
-            // Mapped ids come from the vocabulary, so the monitor accepts them; ε otherwise.
-            if let Ok(step) = m.step(e) {
-                terminated |= task.terminate_on_done && m.is_done();
-                shaping = task.shaper.reward(0.0, &step, m.len(), terminated).shaping;
+            // Mapped ids are the task's own, OTHER or ε, so the monitor accepts them.
+            if let Ok(p) = task.rule.step(m, e, EnvStep { reward: 0.0, end }) {
+                (shaping, end) = (p.reward.shaping, p.end);
             }
             progress = m.progress();
         }
-        slot.needs_reset = terminated || t.truncated;
+        let terminated = end == EpisodeEnd::Terminated;
+        slot.needs_reset = end.is_done();
         let scalars = Scalars {
             env_reward: t.reward,
             shaping,
@@ -577,7 +581,7 @@ mod tests {
     use tp2p_task::compile;
     use tp2p_warehouse::TRUE_TASK;
 
-    fn task(ignore: bool, vocab_all: bool) -> Result<TaskSpec, VectorError> {
+    fn task(unknown: UnknownEvent, vocab_all: bool) -> Result<TaskSpec, VectorError> {
         let seq: Vec<String> = TRUE_TASK.iter().map(|e| e.name().to_owned()).collect();
         let extra: Vec<String> = if vocab_all {
             EVENTS.iter().map(|&s| s.to_owned()).collect()
@@ -589,7 +593,7 @@ mod tests {
             c.wfa().clone(),
             c.vocabulary(),
             RewardShaper::paper(1.0, 0.1).unwrap(),
-            ignore,
+            unknown,
             false,
         )
     }
@@ -601,7 +605,7 @@ mod tests {
             Config::default(),
             None,
             6,
-            Some(task(false, true).unwrap()),
+            Some(task(UnknownEvent::Error, true).unwrap()),
         )
         .unwrap();
         let first = v.reset(40);
@@ -648,7 +652,7 @@ mod tests {
             Config::default(),
             Some(3),
             6,
-            Some(task(false, true).unwrap()),
+            Some(task(UnknownEvent::Error, true).unwrap()),
         )
         .unwrap();
         v.reset(0);
@@ -678,6 +682,43 @@ mod tests {
     }
 
     #[test]
+    fn events_outside_the_vocabulary_follow_the_rule() {
+        // The vocabulary is the true task's five events only; room and box events are not in it.
+        let seq: Vec<String> = TRUE_TASK.iter().map(|e| e.name().to_owned()).collect();
+        let c = compile(&seq, &[], Params::paper()).unwrap();
+        let outside = |e: i16| {
+            usize::try_from(e)
+                .ok()
+                .is_some_and(|i| !seq.iter().any(|n| n == EVENTS[i]))
+        };
+        for (rule, want) in [(UnknownEvent::OffTask, -0.1), (UnknownEvent::Ignore, 0.0)] {
+            let spec = TaskSpec::new(
+                c.wfa().clone(),
+                c.vocabulary(),
+                RewardShaper::paper(1.0, 0.1).unwrap(),
+                rule,
+                false,
+            )
+            .unwrap();
+            let mut v = VecWarehouse::new(8, Config::default(), None, 6, Some(spec)).unwrap();
+            v.reset(11);
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            let mut seen = 0;
+            for _ in 0..3000 {
+                let acts: Vec<i64> = (0..8).map(|_| i64::from(rng.next_u32() % 6)).collect();
+                let out = v.step(&acts).unwrap();
+                for i in 0..8 {
+                    if outside(out.event[i]) {
+                        seen += 1;
+                        assert_eq!(out.shaping[i], want, "{rule}");
+                    }
+                }
+            }
+            assert!(seen > 0, "random actions emit room events");
+        }
+    }
+
+    #[test]
     fn threads_do_not_change_the_result() {
         let make = |threads| {
             VecWarehouse::new(
@@ -685,7 +726,7 @@ mod tests {
                 Config::default(),
                 None,
                 6,
-                Some(task(false, true).unwrap()),
+                Some(task(UnknownEvent::Error, true).unwrap()),
             )
             .unwrap()
             .with_threads(threads)
@@ -716,9 +757,10 @@ mod tests {
             VecWarehouse::new(0, Config::default(), None, 6, None),
             Err(VectorError::NoEnvs)
         ));
-        let e = task(false, false).unwrap_err().to_string();
+        let e = task(UnknownEvent::Error, false).unwrap_err().to_string();
         assert!(e.contains("enter_room2"), "{e}");
-        assert!(task(true, false).is_ok());
+        assert!(task(UnknownEvent::Ignore, false).is_ok());
+        assert!(task(UnknownEvent::OffTask, false).is_ok());
     }
 
     #[test]
