@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from typing import Any, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -108,7 +108,36 @@ class RewardShaper:
     def paper(r_p: float = 1.0, r_c: float = 0.1) -> RewardShaper: ...
     @staticmethod
     def potential(gamma: float = 0.99, scale: float = 1.0) -> RewardShaper: ...
-    def reward(self, env_reward: float, step: Step, terminal: bool = False) -> Reward: ...
+    def reward(self, env_reward: float, step: Step, terminal: bool = False, truncated: bool = False) -> Reward: ...
+
+class TaskMonitorCore:
+    def __init__(self, task: TaskFile, shaper: RewardShaper, unknown: str = "off-task", terminate_on_done: bool = False) -> None: ...
+    def reset(self) -> None: ...
+    def step(self, event: Union[str, int, None], env_reward: float, terminated: bool, truncated: bool) -> Tuple[str, int, float, bool]: ...
+    def counterfactual(self, event: Union[str, int, None], terminated: bool, truncated: bool) -> List[Tuple[int, int, float]]: ...
+    @property
+    def progress(self) -> int: ...
+    @property
+    def state(self) -> Tuple[int, int]: ...
+    @property
+    def score(self) -> float: ...
+
+def train_json(
+    step: Callable[[List[int]], Any],
+    reset: Callable[[int, int], Any],
+    *,
+    num_envs: int,
+    obs_len: int,
+    n_actions: int,
+    task: TaskFile,
+    arm: str,
+    frames: int,
+    seed: int,
+    r_p: float,
+    r_c: float,
+    eval_episodes: int,
+    unknown: str,
+) -> str: ...
 
 def infer_json(
     *,
@@ -159,7 +188,7 @@ class VecWarehouseCore:
         layout_seed: Optional[int] = None,
         task: Optional[TaskFile] = None,
         shaper: Optional[RewardShaper] = None,
-        unknown: str = "raise",
+        unknown: str = "off-task",
         terminate_on_done: bool = False,
         num_threads: Optional[int] = None,
     ) -> None: ...
