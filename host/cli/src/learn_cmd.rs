@@ -219,6 +219,7 @@ pub fn demo_slip(slip: f64, seed: u64, json: bool, out: &mut dyn Write) -> anyho
             learner: Learner::Ppo,
             frames: 400_000,
             eval_layouts: 100,
+            unknown: UnknownEvent::OffTask,
         },
         json,
     };
