@@ -24,7 +24,7 @@ class Corridor(gymnasium.Env):
     the end) comes on entering the right end after having visited the left end; the observation
     is the position only (a Box one-hot, or a Dict with a Discrete), so the order needs memory."""
 
-    def __init__(self, length: int = 7, max_steps: int = 40, dict_obs: bool = False):
+    def __init__(self, length: int = 11, max_steps: int = 30, dict_obs: bool = False):
         self.length, self.max_steps, self.dict_obs = length, max_steps, dict_obs
         self.action_space = spaces.Discrete(3)
         box = spaces.Box(0.0, 1.0, shape=(length,), dtype=np.float32)
@@ -68,8 +68,12 @@ TASK = tp2p.TaskFile.compile(["left_end", "right_end"])
 def test_wfa_paper_learns_the_corridor_that_needs_memory():
     r = tp2p.learn.train(Corridor, task=TASK, make_labeler=corridor_labeler, frames=30_000, seed=1, eval_episodes=40)
     rnd = tp2p.learn.train(Corridor, task=TASK, make_labeler=corridor_labeler, frames=1, seed=1, eval_episodes=40)
+    plain = tp2p.learn.train(Corridor, task=TASK, make_labeler=corridor_labeler, arm="plain", frames=30_000, seed=1, eval_episodes=40)
+    # Measured: 1.00, and 0.00 for both the untrained policy and plain PPO (which cannot tell
+    # whether it has been to the left end): the bar is not free.
     assert r["success_rate"] >= 0.9, r["success_rate"]
-    assert rnd["success_rate"] < 0.6, rnd["success_rate"]  # the untrained policy: the bar is not free
+    assert rnd["success_rate"] <= 0.2, rnd["success_rate"]
+    assert plain["success_rate"] <= 0.2, plain["success_rate"]
     assert r["sigma_max"] == ["left_end", "right_end"] and r["arm"] == "wfa-paper" and r["learner"] == "ppo"
     assert r["frames"] >= 30_000 and r["eval"]["episodes"] == 40
     assert r["eval"]["progress"] > 1.8  # the monitor's progress at the end, out of 2
@@ -160,6 +164,7 @@ class DoorKeyLabeler:
         return event
 
 
+@pytest.mark.filterwarnings("ignore:tp2p.learn.train. observation entries")
 def test_wfa_paper_learns_minigrid_doorkey_5x5():
     need(__import__("importlib").util.find_spec("minigrid") is not None, "minigrid is not installed")
     import minigrid  # noqa: F401  (registers the environments)

@@ -76,14 +76,23 @@ class _Flattener:
         self.size += n
         return True
 
-    def into(self, obs: Any, row: np.ndarray) -> None:
+    def writer(self, row: np.ndarray) -> Callable[[Any], None]:
+        """A function that writes an observation into `row` (views into it made once)."""
+        parts = []
         for key, kind, off, n in self.parts:
-            x = obs if key is None else obs[key]
-            if kind == "box":
-                row[off : off + n] = np.asarray(x).reshape(-1)
-            else:
-                row[off : off + n] = 0.0
-                row[off + int(x)] = 1.0
+            view = row[off : off + n]
+            parts.append((key, kind == "box", view))
+
+        def write(obs: Any) -> None:
+            for key, box, view in parts:
+                x = obs if key is None else obs[key]
+                if box:
+                    view[:] = np.ravel(x)
+                else:
+                    view.fill(0.0)
+                    view[int(x)] = 1.0
+
+        return write
 
 
 class _Batch:
@@ -94,10 +103,11 @@ class _Batch:
         self.envs, self.labelers, self.flat = envs, labelers, flat
         self.resets = [getattr(lab, "reset", None) for lab in labelers]
         self.obs = np.zeros((n, flat.size), dtype=np.float32)
-        self.reward = np.zeros(n, dtype=np.float64)
-        self.terminated = np.zeros(n, dtype=bool)
-        self.truncated = np.zeros(n, dtype=bool)
-        self.success = np.zeros(n, dtype=bool)
+        self.writers = [flat.writer(self.obs[i]) for i in range(n)]
+        self.reward = [0.0] * n
+        self.terminated = [False] * n
+        self.truncated = [False] * n
+        self.success = [False] * n
         self.events: list = [None] * n
         self.last: list = [None] * n
         self.returns = [0.0] * n
@@ -109,12 +119,11 @@ class _Batch:
             reset(obs, info)
         self.last[i] = obs
         self.returns[i] = 0.0
-        row = self.obs[i]
-        self.flat.into(obs, row)
-        return row
+        self.writers[i](obs)
+        return self.obs[i]
 
     def step(self, actions: list):
-        envs, labelers, into, rows = self.envs, self.labelers, self.flat.into, self.obs
+        envs, labelers, writers = self.envs, self.labelers, self.writers
         reward, terminated, truncated, success = self.reward, self.terminated, self.truncated, self.success
         events, last, returns = self.events, self.last, self.returns
         for i, a in enumerate(actions):
@@ -124,11 +133,11 @@ class _Batch:
             r = float(r)
             returns[i] += r
             reward[i] = r
-            terminated[i] = te
-            truncated[i] = tr
+            terminated[i] = bool(te)
+            truncated[i] = bool(tr)
             success[i] = bool(info.get("success", False)) or ((te or tr) and returns[i] > 0.0)
-            into(obs, rows[i])
-        return rows, reward, terminated, truncated, events, success
+            writers[i](obs)
+        return self.obs, reward, terminated, truncated, events, success
 
 
 def _task(task: Union[TaskFile, bytes, str, os.PathLike]) -> TaskFile:

@@ -585,6 +585,89 @@ mod tests {
         assert!(worst < 5e-2, "worst relative error {worst}");
     }
 
+    /// One environment whose every step ends: at `[1, 0]` after a step, `[0, 1]` after a start,
+    /// reward 0.5, ended by `end`.
+    struct Ends {
+        obs: [f32; 2],
+        end: EpisodeEnd,
+        starts: usize,
+    }
+
+    impl ProductEnvs for Ends {
+        type Error = std::convert::Infallible;
+        fn len(&self) -> usize {
+            1
+        }
+        fn obs_len(&self) -> usize {
+            2
+        }
+        fn n_actions(&self) -> usize {
+            2
+        }
+        fn start(&mut self, _: usize, _: u64) -> Result<(), Self::Error> {
+            self.obs = [0.0, 1.0];
+            self.starts += 1;
+            Ok(())
+        }
+        fn observe(&self, out: &mut [f32]) {
+            out.copy_from_slice(&self.obs);
+        }
+        fn step(
+            &mut self,
+            _: &[usize],
+            _: &mut ChaCha8Rng,
+            out: &mut [ProductStep],
+        ) -> Result<(), Self::Error> {
+            self.obs = [1.0, 0.0];
+            out[0] = ProductStep {
+                outcome: crate::Outcome {
+                    reward: 0.5,
+                    terminated: self.end == EpisodeEnd::Terminated,
+                    truncated: self.end == EpisodeEnd::Truncated,
+                    ..crate::Outcome::default()
+                },
+                end: self.end,
+                ..ProductStep::default()
+            };
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn time_outs_are_bootstrapped_and_terminations_are_not() {
+        for end in [EpisodeEnd::Truncated, EpisodeEnd::Terminated] {
+            let mut rng = ChaCha8Rng::seed_from_u64(3);
+            let cfg = PpoConfig {
+                frames_per_env: 4,
+                ..PpoConfig::default()
+            };
+            let envs = Ends {
+                obs: [0.0; 2],
+                end,
+                starts: 0,
+            };
+            let mut ppo = Ppo::new(envs, cfg, &mut rng).unwrap();
+            ppo.collect(&mut rng).unwrap();
+            // The value of the final observation, from the network that collected.
+            let mut cache = Cache::default();
+            ppo.net.forward(&[1.0, 0.0], 1, &mut cache);
+            let v_final = cache.out[2];
+            assert!(v_final.abs() > 1e-4, "a value that shows in the sum");
+            let want = if end == EpisodeEnd::Truncated {
+                0.5 + cfg.gamma * v_final
+            } else {
+                0.5
+            };
+            for (&r, &m) in ppo.buf.rewards.iter().zip(&ppo.buf.masks) {
+                assert!((r - want).abs() < 1e-6, "{end:?}: {r} vs {want}");
+                assert_eq!(m, 0.0);
+            }
+            // Every step ended, so every step but the last was followed by a start.
+            assert_eq!(ppo.actors.envs.starts, 1 + 4);
+            assert_eq!(ppo.progress().episodes, 4);
+        }
+    }
+
     #[test]
     fn gae_is_torch_acs_recursion() {
         // One environment, three steps, a done after step 1: the advantage at step 0 sees the

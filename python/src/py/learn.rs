@@ -83,14 +83,15 @@ impl PyEnvs {
     }
 }
 
-/// The columns Python's `step` returns.
+/// The columns Python's `step` returns: observations (an array), then lists (for a few
+/// environments, lists are cheaper to read than arrays).
 type StepColumns<'py> = (
     PyReadonlyArray2<'py, f32>,
-    PyReadonlyArray1<'py, f64>,
-    PyReadonlyArray1<'py, bool>,
-    PyReadonlyArray1<'py, bool>,
+    Vec<f64>,
+    Vec<bool>,
+    Vec<bool>,
     Bound<'py, PyList>,
-    PyReadonlyArray1<'py, bool>,
+    Vec<bool>,
 );
 
 impl ProductEnvs for PyEnvs {
@@ -158,8 +159,6 @@ impl ProductEnvs for PyEnvs {
                 )));
             }
             self.obs.copy_from_slice(obs);
-            let (reward, terminated) = (reward.as_slice()?, terminated.as_slice()?);
-            let (truncated, success) = (truncated.as_slice()?, success.as_slice()?);
             for (i, o) in out.iter_mut().enumerate().take(n) {
                 let e = self.event(&events.get_item(i)?)?;
                 let outcome = Outcome {
