@@ -569,6 +569,27 @@ mod tests {
     }
 
     #[test]
+    fn env_events_outside_the_vocabulary_follow_the_rule() {
+        // The task knows only `right_end`; the corridor also emits `left_end`.
+        let wfa = AcceptingWfa::new(&[Event::new(0)], 1, Params::paper()).unwrap();
+        let task = Task::new(vec!["right_end".into()], wfa);
+        let sp = ShapingParams {
+            r_c: 0.25,
+            ..ShapingParams::default()
+        };
+        let first_step = |rule| {
+            let env = Corridor::new(5, 100, 0.0);
+            let mut p = Product::new(env, Arm::WfaPaper, Some(&task), &sp, rule)?;
+            p.reset(0); // cell 1: one step left enters the left end
+            Ok::<_, LearnError>(p.step(0, &mut ChaCha8Rng::seed_from_u64(0)).shaping)
+        };
+        assert!((first_step(UnknownEvent::OffTask).unwrap() + 0.25).abs() < 1e-12);
+        assert!(first_step(UnknownEvent::Ignore).unwrap().abs() < 1e-12);
+        let e = first_step(UnknownEvent::Error).unwrap_err().to_string();
+        assert!(e.contains("left_end") && e.contains("right_end"), "{e}");
+    }
+
+    #[test]
     fn counterfactuals_replay_the_event_from_every_wfa_state() {
         let task = corridor_task();
         let sp = ShapingParams {
