@@ -660,7 +660,7 @@ mod tests {
             };
             for (&r, &m) in ppo.buf.rewards.iter().zip(&ppo.buf.masks) {
                 assert!((r - want).abs() < 1e-6, "{end:?}: {r} vs {want}");
-                assert_eq!(m, 0.0);
+                assert!(m.abs() < f32::EPSILON, "the trace is cut");
             }
             // Every step ended, so every step but the last was followed by a start.
             assert_eq!(ppo.actors.envs.starts, 1 + 4);

@@ -5,7 +5,7 @@
 #![allow(clippy::float_cmp)]
 
 use proptest::prelude::*;
-use tp2p_monitor::{AcceptingWfa, Event, Params, StepKind};
+use tp2p_monitor::{AcceptingWfa, Event, Params, StepKind, UnknownEvent};
 
 use super::graph::GraphSystem;
 use super::{
@@ -247,7 +247,6 @@ fn the_unknown_event_rule_decides_names_outside_the_vocabulary() {
         let map = super::EventMap::with_rule(&names, lookup, rule).unwrap();
         super::product_next(&wfa, &map, 0, Some(1))
     };
-    use tp2p_monitor::UnknownEvent;
     assert_eq!(step(UnknownEvent::OffTask), (0, StepKind::Deviated));
     assert_eq!(step(UnknownEvent::Ignore), (0, StepKind::Epsilon));
     let e = super::EventMap::with_rule(&names, lookup, UnknownEvent::Error).unwrap_err();

@@ -51,13 +51,12 @@ impl PyEnvs {
             ))
         })?;
         let name = s.to_cow()?;
-        let found = match self.names.get(name.as_ref()) {
-            Some(&e) => e,
-            None => {
-                let r = self.task.resolve(&name, self.unknown);
-                self.names.insert(name.to_string(), r);
-                r
-            }
+        let found = if let Some(&e) = self.names.get(name.as_ref()) {
+            e
+        } else {
+            let r = self.task.resolve(&name, self.unknown);
+            self.names.insert(name.to_string(), r);
+            r
         };
         found.ok_or_else(|| {
             PyValueError::new_err(format!(
