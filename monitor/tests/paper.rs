@@ -136,7 +136,7 @@ fn million_off_task_events_keep_sign_and_do_not_underflow_log() {
 }
 
 /// The paper's Example 2 with a name outside the vocabulary kept as off-task: `Event::OTHER`
-/// scores as any other deviation (f(pickup_box OTHER open_door) = 1.25 · 0.75 · 1.25).
+/// scores as any other deviation (`f(pickup_box OTHER open_door OTHER) = 1.25 · 0.75 · 1.25 · 0.75`).
 #[test]
 fn other_is_an_off_task_event_under_each_rule() {
     let mut m = example2().monitor();

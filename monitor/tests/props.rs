@@ -243,7 +243,7 @@ proptest! {
             discount *= gamma;
         }
         let k = f64::from(m.state().progress);
-        let want = if m.len() == 0 { 0.0 } else { discount * 10.0 * k / f64::from(m.len()) };
+        let want = if m.is_empty() { 0.0 } else { discount * 10.0 * k / f64::from(m.len()) };
         prop_assert!((total - want).abs() < 1e-9, "{total} vs {want}");
     }
 
