@@ -67,9 +67,15 @@ impl Env {
 
     /// `tp2p monitor` for `task`, stderr to `<log>`.
     fn daemon(&self, task: &str, log: &str) -> Proc {
+        self.daemon_with(task, log, &[])
+    }
+
+    fn daemon_with(&self, task: &str, log: &str, extra: &[&str]) -> Proc {
         let err = std::fs::File::create(self.path(log)).unwrap();
+        let mut args = vec!["monitor", "--wfa", "task.wfa", "--task", task];
+        args.extend_from_slice(extra);
         let child = self
-            .cmd(&["monitor", "--wfa", "task.wfa", "--task", task])
+            .cmd(&args)
             .stdout(Stdio::null())
             .stderr(err)
             .spawn()
@@ -393,7 +399,7 @@ fn slow_subscriber_never_blocks_the_daemon_and_sees_seq_gaps() {
 #[test]
 fn unknown_ids_are_counted_and_reported_not_fatal() {
     let env = Env::new("unknown");
-    let mut d = env.daemon("unknown", "d.log");
+    let mut d = env.daemon_with("unknown", "d.log", &["--unknown", "ignore"]);
     let sub = env.subscriber();
     let mut publ = env.publisher();
     wait_subscribers(&publ, 1);
@@ -503,5 +509,33 @@ fn watch_prints_bar_stage_score_and_reward() {
     assert!(
         first.contains("-> next open_door") || first.contains("-> next pickup_box"),
         "{out}"
+    );
+}
+
+#[test]
+fn unknown_ids_are_off_task_by_default() {
+    let env = Env::new("offtask");
+    let mut d = env.daemon("offtask", "d.log");
+    let sub = env.subscriber();
+    let mut publ = env.publisher();
+    wait_subscribers(&publ, 1);
+    for id in [0, 9, u16::MAX, 1] {
+        publ.emit(id).unwrap();
+    }
+    // id 9 is outside the vocabulary: a deviation (progress stays 1, DEVIATED); ε is not a step.
+    let got: Vec<(u16, u16, bool)> = (0..3)
+        .map(|_| {
+            let p = recv(&sub);
+            (p.event, p.progress, p.deviated())
+        })
+        .collect();
+    assert_eq!(got, [(0, 1, false), (9, 1, true), (1, 2, false)]);
+    assert!(recv_none(&sub).is_none());
+    d.signal("-TERM");
+    assert_eq!(d.wait(), Some(0));
+    let log = env.log("d.log");
+    assert!(
+        log.contains("4 events, 3 progress published, 0 lost in 0 gaps, 2 unknown ids"),
+        "{log}"
     );
 }
