@@ -33,6 +33,8 @@
 //! - [`DenseWfa`]: any WFA (Def. 4.2) as nalgebra fixed-size matrices, for learned automata and
 //!   as the reference the monitor is tested against.
 //! - [`RewardShaper`]: Def. 4.7 and potential-based shaping; see [`shaper`] for which to use.
+//! - [`ProductRule`]: one product step (Def. 4.5 priced by Def. 4.7): event and environment
+//!   outcome in; progress, step kind, shaping and episode end out. Every consumer steps with it.
 //! - [`Event`], [`EdgeTrigger`], [`RisingEdges`]: event ids with ε, and level-to-edge helpers.
 //! - [`TaskFile`]: the postcard task file (`docs/format.md`), loaded without a heap.
 //!
@@ -72,6 +74,7 @@ mod error;
 mod event;
 pub mod format;
 mod params;
+mod product;
 pub mod shaper;
 
 pub use accepting::{AcceptingWfa, Monitor, MonitorState, ScoreChange, Step, StepKind};
@@ -80,4 +83,5 @@ pub use error::{BuildError, LoadError, ParamError, ShapeError, StepError, StoreE
 pub use event::{EdgeTrigger, Event, RisingEdges, UnknownEvent, UnknownRuleName};
 pub use format::{FORMAT_MAGIC, FORMAT_VERSION, TaskFile};
 pub use params::Params;
+pub use product::{EnvStep, ProductRule, ProductStep};
 pub use shaper::{EpisodeEnd, Reward, RewardShaper, Shaping};

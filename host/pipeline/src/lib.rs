@@ -312,7 +312,11 @@ pub fn learn_from_files(
             let returns = set
                 .hidden_returns()
                 .map_err(|e| PipelineError::Rollouts(e.into()))?;
-            Some(Simulated::new(h, returns, answer_rng(session.config().seed)))
+            Some(Simulated::new(
+                h,
+                returns,
+                answer_rng(session.config().seed),
+            ))
         }
         None => None,
     };

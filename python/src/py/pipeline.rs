@@ -78,7 +78,10 @@ fn by_name<T: Copy>(
 fn py_error(e: &PipelineError) -> PyErr {
     let io = match e {
         PipelineError::Answers(StoreError::Io { .. }) => true,
-        PipelineError::Rollouts(r) => matches!(r, tp2p_label::rollouts::RolloutsError::Io { .. }),
+        PipelineError::Rollouts(r) => matches!(
+            r,
+            tp2p_label::rollouts::RolloutsError::File(tp2p_rollout::RolloutError::Io { .. })
+        ),
         _ => false,
     };
     if io {
