@@ -17,9 +17,9 @@ use tp2p_learn::LearnError;
 use tp2p_plan::PlanError;
 use tp2p_plan::graph::{ReadSystemError, SystemError};
 use tp2p_prefs::DatasetError;
+use tp2p_rollout::RolloutError;
 use tp2p_task::{CompileError, ReadError, UnknownEvent, WriteError};
 use tp2p_warehouse::WarehouseError;
-use tp2p_warehouse::record::ReadRolloutsError;
 
 /// Process exit status of the `tp2p` tool.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -81,7 +81,7 @@ fn fit_exit(e: &FitError) -> Exit {
 fn store_exit(e: &StoreError) -> Exit {
     match e {
         StoreError::Io { source, .. } => io_exit(source),
-        StoreError::Line { .. } => Exit::BadInput,
+        StoreError::Line { .. } | StoreError::NotRegular { .. } => Exit::BadInput,
     }
 }
 
@@ -89,7 +89,10 @@ fn session_exit(e: &SessionError) -> Exit {
     match e {
         SessionError::Store(s) => store_exit(s),
         SessionError::Resume { .. } => Exit::BadInput,
-        SessionError::UnknownLease(_) => Exit::Failure,
+        SessionError::UnknownLease(_)
+        | SessionError::NotYours(_)
+        | SessionError::Expired { .. }
+        | SessionError::BudgetSpent(_) => Exit::Failure,
     }
 }
 
@@ -97,7 +100,7 @@ fn session_exit(e: &SessionError) -> Exit {
 fn label_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     if let Some(e) = e.downcast_ref::<RolloutsError>() {
         return Some(match e {
-            RolloutsError::Io { source, .. } => io_exit(source),
+            RolloutsError::File(RolloutError::Io { source, .. }) => io_exit(source),
             _ => Exit::BadInput,
         });
     }
@@ -109,6 +112,8 @@ fn label_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     }
     e.downcast_ref::<ServerError>().map(|e| match e {
         ServerError::Session(s) => session_exit(s),
+        // A video of the rollouts that is missing or not a regular file: the input's fault.
+        ServerError::Media(_) => Exit::BadInput,
         _ => Exit::Failure,
     })
 }
@@ -164,9 +169,9 @@ fn library_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
     if let Some(e) = e.downcast_ref::<LearnError>() {
         return Some(learn_exit(e));
     }
-    if let Some(e) = e.downcast_ref::<ReadRolloutsError>() {
+    if let Some(e) = e.downcast_ref::<RolloutError>() {
         return Some(match e {
-            ReadRolloutsError::Io(source) => io_exit(source),
+            RolloutError::Io { source, .. } => io_exit(source),
             _ => Exit::BadInput,
         });
     }
@@ -174,6 +179,7 @@ fn library_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
         || e.is::<UnknownEvent>()
         || e.is::<SystemError>()
         || e.is::<WarehouseError>()
+        || e.is::<tp2p_label::study::NoBestWord>()
         || e.is::<tp2p_monitor::ParamError>()
         || e.is::<tp2p_monitor::ShapeError>()
         || e.is::<tp2p_monitor::LoadError>()

@@ -30,15 +30,15 @@ fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
     let cases: Vec<(String, &str)> = vec![
         (
             format!("{}\n{{not json\n", first[0]),
-            ":2: expected a tp2p-rollout/1 rollout: key must be a string",
+            ":2: field \".\": not JSON (key must be a string",
         ),
         (
             format!(
                 "{}\n{}\n",
                 first[0],
-                edit(first[1], "tp2p-rollout/1", "tp2p-rollout/9")
+                edit(first[1], "tp2p-rollout/2", "tp2p-rollout/9")
             ),
-            ":2: expected a tp2p-rollout/1 rollout: \"format\" is \"tp2p-rollout/9\"",
+            ":2: field \"format\": is \"tp2p-rollout/9\", expected \"tp2p-rollout/2\"",
         ),
         (
             format!(
@@ -46,7 +46,7 @@ fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
                 first[0],
                 edit(first[1], "\"id\":1,", "\"id\":0,")
             ),
-            ":2: expected a tp2p-rollout/1 rollout: \"id\" 0 appears twice",
+            ":2: field \"id\": 0 is also the id of line 1",
         ),
         (
             format!(
@@ -66,7 +66,7 @@ fn bad_rollout_files_name_file_and_line_exit_2_and_write_nothing() {
                     "\"word\":[\"drop_key\""
                 )
             ),
-            ":2: expected a tp2p-rollout/1 rollout: \"word\" is not the events in order",
+            ":2: field \"word\": is [\"drop_key\"",
         ),
         (
             format!("{}\n", first[0]),
@@ -186,6 +186,29 @@ fn a_simulated_session_resumes_where_it_stopped() {
     assert_eq!(std::fs::read_to_string(&out).unwrap(), foreign);
 }
 
+#[test]
+fn a_v1_file_is_labelled_as_its_v2_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let v1 = fixture().with_file_name("rollouts_v1.jsonl");
+    let answers = |rollouts: &Path, name: &str| {
+        let out = dir.path().join(name);
+        let o = label(&[
+            rollouts.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--simulate",
+            "noisy",
+            "--budget",
+            "12",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(out).unwrap()
+    };
+    let (a, b) = (answers(&fixture(), "v2.jsonl"), answers(&v1, "v1.jsonl"));
+    assert_eq!(a.lines().count(), 12);
+    assert_eq!(a, b);
+}
+
 /// One HTTP/1.1 request to the labelling server; `None` if the connection failed or broke.
 fn http(port: u16, method: &str, path: &str, token: &str, body: &str) -> Option<(u16, String)> {
     http_with(port, method, path, token, body, "")
@@ -202,7 +225,7 @@ fn http_with(
     let mut s = TcpStream::connect(("127.0.0.1", port)).ok()?;
     s.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
     let req = format!(
-        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nX-Token: {token}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n{extra}\r\n{body}",
+        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nOrigin: http://127.0.0.1:{port}\r\nX-Token: {token}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n{extra}\r\n{body}",
         body.len()
     );
     s.write_all(req.as_bytes()).ok()?;
@@ -382,9 +405,19 @@ fn only_the_videos_named_in_the_rollouts_file_are_served_with_ranges() {
         .collect();
     std::fs::write(dir.path().join("r1.webm"), &video).unwrap();
     let text = std::fs::read_to_string(fixture()).unwrap();
+    std::fs::create_dir(dir.path().join("f")).unwrap();
+    std::fs::write(dir.path().join("f/a.png"), b"png0").unwrap();
+    std::fs::write(dir.path().join("f/b.webp"), b"webp1").unwrap();
     let with_video: Vec<String> = text
         .lines()
         .map(|l| l.replacen("\"id\":1,", "\"id\":1,\"video\":\"r1.webm\",", 1))
+        .map(|l| {
+            l.replacen(
+                "\"id\":2,",
+                "\"id\":2,\"frames\":{\"fps\":2,\"files\":[\"f/a.png\",\"f/b.webp\"]},",
+                1,
+            )
+        })
         .collect();
     let rollouts = dir.path().join("rollouts.jsonl");
     std::fs::write(&rollouts, with_video.join("\n")).unwrap();
@@ -407,6 +440,33 @@ fn only_the_videos_named_in_the_rollouts_file_are_served_with_ranges() {
         serde_json::from_str(&get("/api/rollout/1", "").unwrap().1).unwrap();
     assert_eq!(rollout["video"], true);
     assert!(rollout.get("hidden").is_none() && rollout.get("intended").is_none());
+    // Media: by rollout id and index (0 the video, 1 + i frame i), only those named in the file.
+    let (code, body) = get("/media/2/2", "").unwrap();
+    assert_eq!((code, body.as_str()), (200, "webp1"));
+    assert_eq!(get("/media/2/1", "").unwrap(), (200, "png0".to_owned()));
+    assert_eq!(get("/media/1/0", "").unwrap().1.len(), 256);
+    for bad in [
+        "/media/2/3",
+        "/media/2/0",
+        "/media/1/1",
+        "/media/2",
+        "/media/2/-1",
+        "/media/f/a.png",
+        "/media/../f/a.png",
+        "/frame/2/0",
+    ] {
+        assert_eq!(get(bad, "").unwrap().0, 404, "{bad}");
+    }
+    let rollout: serde_json::Value =
+        serde_json::from_str(&get("/api/rollout/2", "").unwrap().1).unwrap();
+    assert_eq!(
+        (rollout["frames"].clone(), rollout["fps"].clone()),
+        (2.into(), 2.0.into())
+    );
+    let text = rollout.to_string();
+    for secret in ["hidden", "intended", "noise", "stage", "task_done"] {
+        assert!(!text.contains(secret), "{secret} shown: {text}");
+    }
     assert_eq!(
         http_with(l.port, "GET", "/video/1", "wrong", "", "")
             .unwrap()
@@ -415,4 +475,139 @@ fn only_the_videos_named_in_the_rollouts_file_are_served_with_ranges() {
     );
     l.child.kill().unwrap();
     l.child.wait().unwrap();
+}
+
+/// A rollouts file of another environment (no warehouse data, a video per rollout): written
+/// here, `hidden.return` for most rollouts.
+fn other_env(dir: &Path, returns: &[Option<f64>]) -> PathBuf {
+    let words = [
+        vec!["pickup_key"],
+        vec!["pickup_key", "open_door"],
+        vec!["pickup_key", "open_door", "reach_goal"],
+        vec!["open_door"],
+    ];
+    std::fs::write(dir.join("clip.webm"), b"not really a video").unwrap();
+    let lines: Vec<String> = returns
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let word = &words[i % words.len()];
+            let events: Vec<_> = word
+                .iter()
+                .enumerate()
+                .map(|(k, e)| serde_json::json!({"t": 3 * k + 2, "event": e}))
+                .collect();
+            let mut v = serde_json::json!({"format": "tp2p-rollout/2", "id": i, "events": events,
+                "word": word, "video": "clip.webm", "fps": 10, "env": {"id": "MiniGrid-DoorKey-8x8-v0"}});
+            if let Some(r) = r {
+                v["hidden"] = serde_json::json!({"return": r});
+            }
+            v.to_string()
+        })
+        .collect();
+    let path = dir.join("doorkey.jsonl");
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    path
+}
+
+#[test]
+fn simulate_and_study_any_file_with_hidden_returns() {
+    let dir = tempfile::tempdir().unwrap();
+    let returns: Vec<Option<f64>> = (0..12)
+        .map(|i| Some(f64::from([1, 2, 3, 0][i % 4])))
+        .collect();
+    let file = other_env(dir.path(), &returns);
+    let out = dir.path().join("prefs.jsonl");
+    let o = label(&[
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--simulate",
+        "oracle",
+        "--budget",
+        "6",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The oracle prefers the higher return: every judgment's preferred word has the higher one.
+    let ret = |w: &[String]| match w.len() {
+        3 => 3.0,
+        2 => 2.0,
+        _ if w == ["pickup_key"] => 1.0,
+        _ => 0.0,
+    };
+    let d = read_dataset(&out);
+    assert_eq!(d.judgments().len(), 6);
+    for j in d.judgments() {
+        assert!(
+            ret(&d.items()[j.preferred]) > ret(&d.items()[j.rejected]),
+            "{j:?}"
+        );
+    }
+    let study = Command::new(BIN)
+        .args([
+            "label-study",
+            "--rollouts",
+            file.to_str().unwrap(),
+            "--seeds",
+            "3",
+            "--synthetic",
+            "0",
+            "--humans",
+            "oracle",
+            "--strategies",
+            "random",
+            "--budgets",
+            "6",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        study.status.success(),
+        "{}",
+        String::from_utf8_lossy(&study.stderr)
+    );
+    let rows: serde_json::Value = serde_json::from_slice(&study.stdout).unwrap();
+    assert_eq!(rows[0]["regime"], "doorkey.jsonl", "{rows}");
+    // The truth is the highest return's word, which the oracle finds with 6 answers on 4 words.
+    assert_eq!(rows[0]["correct"], 1.0, "{rows}");
+
+    // A rollout without hidden.return: refused, naming the file and its line, exit 2.
+    let mut missing = returns.clone();
+    missing[4] = None;
+    let file = other_env(dir.path(), &missing);
+    let out = dir.path().join("prefs2.jsonl");
+    let o = label(&[
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--simulate",
+        "oracle",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("doorkey.jsonl:5: field \"hidden.return\": missing"),
+        "{err}"
+    );
+    // Two words sharing the highest return: no truth to study against.
+    let tied: Vec<Option<f64>> = (0..4)
+        .map(|i| Some(if i < 2 { 5.0 } else { 0.0 }))
+        .collect();
+    let file = other_env(dir.path(), &tied);
+    let o = Command::new(BIN)
+        .args([
+            "label-study",
+            "--rollouts",
+            file.to_str().unwrap(),
+            "--seeds",
+            "1",
+            "--synthetic",
+            "0",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no single best word"), "{err}");
 }
