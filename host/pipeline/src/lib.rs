@@ -35,6 +35,7 @@ use tp2p_monitor::Params;
 use tp2p_plan::warehouse::WarehouseSystem;
 use tp2p_plan::{EventMap, Objective, PlanConfig, PlanError, PlanOutcome, TransitionSystem, plan};
 use tp2p_prefs::{Dataset, DatasetError};
+use tp2p_rollout::RolloutError;
 use tp2p_task::{CompileError, Compiled, task_from_ranking};
 use tp2p_warehouse::record::Rollout;
 use tp2p_warehouse::{Action, LayoutChoice, TRUE_TASK, Warehouse};
@@ -49,6 +50,9 @@ pub enum PipelineError {
     /// The rollouts file was refused (Alg. 1 line 1).
     #[error("cannot read the rollouts")]
     Rollouts(#[source] RolloutsError),
+    /// A simulated human was asked to answer, but a rollout has no `hidden.return`.
+    #[error("cannot simulate the answers")]
+    Returns(#[source] RolloutError),
     /// The answer file cannot be opened or read.
     #[error("cannot open the answers")]
     Answers(#[source] StoreError),
@@ -303,23 +307,13 @@ pub fn learn_from_files(
     params: Params,
 ) -> Result<Learned, PipelineError> {
     let set = RolloutSet::read(rollouts).map_err(PipelineError::Rollouts)?;
+    let returns = match simulate {
+        Some(_) => set.hidden_returns().map_err(PipelineError::Returns)?,
+        None => Vec::new(),
+    };
     let opened = Store::open(answers).map_err(PipelineError::Answers)?;
     let session = Session::new(&set.behaviours, opened, session).map_err(PipelineError::Session)?;
-    // A simulated human answers from each rollout's `hidden.return` (refused, naming the line,
-    // when one has none).
-    let mut who = match simulate {
-        Some(h) => {
-            let returns = set
-                .hidden_returns()
-                .map_err(|e| PipelineError::Rollouts(e.into()))?;
-            Some(Simulated::new(
-                h,
-                returns,
-                answer_rng(session.config().seed),
-            ))
-        }
-        None => None,
-    };
+    let mut who = simulate.map(|h| Simulated::new(h, returns, answer_rng(session.config().seed)));
     let answerer = who.as_mut().map(|w| w as &mut dyn Answerer);
     learn_task(session, answerer, fit, params, &[])
 }

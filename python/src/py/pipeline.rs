@@ -78,10 +78,9 @@ fn by_name<T: Copy>(
 fn py_error(e: &PipelineError) -> PyErr {
     let io = match e {
         PipelineError::Answers(StoreError::Io { .. }) => true,
-        PipelineError::Rollouts(r) => matches!(
-            r,
-            tp2p_label::rollouts::RolloutsError::File(tp2p_rollout::RolloutError::Io { .. })
-        ),
+        PipelineError::Rollouts(tp2p_label::rollouts::RolloutsError::File(r)) => {
+            std::error::Error::source(r).is_some_and(<dyn std::error::Error>::is::<std::io::Error>)
+        }
         _ => false,
     };
     if io {
