@@ -13,7 +13,7 @@ use std::str::FromStr;
 use clap::{Args, Parser, Subcommand};
 use tp2p_bt::{FitParams, Method};
 use tp2p_label::Strategy;
-use tp2p_monitor::Params;
+use tp2p_monitor::{Params, UnknownEvent};
 use tp2p_plan::{Objective, PlanConfig};
 use tp2p_prefs::Format;
 use tp2p_warehouse::LayoutChoice;
@@ -181,6 +181,10 @@ pub struct ScoreArgs {
     /// that name). Put `--` before names that start with `-`.
     #[arg(value_name = "EVENT")]
     pub events: Vec<String>,
+    /// A name outside the task's vocabulary: off-task (a deviation, the score falls by c),
+    /// ignore (ε) or error.
+    #[arg(long, value_enum, value_name = "RULE", default_value_t = UnknownEvent::OffTask)]
+    pub unknown: UnknownEvent,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,

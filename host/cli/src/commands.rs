@@ -195,7 +195,7 @@ pub(crate) fn inspect(a: &InspectArgs, out: &mut dyn Write) -> anyhow::Result<()
 /// `tp2p score`.
 pub(crate) fn score(a: &ScoreArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let loaded = read_task(&a.task)?;
-    let mut report = loaded.task.score(&a.events)?;
+    let mut report = loaded.task.score(&a.events, a.unknown)?;
     report.path = Some(a.task.display().to_string());
     emit(out, a.json, &report)
 }

@@ -255,7 +255,9 @@ fn run_daemon(
 /// Maps `names` through the task's one naming rule ([`Compiled::resolve`]); ε, which that rule
 /// allows, is no event to send.
 fn resolve(task: &Compiled, names: &[String]) -> anyhow::Result<Vec<u16>> {
-    let events = task.resolve(names)?;
+    // An emitter refuses a name its task does not know (a typo would otherwise pass silently);
+    // the daemon applies its own `--unknown` rule to the ids it receives.
+    let events = task.resolve(names, tp2p_monitor::UnknownEvent::Error)?;
     if let Some(i) = events.iter().position(|e| e.is_epsilon()) {
         return Err(Usage(format!(
             "event {} ({:?}) is the empty event ε, which is not sent; the task's events are: {}",

@@ -158,6 +158,11 @@ fn inspect_score_dot() {
             &["score", "--json", "t.wfa", "open_door", "eps", "pickup_box"],
         ),
         ("score_empty", &["score", "t.wfa"]),
+        // A name outside the vocabulary is off-task by default (the one unknown-event rule).
+        (
+            "score_unknown",
+            &["score", "t.wfa", "pickup_box", "fly", "open_door"],
+        ),
         ("dot", &["dot", "t.wfa"]),
         ("demo", &["demo"]),
         ("demo_paper", &["demo", "--paper"]),
@@ -256,7 +261,11 @@ fn bad_input_table() {
         (&["inspect", "version2.wfa"], 2),
         (&["score", "bad_magic.wfa", "pickup_box"], 2),
         (&["dot", "truncated.wfa"], 2),
-        (&["score", "t.wfa", "pickup_box", "fly"], 2),
+        (
+            &["score", "t.wfa", "pickup_box", "fly", "--unknown", "error"],
+            2,
+        ),
+        (&["score", "t.wfa", "pickup_box", "--unknown", "offtask"], 2),
         (
             &[
                 "compile",

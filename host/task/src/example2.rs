@@ -63,7 +63,7 @@ pub fn example2() -> Result<Example2, Example2Error> {
     let mut behaviours = Vec::with_capacity(cases.len());
     for (note, events) in cases {
         let events: Vec<String> = events.iter().map(|&e| e.to_owned()).collect();
-        let report = task.score(&events)?;
+        let report = task.score(&events, tp2p_monitor::UnknownEvent::Error)?;
         behaviours.push(Example2Behaviour {
             note,
             events,

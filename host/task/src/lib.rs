@@ -13,12 +13,12 @@
 //! monitor would read differently.
 //!
 //! ```
-//! use tp2p_monitor::Params;
+//! use tp2p_monitor::{Params, UnknownEvent};
 //! use tp2p_task::compile;
 //! let sigma = ["pickup_box".to_owned(), "open_door".to_owned()];
 //! let task = compile(&sigma, &[], Params::paper())?;
 //! let events = ["pickup_box", "pickup_box", "open_door"].map(str::to_owned);
-//! let report = task.score(&events)?;
+//! let report = task.score(&events, UnknownEvent::OffTask)?;
 //! assert_eq!(report.score, 1.171875); // p·c·p, the paper's Example 2
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```

@@ -4,7 +4,7 @@
 use std::fmt::{self, Write as _};
 
 use serde::Serialize;
-use tp2p_monitor::{Event, StepKind};
+use tp2p_monitor::{Event, StepKind, UnknownEvent as UnknownRule};
 
 use crate::Compiled;
 
@@ -85,21 +85,27 @@ impl Compiled {
         s
     }
 
-    /// Resolves event tokens: a vocabulary name is that event; otherwise `-`, `eps` and `ε` are
-    /// the empty event ε (which datasets never contain, but monitor streams may).
+    /// Resolves event tokens: a vocabulary name is that event; `-`, `eps` and `ε` are the empty
+    /// event ε (which datasets never contain, but monitor streams may); any other name follows
+    /// `rule`, the one unknown-event rule (off-task: [`Event::OTHER`], ignore: ε, error).
     ///
     /// # Errors
-    /// [`UnknownEvent`] for the first other token, listing the vocabulary.
-    pub fn resolve(&self, tokens: &[String]) -> Result<Vec<Event>, UnknownEvent> {
+    /// [`UnknownEvent`] for the first token `rule` refuses, listing the vocabulary.
+    pub fn resolve(
+        &self,
+        tokens: &[String],
+        rule: UnknownRule,
+    ) -> Result<Vec<Event>, UnknownEvent> {
         tokens
             .iter()
             .enumerate()
             .map(|(i, tok)| {
-                self.resolve_name(tok).ok_or_else(|| UnknownEvent {
-                    name: tok.clone(),
-                    position: i + 1,
-                    known: self.known_events(),
-                })
+                rule.resolve(self.resolve_name(tok))
+                    .ok_or_else(|| UnknownEvent {
+                        name: tok.clone(),
+                        position: i + 1,
+                        known: self.known_events(),
+                    })
             })
             .collect()
     }
@@ -111,16 +117,17 @@ impl Compiled {
             .or_else(|| EPSILON_TOKENS.contains(&token).then_some(Event::EPSILON))
     }
 
-    /// Runs the monitor over the events named by `tokens` (see [`Compiled::resolve`]).
+    /// Runs the monitor over the events named by `tokens`, names outside the vocabulary
+    /// following `rule` (see [`Compiled::resolve`]).
     ///
     /// # Errors
     /// [`UnknownEvent`].
-    pub fn score(&self, tokens: &[String]) -> Result<ScoreReport, UnknownEvent> {
-        let events = self.resolve(tokens)?;
+    pub fn score(&self, tokens: &[String], rule: UnknownRule) -> Result<ScoreReport, UnknownEvent> {
+        let events = self.resolve(tokens, rule)?;
         let mut m = self.monitor();
         let mut steps = Vec::with_capacity(events.len());
         for (i, (tok, &e)) in tokens.iter().zip(&events).enumerate() {
-            // Ids come from the vocabulary, so the monitor accepts them; report it if not.
+            // Ids come from the vocabulary (or are OTHER / ε), so the monitor accepts them.
             let step = m.step(e).map_err(|_| UnknownEvent {
                 name: tok.clone(),
                 position: i + 1,
@@ -129,7 +136,8 @@ impl Compiled {
             steps.push(ScoreStep {
                 input: tok.clone(),
                 event: self.name(e).map(str::to_owned),
-                id: e.index().map(|_| e.id()),
+                // `None` for ε and for a name kept as off-task (`Event::OTHER`).
+                id: self.name(e).map(|_| e.id()),
                 kind: step.kind,
                 progress: step.to,
                 score: m.score(),
@@ -209,10 +217,15 @@ mod tests {
         let back = Compiled::from_bytes(&t.to_bytes().unwrap()).unwrap();
         assert_eq!(back, t);
         // Hand-computed: 1.25^2 and 1.25 * 0.75 * 1.25.
-        let full = back.score(&names(&["pickup_box", "open_door"])).unwrap();
+        let full = back
+            .score(&names(&["pickup_box", "open_door"]), UnknownRule::Error)
+            .unwrap();
         assert_eq!(full.score, 1.5625);
         let r = back
-            .score(&names(&["pickup_box", "pickup_box", "open_door"]))
+            .score(
+                &names(&["pickup_box", "pickup_box", "open_door"]),
+                UnknownRule::Error,
+            )
             .unwrap();
         assert_eq!(r.score, 1.171875);
         assert_eq!((r.progress, r.n, r.done, r.deviations), (2, 2, true, 1));
@@ -226,7 +239,9 @@ mod tests {
     #[test]
     fn epsilon_tokens_yield_to_vocabulary_names() {
         let t = compile(&names(&["eps", "b"]), &[], Params::paper()).unwrap();
-        let r = t.score(&names(&["eps", "-", "ε"])).unwrap();
+        let r = t
+            .score(&names(&["eps", "-", "ε"]), UnknownRule::Error)
+            .unwrap();
         let kinds: Vec<StepKind> = r.steps.iter().map(|s| s.kind).collect();
         assert_eq!(
             kinds,
@@ -238,7 +253,30 @@ mod tests {
     #[test]
     fn unknown_event_lists_vocabulary() {
         let t = compile(&names(&["a", "b"]), &[], Params::paper()).unwrap();
-        let msg = t.score(&names(&["a", "zz"])).unwrap_err().to_string();
+        let msg = t
+            .score(&names(&["a", "zz"]), UnknownRule::Error)
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("\"zz\"") && msg.contains("event 2") && msg.contains("a, b"));
+    }
+
+    /// The one unknown-event rule: off-task scores `zz` as a deviation (`1.25 · 0.75`), ignore
+    /// as ε (`1.25`), as the monitor's `Event::OTHER` and ε.
+    #[test]
+    fn unknown_names_follow_the_rule() {
+        let t = compile(&names(&["a", "b"]), &[], Params::paper()).unwrap();
+        let tokens = names(&["a", "zz"]);
+        let off = t.score(&tokens, UnknownRule::OffTask).unwrap();
+        assert_eq!((off.score, off.deviations), (1.25 * 0.75, 1));
+        assert_eq!(off.steps[1].kind, StepKind::Deviated);
+        assert_eq!(
+            (off.steps[1].event.as_deref(), off.steps[1].id),
+            (None, None)
+        );
+        let ignored = t.score(&tokens, UnknownRule::Ignore).unwrap();
+        assert_eq!(
+            (ignored.score, ignored.steps[1].kind),
+            (1.25, StepKind::Epsilon)
+        );
     }
 }
