@@ -7,7 +7,7 @@ use std::path::Path;
 
 use tp2p_plan::PlanConfig;
 use tp2p_plan::graph::GraphSystem;
-use tp2p_plan::report::{PlanReport, PlanStatus};
+use tp2p_plan::report::{Names, PlanReport, PlanStatus};
 use tp2p_plan::warehouse::WarehouseSystem;
 use tp2p_task::read_task;
 use tp2p_warehouse::LayoutChoice;
@@ -41,17 +41,8 @@ fn options(a: &PlanArgs, default_cost: f64) -> PlanConfig {
 /// `max(0, largest reward)`.
 fn plan_files(system_path: &Path, a: &PlanArgs) -> anyhow::Result<PlanReport> {
     let system = GraphSystem::read_path(system_path)?;
-    let loaded = read_task(&a.wfa)?;
     let options = options(a, system.max_reward().unwrap_or(0.0).max(0.0));
-    let name = system_path.display().to_string();
-    let task_name = a.wfa.display().to_string();
-    Ok(PlanReport::new(
-        &system,
-        &name,
-        &loaded.task,
-        &task_name,
-        &options,
-    )?)
+    report(&system, &system_path.display().to_string(), a, &options)
 }
 
 /// Plans for the warehouse (`docs/plan.md`, "The warehouse as a transition system") and the
@@ -62,17 +53,25 @@ fn plan_warehouse(warehouse: WarehouseArg, a: &PlanArgs) -> anyhow::Result<PlanR
         LayoutChoice::Fixed => "warehouse (fixed layout)".to_owned(),
         LayoutChoice::Seeded => format!("warehouse (layout seed {})", warehouse.seed),
     };
-    let system = WarehouseSystem::new(&env);
-    let loaded = read_task(&a.wfa)?;
     // Rewards are −1 per step, so λ = 0 makes maximising reward the shortest run.
-    let options = options(a, 0.0);
+    report(&WarehouseSystem::new(&env), &name, a, &options(a, 0.0))
+}
+
+/// The plan report for `system` (called `name`) and the task file `a.wfa`.
+fn report<S: Names>(
+    system: &S,
+    name: &str,
+    a: &PlanArgs,
+    options: &PlanConfig,
+) -> anyhow::Result<PlanReport> {
+    let loaded = read_task(&a.wfa)?;
     let task_name = a.wfa.display().to_string();
     Ok(PlanReport::new(
-        &system,
-        &name,
+        system,
+        name,
         &loaded.task,
         &task_name,
-        &options,
+        options,
     )?)
 }
 
