@@ -241,6 +241,13 @@ impl<const L: usize> Daemon<L> {
     }
 }
 
+/// Another daemon or an unusable lock file: the run's (try again when it stops).
+impl tp2p_fault::Classify for DaemonError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Run
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -126,3 +126,10 @@ pub enum IpcError {
         source: ListenerWaitError,
     },
 }
+
+/// An invalid task name is the input's; iceoryx2's failures are the run's.
+impl tp2p_fault::Classify for IpcError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::input_if(matches!(self, Self::InvalidTask { .. }))
+    }
+}

@@ -203,3 +203,45 @@ error_impls!(ShapeError {
     ShapeError::Gamma => ("gamma must be in (0, 1]"),
     ShapeError::Scale => ("potential scale must be finite"),
 });
+
+/// Every monitor error is the input's fault (a task file, a parameter, an event id), except a
+/// task that cannot be written: the output buffer is the caller's.
+mod fault {
+    use tp2p_fault::{Classify, Fault};
+
+    impl Classify for super::ParamError {
+        fn fault(&self) -> Fault {
+            Fault::Input
+        }
+    }
+    impl Classify for super::BuildError {
+        fn fault(&self) -> Fault {
+            Fault::Input
+        }
+    }
+    impl Classify for super::StepError {
+        fn fault(&self) -> Fault {
+            Fault::Input
+        }
+    }
+    impl Classify for super::LoadError {
+        fn fault(&self) -> Fault {
+            Fault::Input
+        }
+    }
+    impl Classify for super::ShapeError {
+        fn fault(&self) -> Fault {
+            Fault::Input
+        }
+    }
+    impl Classify for super::StoreError {
+        fn fault(&self) -> Fault {
+            Fault::Run
+        }
+    }
+    impl Classify for crate::UnknownRuleName {
+        fn fault(&self) -> Fault {
+            Fault::Input
+        }
+    }
+}

@@ -8,21 +8,22 @@ use std::process::Command;
 
 /// Each crate's layer: a crate may depend only on crates of lower layers.
 const LAYERS: &[(&str, u32)] = &[
-    ("tp2p-monitor", 0),
-    ("tp2p-prefs", 0),
-    ("tp2p-rollout", 0),
-    ("tp2p-warehouse", 1),
-    ("tp2p-bt", 1),
-    ("tp2p-task", 1),
-    ("tp2p-plan", 2),
-    ("tp2p-ipc", 2),
-    ("tp2p-learn", 3),
-    ("tp2p-label", 3),
-    ("tp2p-pipeline", 4),
-    ("tp2p-python", 5),
-    ("tp2p-cli", 6),
-    ("tp2p-examples", 7),
-    ("tp2p-tests", 7),
+    ("tp2p-fault", 0),
+    ("tp2p-monitor", 1),
+    ("tp2p-prefs", 1),
+    ("tp2p-rollout", 1),
+    ("tp2p-warehouse", 2),
+    ("tp2p-bt", 2),
+    ("tp2p-task", 2),
+    ("tp2p-plan", 3),
+    ("tp2p-ipc", 3),
+    ("tp2p-learn", 4),
+    ("tp2p-label", 4),
+    ("tp2p-pipeline", 5),
+    ("tp2p-python", 6),
+    ("tp2p-cli", 7),
+    ("tp2p-examples", 8),
+    ("tp2p-tests", 8),
 ];
 
 /// Crates only a command line (the CLI, examples, tests) may depend on.
@@ -113,7 +114,7 @@ fn no_dependency_points_back_up() {
 #[test]
 fn only_command_lines_use_cli_crates() {
     for (name, deps) in packages() {
-        if layer(&name).is_some_and(|l| l >= 6) {
+        if layer(&name).is_some_and(|l| l >= 7) {
             continue;
         }
         for (dep, kind, optional) in deps {

@@ -385,3 +385,17 @@ pub(crate) fn fit_aggregated(
         alpha: params.alpha,
     })
 }
+
+impl tp2p_fault::Classify for ParamError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
+/// Invalid parameters and data without an MLE are the input's; the rest are numerical failures
+/// or a caller's bug.
+impl tp2p_fault::Classify for FitError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::input_if(matches!(self, Self::Params(_) | Self::NoMle { .. }))
+    }
+}

@@ -302,3 +302,12 @@ fn top_warnings(summary: &Summary, label: &dyn Fn(usize) -> Labelled) -> Vec<War
     }
     out
 }
+
+impl tp2p_fault::Classify for RankError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Fit(f) => f.fault(),
+            Self::NoMle { .. } => tp2p_fault::Fault::Input,
+        }
+    }
+}

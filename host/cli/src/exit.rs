@@ -7,19 +7,7 @@
 
 use std::io;
 
-use tp2p_bt::{FitError, RankError};
-use tp2p_ipc::IpcError;
-use tp2p_label::rollouts::RolloutsError;
-use tp2p_label::server::ServerError;
-use tp2p_label::session::SessionError;
-use tp2p_label::store::StoreError;
-use tp2p_learn::LearnError;
-use tp2p_plan::PlanError;
-use tp2p_plan::graph::{ReadSystemError, SystemError};
-use tp2p_prefs::DatasetError;
-use tp2p_rollout::RolloutError;
-use tp2p_task::{CompileError, ReadError, UnknownEvent, WriteError};
-use tp2p_warehouse::WarehouseError;
+use tp2p_fault::{Classify, Fault};
 
 /// Process exit status of the `tp2p` tool.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -58,134 +46,92 @@ pub struct Usage(pub String);
 #[error("cannot write output")]
 pub struct Output(#[source] pub io::Error);
 
-/// Reading a named input: a missing, unreadable or invalid file is the input's fault.
-fn io_exit(e: &io::Error) -> Exit {
-    match e.kind() {
-        io::ErrorKind::NotFound
-        | io::ErrorKind::PermissionDenied
-        | io::ErrorKind::IsADirectory
-        | io::ErrorKind::InvalidInput
-        | io::ErrorKind::InvalidData => Exit::BadInput,
-        _ => Exit::Failure,
+impl Classify for Usage {
+    fn fault(&self) -> Fault {
+        Fault::Input
     }
 }
 
-fn fit_exit(e: &FitError) -> Exit {
-    match e {
-        FitError::Params(_) | FitError::NoMle { .. } => Exit::BadInput,
-        _ => Exit::Failure,
+/// A failed write of the output is the run's (a closed pipe is success: [`is_broken_pipe`]).
+impl Classify for Output {
+    fn fault(&self) -> Fault {
+        Fault::Run
     }
 }
 
-/// The answer file: unreadable or a line that is no record is the input's fault.
-fn store_exit(e: &StoreError) -> Exit {
-    match e {
-        StoreError::Io { source, .. } => io_exit(source),
-        StoreError::Line { .. } | StoreError::NotRegular { .. } => Exit::BadInput,
+impl From<Fault> for Exit {
+    /// The one place a class becomes an exit code.
+    fn from(f: Fault) -> Self {
+        match f {
+            Fault::Input => Self::BadInput,
+            Fault::Run => Self::Failure,
+        }
     }
 }
 
-fn session_exit(e: &SessionError) -> Exit {
-    match e {
-        SessionError::Store(s) => store_exit(s),
-        SessionError::Resume { .. } => Exit::BadInput,
-        SessionError::UnknownLease(_)
-        | SessionError::NotYours(_)
-        | SessionError::Expired { .. }
-        | SessionError::BudgetSpent(_) => Exit::Failure,
-    }
+/// The error types the libraries and the CLI return, each of which says whose fault it is
+/// ([`Classify`]; a type here that does not implement it does not compile). The test
+/// `every_error_type_is_listed` checks that no error type of the workspace is missing.
+macro_rules! classified {
+    ($($ty:ty),+ $(,)?) => {
+        /// The class of `e`, if it is one of the listed error types.
+        fn fault_of(e: &(dyn std::error::Error + 'static)) -> Option<Fault> {
+            $(if let Some(x) = e.downcast_ref::<$ty>() {
+                return Some(Classify::fault(x));
+            })+
+            None
+        }
+
+        /// The listed types' names, for the completeness test.
+        #[cfg(test)]
+        const CLASSIFIED: &[&str] = &[$(stringify!($ty)),+];
+    };
 }
 
-/// The exit code of an error of `tp2p-label` (`tp2p label`), if it is one.
-fn label_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
-    if let Some(e) = e.downcast_ref::<RolloutsError>() {
-        return Some(match e {
-            RolloutsError::File(RolloutError::Io { source, .. }) => io_exit(source),
-            _ => Exit::BadInput,
-        });
-    }
-    if let Some(e) = e.downcast_ref::<StoreError>() {
-        return Some(store_exit(e));
-    }
-    if let Some(e) = e.downcast_ref::<SessionError>() {
-        return Some(session_exit(e));
-    }
-    e.downcast_ref::<ServerError>().map(|e| match e {
-        ServerError::Session(s) => session_exit(s),
-        // A video of the rollouts that is missing or not a regular file: the input's fault.
-        ServerError::Media(_) => Exit::BadInput,
-        _ => Exit::Failure,
-    })
-}
-
-/// The learner's settings are the input's fault; its files and figure are the run's.
-fn learn_exit(e: &LearnError) -> Exit {
-    match e {
-        LearnError::Write { source, .. } => io_exit(source),
-        LearnError::Figure { .. } => Exit::Failure,
-        _ => Exit::BadInput,
-    }
-}
-
-/// The exit code of one error of the libraries, if it is one of theirs.
-fn library_exit(e: &(dyn std::error::Error + 'static)) -> Option<Exit> {
-    let input = |bad: bool| if bad { Exit::BadInput } else { Exit::Failure };
-    if let Some(x) = label_exit(e) {
-        return Some(x);
-    }
-    if let Some(e) = e.downcast_ref::<DatasetError>() {
-        return Some(match e {
-            DatasetError::Io { source, .. } => io_exit(source),
-            _ => Exit::BadInput,
-        });
-    }
-    if let Some(e) = e.downcast_ref::<RankError>() {
-        return Some(match e {
-            RankError::Fit(f) => fit_exit(f),
-            _ => Exit::BadInput,
-        });
-    }
-    if let Some(e) = e.downcast_ref::<ReadError>() {
-        return Some(match e {
-            ReadError::Read { source, .. } => io_exit(source),
-            _ => Exit::BadInput,
-        });
-    }
-    if let Some(e) = e.downcast_ref::<WriteError>() {
-        return Some(input(matches!(e, WriteError::OverwritesInput { .. })));
-    }
-    if let Some(e) = e.downcast_ref::<ReadSystemError>() {
-        return Some(match e {
-            ReadSystemError::Read { source, .. } => io_exit(source),
-            _ => Exit::BadInput,
-        });
-    }
-    if let Some(e) = e.downcast_ref::<PlanError>() {
-        return Some(input(!matches!(e, PlanError::Budget { .. })));
-    }
-    if let Some(e) = e.downcast_ref::<IpcError>() {
-        return Some(input(matches!(e, IpcError::InvalidTask { .. })));
-    }
-    if let Some(e) = e.downcast_ref::<LearnError>() {
-        return Some(learn_exit(e));
-    }
-    if let Some(e) = e.downcast_ref::<RolloutError>() {
-        return Some(match e {
-            RolloutError::Io { source, .. } => io_exit(source),
-            _ => Exit::BadInput,
-        });
-    }
-    let bad = e.is::<CompileError>()
-        || e.is::<UnknownEvent>()
-        || e.is::<SystemError>()
-        || e.is::<WarehouseError>()
-        || e.is::<tp2p_label::study::NoBestWord>()
-        || e.is::<tp2p_monitor::ParamError>()
-        || e.is::<tp2p_monitor::ShapeError>()
-        || e.is::<tp2p_monitor::LoadError>()
-        || e.is::<Usage>();
-    bad.then_some(Exit::BadInput)
-}
+classified![
+    Usage,
+    Output,
+    crate::plan_cmd::NoPlan,
+    tp2p_monitor::ParamError,
+    tp2p_monitor::BuildError,
+    tp2p_monitor::StepError,
+    tp2p_monitor::LoadError,
+    tp2p_monitor::StoreError,
+    tp2p_monitor::ShapeError,
+    tp2p_monitor::UnknownRuleName,
+    tp2p_prefs::DatasetError,
+    tp2p_prefs::Problem,
+    tp2p_prefs::UnknownFormatName,
+    tp2p_rollout::RolloutError,
+    tp2p_rollout::WriteError,
+    tp2p_warehouse::WarehouseError,
+    tp2p_warehouse::UnknownAction,
+    tp2p_bt::ParamError,
+    tp2p_bt::FitError,
+    tp2p_bt::RankError,
+    tp2p_task::CompileError,
+    tp2p_task::EncodeError,
+    tp2p_task::ReadError,
+    tp2p_task::WriteError,
+    tp2p_task::Example2Error,
+    tp2p_task::UnknownEvent,
+    tp2p_plan::PlanError,
+    tp2p_plan::OutsideVocabulary,
+    tp2p_plan::graph::SystemError,
+    tp2p_plan::graph::ReadSystemError,
+    tp2p_ipc::IpcError,
+    tp2p_ipc::daemon::DaemonError,
+    tp2p_learn::LearnError,
+    tp2p_learn::vector::VectorError,
+    tp2p_label::rollouts::RolloutsError,
+    tp2p_label::server::ServerError,
+    tp2p_label::media::MediaError,
+    tp2p_label::study::PlotError,
+    tp2p_label::study::NoBestWord,
+    tp2p_label::session::SessionError,
+    tp2p_label::store::StoreError,
+    tp2p_pipeline::PipelineError,
+];
 
 /// Whether `e` is a write to a closed pipe (`tp2p dot t.wfa | head`): success.
 pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -195,14 +141,21 @@ pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
     })
 }
 
-/// The exit code for `e`: the first error in its chain that the libraries or the CLI know
-/// decides; anything else is a runtime failure.
+/// The exit code for `e`: the outermost classified error in its chain decides (wrapping errors
+/// ask the ones they wrap); an error of none of the listed types (`anyhow!` text) is a runtime
+/// failure.
 pub fn exit_code(e: &anyhow::Error) -> Exit {
-    e.chain().find_map(library_exit).unwrap_or(Exit::Failure)
+    e.chain()
+        .find_map(fault_of)
+        .map_or(Exit::Failure, Exit::from)
 }
 
 #[cfg(test)]
 mod tests {
+    use std::path::{Path, PathBuf};
+
+    use tp2p_task::{CompileError, ReadError};
+
     use super::*;
 
     #[test]
@@ -223,5 +176,111 @@ mod tests {
         let pipe = anyhow::Error::from(Output(io::Error::from(io::ErrorKind::BrokenPipe)));
         assert!(is_broken_pipe(&pipe));
         assert!(!is_broken_pipe(&Output(io::Error::other("x")).into()));
+    }
+
+    /// The crate folder of a listed type's path (`tp2p_label::store::StoreError` → host/label).
+    fn folder(ty: &str) -> PathBuf {
+        let krate = ty.split("::").next().unwrap_or("");
+        let krate = if krate == "crate" { "" } else { krate };
+        match krate.strip_prefix("tp2p_") {
+            // `Usage`, `crate::plan_cmd::NoPlan`: the CLI's own.
+            None => PathBuf::from("host/cli"),
+            Some(name @ ("monitor" | "ipc")) => PathBuf::from(name),
+            Some(name) => Path::new("host").join(name),
+        }
+    }
+
+    /// The error types declared in `src`: derived `thiserror::Error`, monitor's `error_impls!`,
+    /// or a hand `impl … Error for`.
+    fn declared_errors(src: &str) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut derived = false;
+        for line in src.lines().map(str::trim) {
+            if line.starts_with("#[derive(") && line.contains("Error") {
+                derived = true;
+            }
+            let decl = line
+                .strip_prefix("pub enum ")
+                .or_else(|| line.strip_prefix("pub struct "));
+            if let Some(rest) = decl {
+                if derived {
+                    out.push(
+                        rest.split(['(', ' ', '{', '<', ';'])
+                            .next()
+                            .unwrap_or("")
+                            .into(),
+                    );
+                }
+                derived = false;
+            }
+            for marker in [
+                "error_impls!(",
+                "impl core::error::Error for ",
+                "impl std::error::Error for ",
+            ] {
+                if let Some(rest) = line.strip_prefix(marker) {
+                    out.push(rest.split([' ', '{', '<']).next().unwrap_or("").into());
+                }
+            }
+        }
+        out
+    }
+
+    fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap().map(Result::unwrap) {
+            let path = entry.path();
+            if path.is_dir() {
+                rust_files(&path, out);
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                out.push(path);
+            }
+        }
+    }
+
+    /// Every error type of the crates the CLI uses is in `classified!`, so none silently
+    /// becomes exit 1; and every listed type is classified as its crate says.
+    #[test]
+    fn every_error_type_is_listed() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let mut folders: Vec<PathBuf> = CLASSIFIED.iter().map(|t| folder(t)).collect();
+        folders.extend(["host/cli", "host/label", "ipc"].map(PathBuf::from));
+        folders.sort();
+        folders.dedup();
+        let mut missing = Vec::new();
+        for dir in &folders {
+            let mut files = Vec::new();
+            rust_files(&root.join(dir).join("src"), &mut files);
+            for file in files {
+                let src = std::fs::read_to_string(&file).unwrap();
+                // `$ty` is the macro's own parameter.
+                for name in declared_errors(&src).into_iter().filter(|n| n != "$ty") {
+                    let listed = CLASSIFIED
+                        .iter()
+                        .any(|t| folder(t) == *dir && t.rsplit("::").next() == Some(name.as_str()));
+                    if !listed {
+                        missing.push(format!("{} ({})", name, file.display()));
+                    }
+                }
+            }
+        }
+        assert!(
+            missing.is_empty(),
+            "error types missing from classified!: {missing:#?}"
+        );
+        assert!(CLASSIFIED.len() > 30, "{CLASSIFIED:?}");
+    }
+
+    /// A wrapping error is as its cause: a missing answer file inside a session is bad input.
+    #[test]
+    fn wrappers_ask_their_cause() {
+        let store = tp2p_label::store::StoreError::Io {
+            path: "a.jsonl".into(),
+            source: io::Error::from(io::ErrorKind::NotFound),
+        };
+        let session = tp2p_label::session::SessionError::Store(store);
+        let server = tp2p_label::server::ServerError::Session(session);
+        assert_eq!(exit_code(&server.into()), Exit::BadInput);
+        let budget = tp2p_label::session::SessionError::BudgetSpent(3);
+        assert_eq!(exit_code(&budget.into()), Exit::Failure);
     }
 }

@@ -28,6 +28,13 @@ pub struct NoPlan {
     pub expanded: usize,
 }
 
+/// No run satisfies the objective: the answer, not the input's fault (exit 1).
+impl tp2p_fault::Classify for NoPlan {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Run
+    }
+}
+
 /// The planner's options from the flags; `λ` defaults to `default_cost`.
 fn options(a: &PlanArgs, default_cost: f64) -> PlanConfig {
     PlanConfig {

@@ -388,6 +388,16 @@ fn bad_input_table() {
     assert_eq!(fs::read_to_string(d.join("prefs.jsonl")).unwrap(), "{}\n");
 }
 
+/// A missing input names the file and prints the OS error once (issue 21: it was printed twice).
+#[test]
+fn infer_missing_file_says_the_cause_once() {
+    let dir = TempDir::new().unwrap();
+    let (code, t) = run(dir.path(), &["infer", "missing.jsonl"]);
+    assert_eq!(code, 2, "{t}");
+    assert_eq!(t.matches("No such file or directory").count(), 1, "{t}");
+    settings(&dir).bind(|| insta::assert_snapshot!("infer_missing", t));
+}
+
 #[test]
 fn failing_compile_keeps_existing_output() {
     let dir = TempDir::new().unwrap();

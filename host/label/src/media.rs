@@ -167,6 +167,13 @@ impl Media {
     }
 }
 
+/// A media file that is missing or not a regular file: the rollouts' fault.
+impl tp2p_fault::Classify for MediaError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -226,6 +226,15 @@ impl RolloutSet {
     }
 }
 
+impl tp2p_fault::Classify for RolloutsError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::File(e) => e.fault(),
+            Self::TooFewWords { .. } => tp2p_fault::Fault::Input,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -895,6 +895,17 @@ impl AsyncWrite for WriteIdle {
     }
 }
 
+/// A missing or irregular media file is the rollouts' fault; binding and the token are the run's.
+impl tp2p_fault::Classify for ServerError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Session(s) => s.fault(),
+            Self::Media(m) => m.fault(),
+            Self::Bind { .. } | Self::Token(_) => tp2p_fault::Fault::Run,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

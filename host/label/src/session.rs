@@ -687,6 +687,21 @@ pub fn run(session: &mut Session, answerer: &mut dyn Answerer) -> Result<Status,
     }
 }
 
+/// A resumed file that does not fit is the input's; a refused answer is the client's, not the
+/// command's, so the run's.
+impl tp2p_fault::Classify for SessionError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Store(s) => s.fault(),
+            Self::Resume { .. } => tp2p_fault::Fault::Input,
+            Self::UnknownLease(_)
+            | Self::NotYours(_)
+            | Self::Expired { .. }
+            | Self::BudgetSpent(_) => tp2p_fault::Fault::Run,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -76,8 +76,8 @@ pub struct Torn {
 /// Errors of the answer file.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
-    /// Reading, writing or syncing failed.
-    #[error("{path}: {source}")]
+    /// Reading, writing or syncing failed (the cause is the source only, so it is printed once).
+    #[error("answer file {path}")]
     Io {
         /// The file.
         path: String,
@@ -401,6 +401,16 @@ fn sync_dir(path: &Path) -> io::Result<()> {
         _ => PathBuf::from("."),
     };
     File::open(dir)?.sync_all()
+}
+
+/// The answer file: unreadable or a line that is no record is the input's fault.
+impl tp2p_fault::Classify for StoreError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Io { source, .. } => tp2p_fault::Fault::of_read(source),
+            Self::Line { .. } | Self::NotRegular { .. } => tp2p_fault::Fault::Input,
+        }
+    }
 }
 
 #[cfg(test)]

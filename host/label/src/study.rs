@@ -391,6 +391,18 @@ pub fn plot(rows: &[Row], path: &Path) -> Result<(), PlotError> {
     Ok(())
 }
 
+impl tp2p_fault::Classify for PlotError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Run
+    }
+}
+
+impl tp2p_fault::Classify for NoBestWord {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -98,7 +98,7 @@ pub enum LearnError {
     #[error("invalid environment settings")]
     Env(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// Writing an output file failed.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {}", path.display())]
     Write {
         /// The file.
         path: std::path::PathBuf,
@@ -113,4 +113,15 @@ pub enum LearnError {
         /// What the plotting library said.
         message: String,
     },
+}
+
+/// The learner's settings are the input's fault; its files and figure are the run's.
+impl tp2p_fault::Classify for LearnError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Write { source, .. } => tp2p_fault::Fault::of_read(source),
+            Self::Figure { .. } => tp2p_fault::Fault::Run,
+            _ => tp2p_fault::Fault::Input,
+        }
+    }
 }

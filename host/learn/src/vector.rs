@@ -784,3 +784,9 @@ mod tests {
         assert_eq!(s.step_count, 0, "the action after the end was the reset");
     }
 }
+
+impl tp2p_fault::Classify for VectorError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}

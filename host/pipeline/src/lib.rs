@@ -483,6 +483,22 @@ pub fn execute(env: &Warehouse, task: &Compiled) -> Result<Execution, PipelineEr
     })
 }
 
+/// Whose fault the stage's error is.
+impl tp2p_fault::Classify for PipelineError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Rollouts(e) => e.fault(),
+            Self::Returns(e) => e.fault(),
+            Self::Answers(e) => e.fault(),
+            Self::Session(e) => e.fault(),
+            Self::Judgments(e) => e.fault(),
+            Self::Rank(e) => e.fault(),
+            Self::Compile(e) => e.fault(),
+            Self::Plan(e) => e.fault(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

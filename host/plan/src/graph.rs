@@ -385,3 +385,18 @@ impl fmt::Display for GraphSystem {
         )
     }
 }
+
+impl tp2p_fault::Classify for SystemError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
+impl tp2p_fault::Classify for ReadSystemError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Read { source, .. } => tp2p_fault::Fault::of_read(source),
+            Self::Invalid(_) => tp2p_fault::Fault::Input,
+        }
+    }
+}

@@ -366,3 +366,16 @@ pub fn plan<T: TransitionSystem, const L: usize>(
 
 #[cfg(test)]
 mod tests;
+
+/// A budget that ran out is the run's; the rest are the system's or the parameters' fault.
+impl tp2p_fault::Classify for PlanError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::input_if(!matches!(self, Self::Budget { .. }))
+    }
+}
+
+impl tp2p_fault::Classify for OutsideVocabulary {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}

@@ -154,8 +154,8 @@ pub enum Problem {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum DatasetError {
-    /// The file could not be opened or read.
-    #[error("{path}: {source}")]
+    /// The file could not be opened or read (the cause is the source only, so it is printed once).
+    #[error("cannot read {path}")]
     Io {
         /// The path (or source name).
         path: String,
@@ -215,6 +215,21 @@ impl DatasetError {
         match self {
             Self::Invalid { at, .. } => Some(at),
             _ => None,
+        }
+    }
+}
+
+impl tp2p_fault::Classify for Problem {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
+impl tp2p_fault::Classify for DatasetError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Io { source, .. } => tp2p_fault::Fault::of_read(source),
+            _ => tp2p_fault::Fault::Input,
         }
     }
 }

@@ -735,3 +735,9 @@ fn check_event(field: &'static str, name: &str) -> Result<(), Problem> {
     }
     Ok(())
 }
+
+impl tp2p_fault::Classify for UnknownFormatName {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}

@@ -342,9 +342,12 @@ fn csv_not_utf8() {
 fn missing_file_is_an_io_error_with_the_path() {
     let path = Path::new("/nonexistent/dir/prefs.jsonl");
     let err = Dataset::read_path(path, &ReadOptions::default()).unwrap_err();
+    // The cause is the source only, so a chain (`{:#}`) prints it once.
+    assert_eq!(err.to_string(), "cannot read /nonexistent/dir/prefs.jsonl");
+    let source_text = std::error::Error::source(&err).map(ToString::to_string);
     assert_eq!(
-        err.to_string(),
-        "/nonexistent/dir/prefs.jsonl: No such file or directory (os error 2)"
+        source_text.as_deref(),
+        Some("No such file or directory (os error 2)")
     );
     let DatasetError::Io { path: p, source } = err else {
         panic!("not an io error: {err:?}");

@@ -315,3 +315,18 @@ pub fn write_jsonl(rollouts: &[Rollout], out: &mut impl Write) -> Result<(), Wri
     }
     Ok(())
 }
+
+impl tp2p_fault::Classify for RolloutError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Io { source, .. } => tp2p_fault::Fault::of_read(source),
+            Self::Invalid { .. } => tp2p_fault::Fault::Input,
+        }
+    }
+}
+
+impl tp2p_fault::Classify for WriteError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::input_if(matches!(self, Self::Invalid { .. }))
+    }
+}

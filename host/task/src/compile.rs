@@ -325,6 +325,19 @@ impl Compiled {
     }
 }
 
+impl tp2p_fault::Classify for CompileError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
+/// Each would be a bug in the writer or the format.
+impl tp2p_fault::Classify for EncodeError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Run
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -75,3 +75,10 @@ pub fn example2() -> Result<Example2, Example2Error> {
         behaviours,
     })
 }
+
+/// The inputs are fixed, so each is a bug.
+impl tp2p_fault::Classify for Example2Error {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Run
+    }
+}

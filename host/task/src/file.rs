@@ -155,6 +155,22 @@ impl Compiled {
     }
 }
 
+impl tp2p_fault::Classify for ReadError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Read { source, .. } => tp2p_fault::Fault::of_read(source),
+            Self::Load { .. } => tp2p_fault::Fault::Input,
+        }
+    }
+}
+
+/// Overwriting an input is the command's fault; a failed write or encoding is the run's.
+impl tp2p_fault::Classify for WriteError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::input_if(matches!(self, Self::OverwritesInput { .. }))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -280,3 +280,9 @@ mod tests {
         );
     }
 }
+
+impl tp2p_fault::Classify for UnknownEvent {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}

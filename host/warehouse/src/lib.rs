@@ -858,3 +858,15 @@ fn step_pos(p: Pos, d: Dir) -> Pos {
 
 #[cfg(test)]
 mod tests;
+
+impl tp2p_fault::Classify for UnknownAction {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
+impl tp2p_fault::Classify for WarehouseError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
