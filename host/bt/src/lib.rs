@@ -73,7 +73,7 @@ pub use identifiability::{Identifiability, check_identifiability};
 pub use report::{CONFIDENT_P_BEST, RankError, Ranking, Warning, comparisons, rank};
 pub use summary::{
     Inference, ItemSummary, Sensitivity, SensitivityPoint, Summary, SummaryOptions, TopSummary,
-    Unavailable, alpha_grid, alpha_sensitivity, infer, summarize,
+    Unavailable, alpha_grid, alpha_sensitivity, argmax, argmax_among, by_score, infer, summarize,
 };
 
 /// One pairwise outcome between items (indices into the dataset's item list).

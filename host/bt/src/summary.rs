@@ -231,8 +231,9 @@ fn tie_key(score: f64) -> f64 {
     (score / TIE_QUANTUM).round()
 }
 
-/// Item indices by decreasing score, ties (to 1e-9) by increasing index.
-fn ranking(scores: &[f64]) -> Vec<usize> {
+/// Item indices by decreasing score, ties (scores equal to 1e-9) by increasing index: the
+/// order of the ranking, whose first item is `sigma_max`'s.
+pub fn by_score(scores: &[f64]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..scores.len()).collect();
     order.sort_by(|&a, &b| {
         tie_key(scores[b])
@@ -240,6 +241,34 @@ fn ranking(scores: &[f64]) -> Vec<usize> {
             .then(a.cmp(&b))
     });
     order
+}
+
+/// The item with the highest score, ties (to 1e-9) by the lowest index: the one argmax that
+/// picks `sigma_max` (the first of [`by_score`]), for fits, posterior means and draws alike.
+/// `None` for no scores.
+///
+/// ```
+/// assert_eq!(tp2p_bt::argmax(&[0.5, 2.0, 2.0 + 1e-12, 1.0]), Some(1));
+/// assert_eq!(tp2p_bt::argmax(&[]), None);
+/// // The order the candidates come in does not matter.
+/// assert_eq!(tp2p_bt::argmax_among(&[3.0, 1.0, 3.0], [2, 1, 0]), Some(0));
+/// ```
+pub fn argmax(scores: &[f64]) -> Option<usize> {
+    argmax_among(scores, 0..scores.len())
+}
+
+/// [`argmax`] over the items `among` only (indices outside `scores` are skipped).
+pub fn argmax_among(scores: &[f64], among: impl IntoIterator<Item = usize>) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for i in among {
+        let Some(&s) = scores.get(i) else { continue };
+        let better =
+            best.is_none_or(|(b, bs)| tie_key(s).total_cmp(&tie_key(bs)).then(b.cmp(&i)).is_gt());
+        if better {
+            best = Some((i, s));
+        }
+    }
+    best.map(|(i, _)| i)
 }
 
 /// The α grid of the sensitivity check: `α × {0.1, 1, 10}` for α > 0, `{0, 0.05, 0.5, 5}` for
@@ -309,7 +338,7 @@ fn refit_grid(
 
 /// The sensitivity check from the base fit and the refits of the other grid points.
 fn sensitivity_from(params: &FitParams, base: &Fit, refits: &[(f64, Fit)]) -> Sensitivity {
-    let base_argmax = ranking(&base.scores).first().copied().unwrap_or(0);
+    let base_argmax = argmax(&base.scores).unwrap_or(0);
     let points: Vec<SensitivityPoint> = alpha_grid(params.alpha)
         .into_iter()
         .map(|alpha| {
@@ -317,7 +346,7 @@ fn sensitivity_from(params: &FitParams, base: &Fit, refits: &[(f64, Fit)]) -> Se
                 .iter()
                 .find(|(a, _)| a.to_bits() == alpha.to_bits())
                 .map_or(base, |(_, f)| f);
-            let argmax = ranking(&f.scores).first().copied().unwrap_or(0);
+            let argmax = argmax(&f.scores).unwrap_or(0);
             SensitivityPoint {
                 alpha,
                 argmax,
@@ -618,7 +647,7 @@ fn summary_with(
     refits: impl FnOnce() -> Option<Refits>,
 ) -> Result<Summary, FitError> {
     let scores = &fit.scores;
-    let order = ranking(scores);
+    let order = by_score(scores);
     let rank = ranks(&order, agg.n_items);
     let (posterior, mut unavailable) = posterior_or_reason(agg, fit, options);
     let items = item_summaries(agg, scores, &rank, posterior.as_ref());

@@ -175,15 +175,10 @@ impl Posterior {
         p * (kl(wa, pa) + kl(lb, pb)) + (1.0 - p) * (kl(wb, pb) + kl(la, pa))
     }
 
-    /// The word with the highest mean (lowest index on ties).
+    /// The word with the highest mean (`sigma_max`'s argmax, [`tp2p_bt::argmax`]: lowest index
+    /// on ties).
     pub fn leader(&self) -> Option<usize> {
-        let mut best: Option<(usize, f64)> = None;
-        for (i, &m) in self.mean.iter().enumerate() {
-            if best.is_none_or(|(_, b)| m > b) {
-                best = Some((i, m));
-            }
-        }
-        best.map(|(i, _)| i)
+        tp2p_bt::argmax(&self.mean)
     }
 
     /// One draw of θ from the posterior.
@@ -223,6 +218,8 @@ impl Posterior {
                 let (m, s) = self.get(i);
                 let z: f64 = StandardNormal.sample(&mut rng);
                 let x = m + s.sqrt() * z;
+                // `tp2p_bt::argmax`'s rule inline (this loop is hot, and draws tie with
+                // probability 0): the first of equal values wins.
                 if x > best.1 {
                     best = (i, x);
                 }

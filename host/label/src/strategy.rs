@@ -185,9 +185,7 @@ fn random(ctx: &Context<'_>, rng: &mut ChaCha8Rng) -> Option<(usize, usize)> {
 }
 
 fn top_two(ctx: &Context<'_>) -> Vec<usize> {
-    let m = ctx.posterior.means();
-    let mut order: Vec<usize> = (0..ctx.n()).collect();
-    order.sort_by(|&a, &b| m.get(b).unwrap_or(&0.0).total_cmp(m.get(a).unwrap_or(&0.0)));
+    let mut order = tp2p_bt::by_score(ctx.posterior.means());
     order.truncate(2);
     order
 }
@@ -208,20 +206,11 @@ fn top2(ctx: &Context<'_>, rng: &mut ChaCha8Rng) -> Option<(usize, usize)> {
     )
 }
 
-fn argmax(theta: &[f64]) -> Option<usize> {
-    (0..theta.len()).max_by(|&a, &b| {
-        theta
-            .get(a)
-            .unwrap_or(&0.0)
-            .total_cmp(theta.get(b).unwrap_or(&0.0))
-    })
-}
-
 fn thompson(ctx: &Context<'_>, rng: &mut ChaCha8Rng) -> Option<(usize, usize)> {
     for _ in 0..20 {
-        let first = argmax(&ctx.posterior.sample(rng))?;
+        let first = tp2p_bt::argmax(&ctx.posterior.sample(rng))?;
         for _ in 0..50 {
-            let second = argmax(&ctx.posterior.sample(rng))?;
+            let second = tp2p_bt::argmax(&ctx.posterior.sample(rng))?;
             if second != first && ctx.free((first, second)) {
                 return Some(ordered(first, second));
             }
@@ -237,12 +226,10 @@ fn auto(ctx: &Context<'_>, rng: &mut ChaCha8Rng) -> Option<(usize, usize)> {
     if !unseen.is_empty() {
         // King of the hill: the leader among compared words (or another unseen word) against
         // an unseen one.
-        let seen_leader = (0..ctx.n())
-            .filter(|&i| ctx.compared.get(i).copied().unwrap_or(0) > 0)
-            .max_by(|&a, &b| {
-                let m = ctx.posterior.means();
-                m.get(a).unwrap_or(&0.0).total_cmp(m.get(b).unwrap_or(&0.0))
-            });
+        let seen_leader = tp2p_bt::argmax_among(
+            ctx.posterior.means(),
+            (0..ctx.n()).filter(|&i| ctx.compared.get(i).copied().unwrap_or(0) > 0),
+        );
         let mut order = unseen.clone();
         rand::seq::SliceRandom::shuffle(order.as_mut_slice(), rng);
         for &u in &order {

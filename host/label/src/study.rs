@@ -183,14 +183,7 @@ impl Synthetic {
     /// The candidates (one behaviour per word, id = word index) and the true best word.
     pub fn trial(&self) -> Trial {
         let word = |i: usize| vec![format!("w{i}")];
-        let best = (0..self.theta.len())
-            .max_by(|&a, &b| {
-                self.theta
-                    .get(a)
-                    .unwrap_or(&0.0)
-                    .total_cmp(self.theta.get(b).unwrap_or(&0.0))
-            })
-            .unwrap_or(0);
+        let best = tp2p_bt::argmax(&self.theta).unwrap_or(0);
         Trial {
             behaviours: (0..self.theta.len())
                 .map(|i| Behaviour {
