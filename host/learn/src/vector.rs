@@ -572,6 +572,12 @@ impl VecWarehouse {
     }
 }
 
+impl tp2p_fault::Classify for VectorError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
 #[cfg(test)]
 // Rewards here are exact sums of the paper's constants, so they are compared exactly.
 #[allow(clippy::float_cmp)]
@@ -782,11 +788,5 @@ mod tests {
         assert_eq!(out.reward[0], 0.0);
         let (_, s) = v.get(0).unwrap();
         assert_eq!(s.step_count, 0, "the action after the end was the reset");
-    }
-}
-
-impl tp2p_fault::Classify for VectorError {
-    fn fault(&self) -> tp2p_fault::Fault {
-        tp2p_fault::Fault::Input
     }
 }

@@ -364,9 +364,6 @@ pub fn plan<T: TransitionSystem, const L: usize>(
     search::run(system, wfa, events, config)
 }
 
-#[cfg(test)]
-mod tests;
-
 /// A budget that ran out is the run's; the rest are the system's or the parameters' fault.
 impl tp2p_fault::Classify for PlanError {
     fn fault(&self) -> tp2p_fault::Fault {
@@ -379,3 +376,6 @@ impl tp2p_fault::Classify for OutsideVocabulary {
         tp2p_fault::Fault::Input
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -198,6 +198,12 @@ impl fmt::Display for ScoreReport {
     }
 }
 
+impl tp2p_fault::Classify for UnknownEvent {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
 #[cfg(test)]
 // The paper's values are exact binary fractions, so they are compared exactly.
 #[allow(clippy::float_cmp)]
@@ -278,11 +284,5 @@ mod tests {
             (ignored.score, ignored.steps[1].kind),
             (1.25, StepKind::Epsilon)
         );
-    }
-}
-
-impl tp2p_fault::Classify for UnknownEvent {
-    fn fault(&self) -> tp2p_fault::Fault {
-        tp2p_fault::Fault::Input
     }
 }

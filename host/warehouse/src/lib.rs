@@ -856,9 +856,6 @@ fn step_pos(p: Pos, d: Dir) -> Pos {
     Pos::new((i32::from(p.x) + dx) as u8, (i32::from(p.y) + dy) as u8)
 }
 
-#[cfg(test)]
-mod tests;
-
 impl tp2p_fault::Classify for UnknownAction {
     fn fault(&self) -> tp2p_fault::Fault {
         tp2p_fault::Fault::Input
@@ -870,3 +867,6 @@ impl tp2p_fault::Classify for WarehouseError {
         tp2p_fault::Fault::Input
     }
 }
+
+#[cfg(test)]
+mod tests;
