@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, List, Optional, Sequence, Tuple, Union
+import pathlib
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -246,3 +247,67 @@ class VecWarehouseCore:
     @staticmethod
     def no_event() -> int: ...
     def __len__(self) -> int: ...
+
+class StudyPlan:
+    """A study (tp2p study's jobs, settings and task) that pickles for Ray workers."""
+
+    def __init__(
+        self,
+        task: TaskFile,
+        *,
+        arms: List[str],
+        seeds: int,
+        frames: int,
+        threads: int,
+        slip: Optional[float] = 0.0,
+        learner: str = "ppo",
+        r_p: float = ...,
+        r_c: float = ...,
+        potential_scale: float = ...,
+        eval_layouts: int = 100,
+        unknown: str = "off-task",
+    ) -> None: ...
+    @property
+    def frames(self) -> int: ...
+    @property
+    def eval_layouts(self) -> int: ...
+    def jobs(self) -> List[Tuple[str, int]]: ...
+    def task(self) -> TaskFile: ...
+    def run_warehouse_job(self, arm: str, seed: int) -> RunResult: ...
+    def run_python_job(
+        self,
+        step: Callable[[List[int]], Any],
+        reset: Callable[[int, int], Any],
+        *,
+        arm: str,
+        seed: int,
+        num_envs: int,
+        obs_len: int,
+        n_actions: int,
+    ) -> RunResult: ...
+
+class RunResult:
+    """One (arm, seed) run's report (tp2p train --json's values)."""
+
+    arm: str
+    seed: int
+    frames: int
+    success_rate: float
+    env_return: float
+    shaped_return: float
+    frames_to_90: Optional[int]
+    frames_per_s: float
+    wall_s: float
+
+class StudyResult:
+    """A written study: tp2p study's table, summary and files."""
+
+    table: str
+    summary: List[Dict[str, Any]]
+    csv: pathlib.Path
+    json: pathlib.Path
+    svg: pathlib.Path
+    wall_s: float
+
+def write_study(plan: StudyPlan, results: List[RunResult], out: Union[str, os.PathLike[str]], wall_s: float) -> StudyResult: ...
+def learning_task(pipeline_seed: int = 0, vocab: str = "rooms") -> TaskFile: ...

@@ -112,6 +112,10 @@ class _Batch:
         self.last: list = [None] * n
         self.returns = [0.0] * n
 
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
     def reset(self, i: int, seed: int) -> np.ndarray:
         obs, info = self.envs[i].reset(seed=int(seed))
         reset = self.resets[i]
@@ -138,6 +142,21 @@ class _Batch:
             success[i] = bool(info.get("success", False)) or ((te or tr) and returns[i] > 0.0)
             writers[i](obs)
         return self.obs, reward, terminated, truncated, events, success
+
+
+def _make_batch(make_env: Callable[[], gymnasium.Env], make_labeler, num_envs: int) -> Tuple["_Batch", int]:
+    """``num_envs`` environments from ``make_env()`` with their labelers, and their action count."""
+    envs = [make_env() for _ in range(num_envs)]
+    space = envs[0].action_space
+    if not isinstance(space, spaces.Discrete) or int(space.start) != 0:
+        for env in envs:
+            env.close()
+        raise ValueError(
+            f"action space {space}: tp2p.learn.train needs a gymnasium.spaces.Discrete action space "
+            "starting at 0 (wrap other spaces in make_env)"
+        )
+    flat = _Flattener(envs[0].observation_space)
+    return _Batch(envs, [make_labeler(env) for env in envs], flat), int(space.n)
 
 
 def _task(task: Union[TaskFile, bytes, str, os.PathLike]) -> TaskFile:
@@ -181,22 +200,14 @@ def train(
     num_envs = _int("num_envs", num_envs, 1, 4096)
     eval_episodes = _int("eval_episodes", eval_episodes, 1, 2**20)
     task = _task(task)
-    envs = [make_env() for _ in range(num_envs)]
-    space = envs[0].action_space
-    if not isinstance(space, spaces.Discrete) or int(space.start) != 0:
-        raise ValueError(
-            f"action space {space}: tp2p.learn.train needs a gymnasium.spaces.Discrete action space "
-            "starting at 0 (wrap other spaces in make_env)"
-        )
-    flat = _Flattener(envs[0].observation_space)
-    batch = _Batch(envs, [make_labeler(env) for env in envs], flat)
+    batch, n_actions = _make_batch(make_env, make_labeler, num_envs)
     try:
         report = train_json(
             batch.step,
             batch.reset,
             num_envs=num_envs,
-            obs_len=flat.size,
-            n_actions=int(space.n),
+            obs_len=batch.flat.size,
+            n_actions=n_actions,
             task=task,
             arm=arm,
             frames=frames,
@@ -207,6 +218,5 @@ def train(
             unknown=unknown,
         )
     finally:
-        for env in envs:
-            env.close()
+        batch.close()
     return json.loads(report)

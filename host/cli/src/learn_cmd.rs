@@ -12,26 +12,15 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Duration;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use tp2p_learn::study::{StudyEvent, StudySpec};
 use tp2p_learn::{Arm, Learner, RunReport, RunSpec, ShapingParams, Task, WarehouseEnv};
 use tp2p_monitor::UnknownEvent;
-use tp2p_plan::warehouse::WarehouseSystem;
 
 use crate::commands::{line, print_json};
 use crate::exit::Usage;
-use tp2p_pipeline::{self as pipeline, PipelineConfig};
-
-/// Which events the pipeline's rollouts record, and so which words people compare.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Vocabulary {
-    /// Object and door events plus enter_room2/leave_room2: "pass through the door" can be
-    /// said, so sigma_max can be the task.
-    Rooms,
-    /// Object and door events only (the demo's): a wrong-side close looks like the task.
-    Objects,
-}
+use tp2p_pipeline::{self as pipeline, PipelineConfig, Vocabulary};
 
 /// Settings shared by `tp2p train` and `tp2p study`.
 #[derive(Debug, Clone, Args)]
@@ -131,13 +120,7 @@ fn task(args: &LearnArgs, err: &mut dyn Write) -> anyhow::Result<Task> {
     let compiled = if let Some(path) = &args.wfa {
         tp2p_task::read_task(path)?.task
     } else {
-        let mut config = PipelineConfig {
-            seed: args.pipeline_seed,
-            ..PipelineConfig::default()
-        };
-        if args.vocab == Vocabulary::Rooms {
-            config.rollouts.observed = WarehouseSystem::OBSERVED_WITH_ROOMS.to_vec();
-        }
+        let config = PipelineConfig::for_learning(args.pipeline_seed, args.vocab);
         let run = pipeline::run(&config, |_| {})?;
         run.task.ok_or_else(|| {
             Usage(

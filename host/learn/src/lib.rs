@@ -105,6 +105,9 @@ pub enum LearnError {
         /// The cause.
         source: std::io::Error,
     },
+    /// A study's gathered runs are not its jobs.
+    #[error(transparent)]
+    Gather(study::GatherError),
     /// Drawing the figure failed.
     #[error("cannot draw {path}: {message}")]
     Figure {

@@ -104,6 +104,58 @@ pub fn reward_loop(log: &[Progress]) -> bool {
     last.shaped_return - best.shaped_return > 0.05 && best.env_return - last.env_return > 0.05
 }
 
+impl StudySpec {
+    /// The jobs, arm-major: `(arm, seed)` for every arm and seed `0..seeds`. A study's runs and
+    /// its files are in this order, wherever the jobs ran.
+    pub fn jobs(&self) -> Vec<(Arm, u64)> {
+        self.arms
+            .iter()
+            .flat_map(|&a| (0..self.seeds).map(move |s| (a, s)))
+            .collect()
+    }
+
+    /// The run of job `(arm, seed)`: [`StudySpec::base`] with its arm and seed.
+    pub fn run_spec(&self, arm: Arm, seed: u64) -> RunSpec {
+        RunSpec {
+            arm,
+            seed,
+            ..self.base.clone()
+        }
+    }
+
+    /// Checks every arm against `env` and `task` ([`Product::new`]) before anything runs.
+    ///
+    /// # Errors
+    /// As [`Product::new`].
+    pub fn check<E: Env>(&self, env: &E, task: Option<&Task>) -> Result<(), LearnError> {
+        for &arm in &self.arms {
+            Product::new(
+                env.clone(),
+                arm,
+                task,
+                &self.base.shaping,
+                self.base.unknown,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Runs one job of a study, `(arm, seed)` of `spec` on `env` (what each worker thread of
+/// [`run_study`] does, and what a remote worker does for a study spread over machines).
+///
+/// # Errors
+/// As [`run()`].
+pub fn run_job<E: Env>(
+    env: &E,
+    task: Option<&Task>,
+    spec: &StudySpec,
+    (arm, seed): (Arm, u64),
+    progress: impl FnMut(&Progress),
+) -> Result<RunReport, LearnError> {
+    run(env, task, &spec.run_spec(arm, seed), progress)
+}
+
 /// Runs every arm × seed of `spec` on `threads` threads.
 ///
 /// # Errors
@@ -114,20 +166,8 @@ pub fn run_study<E: Env + Sync>(
     spec: &StudySpec,
     on: &(dyn Fn(StudyEvent) + Sync),
 ) -> Result<Study, LearnError> {
-    for &arm in &spec.arms {
-        Product::new(
-            env.clone(),
-            arm,
-            task,
-            &spec.base.shaping,
-            spec.base.unknown,
-        )?;
-    }
-    let jobs: Vec<(Arm, u64)> = spec
-        .arms
-        .iter()
-        .flat_map(|&a| (0..spec.seeds).map(move |s| (a, s)))
-        .collect();
+    spec.check(env, task)?;
+    let jobs = spec.jobs();
     let start = Instant::now();
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<RunReport, LearnError>>>> =
@@ -137,15 +177,10 @@ pub fn run_study<E: Env + Sync>(
             scope.spawn(|| {
                 loop {
                     let job = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&(arm, seed)) = jobs.get(job) else {
+                    let Some(&arm_seed) = jobs.get(job) else {
                         break;
                     };
-                    let run_spec = RunSpec {
-                        arm,
-                        seed,
-                        ..spec.base.clone()
-                    };
-                    let r = run(env, task, &run_spec, |p| {
+                    let r = run_job(env, task, spec, arm_seed, |p| {
                         on(StudyEvent::Progress {
                             job,
                             frames: p.frames,
@@ -164,16 +199,57 @@ pub fn run_study<E: Env + Sync>(
     for r in results.into_iter().flatten() {
         runs.push(r?);
     }
-    let summary = spec.arms.iter().map(|&a| summarize(a, &runs)).collect();
-    Ok(Study {
-        spec: spec.clone(),
-        sigma_max: task.map_or_else(Vec::new, |t| {
-            t.sigma_max().into_iter().map(str::to_owned).collect()
-        }),
-        summary,
-        runs,
-        wall_s: start.elapsed().as_secs_f64(),
-    })
+    Study::gather(spec, task, runs, start.elapsed().as_secs_f64())
+}
+
+/// Gathered runs that are not the study's jobs.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("the gathered runs are not the study's jobs: expected {expected}, got {got}")]
+pub struct GatherError {
+    /// The jobs, `arm/seed` in order.
+    pub expected: String,
+    /// The runs, `arm/seed` in order.
+    pub got: String,
+}
+
+fn job_list(jobs: impl Iterator<Item = (Arm, u64)>) -> String {
+    let v: Vec<String> = jobs.map(|(a, s)| format!("{a}/{s}")).collect();
+    v.join(", ")
+}
+
+impl Study {
+    /// The study of `spec` from its runs, gathered from wherever they ran (one per job, in any
+    /// order: they are put in [`StudySpec::jobs`] order), with `wall_s` seconds of wall clock.
+    ///
+    /// # Errors
+    /// [`LearnError::Gather`] when the runs are not exactly the jobs.
+    pub fn gather(
+        spec: &StudySpec,
+        task: Option<&Task>,
+        mut runs: Vec<RunReport>,
+        wall_s: f64,
+    ) -> Result<Self, LearnError> {
+        let jobs = spec.jobs();
+        let index = |r: &RunReport| jobs.iter().position(|&j| j == (r.arm, r.seed));
+        runs.sort_by_key(|r| index(r).unwrap_or(usize::MAX));
+        let got: Vec<(Arm, u64)> = runs.iter().map(|r| (r.arm, r.seed)).collect();
+        if got != jobs {
+            return Err(LearnError::Gather(GatherError {
+                expected: job_list(jobs.into_iter()),
+                got: job_list(got.into_iter()),
+            }));
+        }
+        let summary = spec.arms.iter().map(|&a| summarize(a, &runs)).collect();
+        Ok(Self {
+            spec: spec.clone(),
+            sigma_max: task.map_or_else(Vec::new, |t| {
+                t.sigma_max().into_iter().map(str::to_owned).collect()
+            }),
+            summary,
+            runs,
+            wall_s,
+        })
+    }
 }
 
 fn mean(xs: impl Iterator<Item = f64>) -> f64 {

@@ -115,6 +115,48 @@ impl Default for PipelineConfig {
     }
 }
 
+/// Which events the rollouts record, and so which words people compare.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+// The variant docs are the CLI's --help text, where backticks would show literally.
+#[allow(clippy::doc_markdown)]
+pub enum Vocabulary {
+    /// Object and door events plus enter_room2/leave_room2: "pass through the door" can be
+    /// said, so sigma_max can be the task.
+    #[default]
+    Rooms,
+    /// Object and door events only (the demo's): a wrong-side close looks like the task.
+    Objects,
+}
+
+impl Vocabulary {
+    /// Every vocabulary.
+    pub const ALL: [Self; 2] = [Self::Rooms, Self::Objects];
+
+    /// Its name on the command line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Rooms => "rooms",
+            Self::Objects => "objects",
+        }
+    }
+}
+
+impl PipelineConfig {
+    /// The run whose `sigma_max` `tp2p train` and `tp2p study` learn: the defaults, seeded, with
+    /// the rollouts recording `vocab`.
+    pub fn for_learning(seed: u64, vocab: Vocabulary) -> Self {
+        let mut config = Self {
+            seed,
+            ..Self::default()
+        };
+        if vocab == Vocabulary::Rooms {
+            config.rollouts.observed = WarehouseSystem::OBSERVED_WITH_ROOMS.to_vec();
+        }
+        config
+    }
+}
+
 /// The stages of a run, for progress reporting.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {

@@ -16,7 +16,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyList, PyString};
 use rand_chacha::ChaCha8Rng;
 use tp2p_learn::{
-    Arm, Learner, Outcome, ProductEnvs, ProductStep, RunSpec, ShapingParams, Task, TaskState,
+    Arm, Learner, Outcome, ProductEnvs, ProductStep, RunReport, RunSpec, ShapingParams, Task,
+    TaskState,
 };
 use tp2p_monitor::{Event, UnknownEvent};
 
@@ -220,18 +221,46 @@ pub(crate) fn train_json(
         unknown,
         ..RunSpec::default()
     };
-    let t = Task::new(task.task.vocabulary().to_vec(), task.task.wfa().clone());
-    let state = TaskState::new(arm, Some(&t), &spec.shaping)
+    let envs = PyBatch {
+        step,
+        reset,
+        num_envs,
+        obs_len,
+        n_actions,
+    };
+    let report = train_report(py, envs, &task.task, &spec)?;
+    serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// The Python environments of one run: `step`, `reset` and their sizes.
+pub(crate) struct PyBatch {
+    pub(crate) step: Py<PyAny>,
+    pub(crate) reset: Py<PyAny>,
+    pub(crate) num_envs: usize,
+    pub(crate) obs_len: usize,
+    pub(crate) n_actions: usize,
+}
+
+/// Trains `spec` with PPO on the Python environments of `batch`, with the GIL released while
+/// Rust computes (shared by `tp2p.learn.train` and `tp2p.study`).
+pub(crate) fn train_report(
+    py: Python<'_>,
+    batch: PyBatch,
+    task: &tp2p_task::Compiled,
+    spec: &RunSpec,
+) -> PyResult<RunReport> {
+    let t = Task::new(task.vocabulary().to_vec(), task.wfa().clone());
+    let state = TaskState::new(spec.arm, Some(&t), &spec.shaping)
         .map_err(|e| PyValueError::new_err(chain(&e)))?;
     let envs = PyEnvs {
-        step_fn: step,
-        reset_fn: reset,
-        obs: vec![0.0; num_envs * obs_len],
-        d: obs_len,
-        n_actions,
-        tasks: vec![state; num_envs],
+        step_fn: batch.step,
+        reset_fn: batch.reset,
+        obs: vec![0.0; batch.num_envs * batch.obs_len],
+        d: batch.obs_len,
+        n_actions: batch.n_actions,
+        tasks: vec![state; batch.num_envs],
         names: HashMap::new(),
-        unknown,
+        unknown: spec.unknown,
         task: t,
     };
     let sigma_max = envs
@@ -240,14 +269,12 @@ pub(crate) fn train_json(
         .into_iter()
         .map(str::to_owned)
         .collect();
-    let report = py
-        .detach(|| tp2p_learn::run_ppo(envs, None, &spec, sigma_max, |_| {}))
+    py.detach(|| tp2p_learn::run_ppo(envs, None, spec, sigma_max, |_| {}))
         .map_err(|e| match e {
             tp2p_learn::LearnError::Step(inner) => match inner.downcast::<PyErr>() {
                 Ok(err) => *err,
                 Err(other) => PyValueError::new_err(other.to_string()),
             },
             other => PyValueError::new_err(chain(&other)),
-        })?;
-    serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))
+        })
 }

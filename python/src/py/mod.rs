@@ -8,6 +8,7 @@ mod env;
 mod infer;
 mod learn;
 mod pipeline;
+mod study;
 mod task;
 
 use pyo3::prelude::*;
@@ -41,6 +42,11 @@ fn tp2p_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<pipeline::PyLearned>()?;
     m.add_function(wrap_pyfunction!(pipeline::learn_from_files, m)?)?;
     m.add_function(wrap_pyfunction!(learn::train_json, m)?)?;
+    m.add_class::<study::PyStudyPlan>()?;
+    m.add_class::<study::PyRunResult>()?;
+    m.add_class::<study::PyStudyResult>()?;
+    m.add_function(wrap_pyfunction!(study::write_study, m)?)?;
+    m.add_function(wrap_pyfunction!(study::learning_task, m)?)?;
     m.add("WAREHOUSE_EVENTS", env::event_names())?;
     m.add(
         "WAREHOUSE_TASK",

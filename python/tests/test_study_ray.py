@@ -1,0 +1,110 @@
+"""tp2p.study on a local Ray instance (2 CPUs, no dashboard, loopback only): the study equals
+`tp2p study` with the same flags, also when a worker is killed -9 mid-study, and on a Python
+environment. The CI's Ray block runs this file in .venv-ray (`pip install "./python[ray]"`)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+import tp2p.study
+from conftest import need
+from study_common import ARMS, EVAL, FRAMES, SEEDS, THREADS, assert_same_study, cli_study, table_of
+
+try:
+    import ray
+except ImportError:
+    ray = None
+
+# Ray's usage statistics would go online: off, for this process and the instances it starts.
+os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    need(ray is not None, 'ray is not installed (pip install "./python[ray]")')
+    ray.init(num_cpus=THREADS, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def reference(tp2p_bin, tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "study"
+    return out, cli_study(tp2p_bin, out)
+
+
+def _study(out: Path) -> "tp2p.study.StudyResult":
+    return tp2p.study.run(out, ray="local", arms=ARMS, seeds=SEEDS, frames=FRAMES, eval_layouts=EVAL)
+
+
+def test_a_study_on_ray_equals_tp2p_study(local_ray, reference, tmp_path):
+    res = _study(tmp_path)
+    assert_same_study(reference[0], tmp_path)
+    assert res.table == table_of(reference[1])
+
+
+def _training_workers() -> list:
+    """Pids whose process title is Ray's for a busy tp2p-train task."""
+    pids = []
+    for p in Path("/proc").iterdir():
+        try:
+            if p.name.isdigit() and (p / "cmdline").read_bytes().startswith(b"ray::" + tp2p.study.TASK_NAME.encode()):
+                pids.append(int(p.name))
+        except OSError:
+            pass
+    return pids
+
+
+def test_a_worker_killed_mid_study_costs_a_retry_not_the_study(local_ray, reference, tmp_path):
+    box = {}
+    t = threading.Thread(target=lambda: box.setdefault("result", _study(tmp_path)))
+    t.start()
+    killed = None
+    deadline = time.monotonic() + 120
+    while killed is None and t.is_alive() and time.monotonic() < deadline:
+        pids = _training_workers()
+        if pids:
+            killed = pids[0]
+            os.kill(killed, signal.SIGKILL)
+        time.sleep(0.01)
+    t.join(300)
+    assert killed is not None, "no ray::tp2p-train worker seen"
+    assert "result" in box, "the study failed"
+    assert_same_study(reference[0], tmp_path)
+
+
+def test_the_module_on_its_own_local_instance_equals_tp2p_study(reference, tmp_path):
+    need(ray is not None, 'ray is not installed (pip install "./python[ray]")')
+    cmd = [sys.executable, "-m", "tp2p.study", "--ray", "local", "--num-cpus", str(THREADS)]
+    cmd += ["--arms", ",".join(ARMS), "--seeds", str(SEEDS), "--frames", str(FRAMES), "--eval-layouts", str(EVAL)]
+    r = subprocess.run([*cmd, "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert_same_study(reference[0], tmp_path)
+    assert table_of(r.stdout) == table_of(reference[1])
+
+
+def test_a_python_environment_on_ray_equals_the_same_jobs_in_process(local_ray, tmp_path):
+    import test_learn
+
+    # The test module is not importable in Ray's workers: pickle its environment by value.
+    ray.cloudpickle.register_pickle_by_value(test_learn)
+    kw = dict(
+        arms=["wfa-paper", "plain"], seeds=2, frames=2048, task=test_learn.TASK, make_env=test_learn.Corridor,
+        make_labeler=test_learn.corridor_labeler, eval_layouts=5, threads=THREADS,
+    )
+    tp2p.study.run(tmp_path / "ray", ray="local", **kw)
+    tp2p.study.run(tmp_path / "here", ray=None, **kw)
+    for name in ("study.csv", "study.svg"):
+        assert (tmp_path / "ray" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
+    ja, jb = (json.loads((tmp_path / d / "study.json").read_text()) for d in ("ray", "here"))
+    strip = lambda runs: [{k: v for k, v in r.items() if k not in ("wall_s", "frames_per_s")} for r in runs]  # noqa: E731
+    assert strip(ja["runs"]) == strip(jb["runs"])

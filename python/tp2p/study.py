@@ -1,0 +1,275 @@
+"""``tp2p study`` as Ray tasks: one task per (arm, seed), the same files, the same numbers.
+
+:func:`run` cuts the study into its jobs (``StudyPlan.jobs()``, arm-major) and runs each as a
+Ray task named ``tp2p-train`` (a busy worker's process title is ``ray::tp2p-train``). Each task
+runs the Rust learner in its worker with the GIL released, and returns the run's report as a
+``RunResult`` (a Rust value, pickled bit for bit). The driver gathers them and writes
+``study.csv``, ``study.json``, ``study.svg`` and the table with the same Rust code as
+``tp2p study`` (``tp2p_learn::study``), so a seeded study on Ray equals ``tp2p study`` with the
+same flags, field for field, except the timings (``wall_s``, ``frames_per_s``) and
+``spec.threads`` (here: the cluster's CPUs).
+
+A worker that dies (a node lost, ``kill -9``) costs a retry of its task (``max_retries``), not
+the study: a run is a pure function of (plan, arm, seed), so the retry returns the same result.
+
+The warehouse (``tp2p study``'s environment) is the default. ``make_env`` and ``make_labeler``
+train on any Gymnasium environment instead, as :func:`tp2p.learn.train` does; Ray pickles them
+with cloudpickle, so lambdas and closures work, and each worker builds its own environments.
+
+From the shell (``pip install "./python[ray]"``)::
+
+    python -m tp2p.study --ray local --arms plain,wfa-paper --seeds 2 --frames 40000 --out out
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from typing import Any, Callable, List, Optional, Sequence, Union
+
+from tp2p._tp2p import RunResult, StudyPlan, StudyResult, TaskFile, learning_task, write_study
+
+__all__ = ["DEFAULT_ARMS", "TASK_NAME", "RayMissing", "plan", "run"]
+
+#: ``tp2p study``'s default arms.
+DEFAULT_ARMS = ("plain", "wfa-paper", "wfa-potential")
+#: The Ray task's name (a worker's process title is ``ray::tp2p-train`` while it trains).
+TASK_NAME = "tp2p-train"
+
+_EXTRA = 'tp2p.study needs Ray: install the package extra `ray` (pip install "tp2p[ray]", from source: pip install "./python[ray]")'
+
+
+class RayMissing(ImportError):
+    """Ray is not installed; the message says which extra to install."""
+
+
+def _ray():
+    try:
+        import ray
+    except ImportError as e:
+        raise RayMissing(_EXTRA) from e
+    return ray
+
+
+def plan(
+    *,
+    arms: Sequence[str] = DEFAULT_ARMS,
+    seeds: int = 3,
+    frames: int = 1_000_000,
+    task: Union[TaskFile, bytes, str, os.PathLike, None] = None,
+    pipeline_seed: int = 0,
+    vocab: str = "rooms",
+    slip: Optional[float] = 0.0,
+    learner: str = "ppo",
+    r_p: Optional[float] = None,
+    r_c: Optional[float] = None,
+    potential_scale: Optional[float] = None,
+    eval_layouts: int = 100,
+    unknown: str = "off-task",
+    threads: int = 1,
+) -> StudyPlan:
+    """The study ``tp2p study`` runs with the same flags (``task``: ``--wfa``; ``None``: the
+    simulated pipeline's sigma_max for ``pipeline_seed`` and ``vocab``). ``slip=None``: Python
+    environments (:func:`run`'s ``make_env``). Shaping constants default to ``tp2p study``'s."""
+    if task is None:
+        task = learning_task(pipeline_seed=pipeline_seed, vocab=vocab)
+    elif not isinstance(task, TaskFile):
+        task = TaskFile.load(task)
+    shaping = {
+        k: float(v) for k, v in (("r_p", r_p), ("r_c", r_c), ("potential_scale", potential_scale)) if v is not None
+    }
+    return StudyPlan(
+        task,
+        arms=list(arms),
+        seeds=seeds,
+        frames=frames,
+        threads=threads,
+        slip=slip,
+        learner=learner,
+        eval_layouts=eval_layouts,
+        unknown=unknown,
+        **shaping,
+    )
+
+
+def _job(
+    study: StudyPlan,
+    arm: str,
+    seed: int,
+    make_env: Optional[Callable[[], Any]],
+    make_labeler: Optional[Callable[[Any], Any]],
+    num_envs: int,
+) -> RunResult:
+    """One (arm, seed) of ``study``: what a Ray task runs (and the in-process loop)."""
+    if make_env is None:
+        return study.run_warehouse_job(arm, seed)
+    from tp2p.learn import _make_batch
+
+    batch, n_actions = _make_batch(make_env, make_labeler, num_envs)
+    try:
+        return study.run_python_job(
+            batch.step,
+            batch.reset,
+            arm=arm,
+            seed=seed,
+            num_envs=num_envs,
+            obs_len=batch.flat.size,
+            n_actions=n_actions,
+        )
+    finally:
+        batch.close()
+
+
+def _connect(ray_mod, address: str, num_cpus: Optional[int]) -> None:
+    """Joins the cluster at ``address``, or starts a local instance for ``"local"``; an
+    instance this process already joined is used as it is."""
+    if ray_mod.is_initialized():
+        return
+    if address == "local":
+        # Loopback only, and no usage statistics sent online.
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+        ray_mod.init(num_cpus=num_cpus, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    else:
+        ray_mod.init(address=address, log_to_driver=False)
+
+
+def _gather_ray(
+    ray_mod, study: StudyPlan, env: tuple, max_retries: int, on_done: Callable[[RunResult], None]
+) -> List[RunResult]:
+    task = ray_mod.remote(num_cpus=1, max_retries=max_retries)(_job)
+    study_ref = ray_mod.put(study)
+    pending = [task.options(name=TASK_NAME).remote(study_ref, arm, seed, *env) for arm, seed in study.jobs()]
+    results = []
+    while pending:
+        done, pending = ray_mod.wait(pending, num_returns=1)
+        for r in ray_mod.get(done):
+            results.append(r)
+            on_done(r)
+    return results
+
+
+def run(
+    out: Union[str, os.PathLike],
+    *,
+    ray: Optional[str] = "local",
+    arms: Sequence[str] = DEFAULT_ARMS,
+    seeds: int = 3,
+    frames: int = 1_000_000,
+    task: Union[TaskFile, bytes, str, os.PathLike, None] = None,
+    make_env: Optional[Callable[[], Any]] = None,
+    make_labeler: Optional[Callable[[Any], Any]] = None,
+    num_envs: int = 4,
+    max_retries: int = 3,
+    num_cpus: Optional[int] = None,
+    on_done: Optional[Callable[[RunResult], None]] = None,
+    **settings: Any,
+) -> StudyResult:
+    """Runs the study on Ray and writes its files into ``out``; returns its table, summary and
+    paths.
+
+    ``ray``: ``"local"`` (a local instance with ``num_cpus`` CPUs, or the one this process
+    already joined), a cluster address (``"ray://host:10001"``, ``"auto"``), or ``None`` to run
+    the jobs one after another in this process (no Ray needed). ``settings`` are :func:`plan`'s
+    (``pipeline_seed``, ``vocab``, ``slip``, ``learner``, ``r_p``, ``r_c``,
+    ``potential_scale``, ``eval_layouts``, ``unknown``, ``threads``). With ``make_env`` (and
+    ``make_labeler``, as for :func:`tp2p.learn.train`) the runs train on those environments
+    (``num_envs`` per run) instead of the warehouse; ``task`` is then required.
+    """
+    if make_env is not None:
+        if task is None or make_labeler is None:
+            raise ValueError("make_env needs task and make_labeler (as tp2p.learn.train does)")
+        settings["slip"] = None
+    env = (make_env, make_labeler, num_envs)
+    on_done = on_done or (lambda r: None)
+    start = time.perf_counter()
+    if ray is None:
+        study = plan(arms=arms, seeds=seeds, frames=frames, task=task, **settings)
+        results = []
+        for arm, seed in study.jobs():
+            results.append(_job(study, arm, seed, *env))
+            on_done(results[-1])
+    else:
+        ray_mod = _ray()
+        _connect(ray_mod, ray, num_cpus)
+        settings.setdefault("threads", max(1, int(ray_mod.cluster_resources().get("CPU", 1))))
+        study = plan(arms=arms, seeds=seeds, frames=frames, task=task, **settings)
+        results = _gather_ray(ray_mod, study, env, max_retries, on_done)
+    return write_study(study, results, os.fspath(out), time.perf_counter() - start)
+
+
+def _args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog="python -m tp2p.study",
+        description="tp2p study on Ray: one task per (arm, seed); writes study.csv, study.json, study.svg.",
+    )
+    p.add_argument("--ray", required=True, metavar="ADDRESS|local", help="cluster address, or local")
+    p.add_argument("--arms", default=",".join(DEFAULT_ARMS), help="arms, comma-separated")
+    p.add_argument("--seeds", type=int, default=3, metavar="N", help="seeds per arm (0..N)")
+    p.add_argument("--frames", type=int, default=1_000_000, metavar="N", help="training frames per run")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for study.csv, study.json, study.svg")
+    p.add_argument("--wfa", metavar="FILE", help="train on this task file instead of the pipeline's sigma_max")
+    p.add_argument("--vocab", default="rooms", choices=("rooms", "objects"))
+    p.add_argument("--pipeline-seed", type=int, default=0, metavar="S")
+    p.add_argument("--slip", type=float, default=0.0, metavar="P")
+    p.add_argument("--r-p", type=float, metavar="R")
+    p.add_argument("--r-c", type=float, metavar="R")
+    p.add_argument("--potential-scale", type=float, metavar="X")
+    p.add_argument("--learner", default="ppo", choices=("ppo", "q", "q-crm"))
+    p.add_argument("--eval-layouts", type=int, default=100, metavar="N")
+    p.add_argument("--unknown", default="off-task", choices=("off-task", "ignore", "error"))
+    p.add_argument("--threads", type=int, metavar="N", help="recorded in study.json (default: the cluster's CPUs)")
+    p.add_argument("--num-cpus", type=int, metavar="N", help="CPUs of a local instance (default: all)")
+    p.add_argument("--max-retries", type=int, default=3, metavar="N", help="retries of a task whose worker died")
+    return p.parse_args(argv)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    a = _args(argv)
+    try:
+        _ray()
+    except RayMissing as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    settings = {
+        "pipeline_seed": a.pipeline_seed,
+        "vocab": a.vocab,
+        "slip": a.slip,
+        "learner": a.learner,
+        "r_p": a.r_p,
+        "r_c": a.r_c,
+        "potential_scale": a.potential_scale,
+        "eval_layouts": a.eval_layouts,
+        "unknown": a.unknown,
+    }
+    if a.threads is not None:
+        settings["threads"] = a.threads
+    arms = [x for x in a.arms.split(",") if x]
+
+    def done(r: RunResult) -> None:
+        print(f"{r.arm} seed {r.seed}: {r.frames} frames, success {r.success_rate:.2f}", file=sys.stderr)
+
+    try:
+        result = run(
+            a.out,
+            ray=a.ray,
+            arms=arms,
+            seeds=a.seeds,
+            frames=a.frames,
+            task=a.wfa,
+            max_retries=a.max_retries,
+            num_cpus=a.num_cpus,
+            on_done=done,
+            **settings,
+        )
+    except (ValueError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    sys.stdout.write(result.table)
+    print(f"wrote {result.csv}, {result.json}, {result.svg} ({result.wall_s:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
