@@ -64,9 +64,18 @@ def _training_workers() -> list:
     return pids
 
 
-def test_a_worker_killed_mid_study_costs_a_retry_not_the_study(local_ray, reference, tmp_path):
+def _study_killing_a_worker(out: Path, **kw) -> tuple:
+    """Runs the study in a thread and kills -9 the first busy ray::tp2p-train worker seen;
+    returns (the pid killed, the result or the exception)."""
     box = {}
-    t = threading.Thread(target=lambda: box.setdefault("result", _study(tmp_path)))
+
+    def go():
+        try:
+            box["result"] = tp2p.study.run(out, ray="local", arms=ARMS, seeds=SEEDS, frames=FRAMES, eval_layouts=EVAL, **kw)
+        except Exception as e:  # noqa: BLE001  (handed to the test)
+            box["error"] = e
+
+    t = threading.Thread(target=go)
     t.start()
     killed = None
     deadline = time.monotonic() + 120
@@ -78,8 +87,20 @@ def test_a_worker_killed_mid_study_costs_a_retry_not_the_study(local_ray, refere
         time.sleep(0.01)
     t.join(300)
     assert killed is not None, "no ray::tp2p-train worker seen"
-    assert "result" in box, "the study failed"
+    return killed, box.get("result", box.get("error"))
+
+
+def test_a_worker_killed_mid_study_costs_a_retry_not_the_study(local_ray, reference, tmp_path):
+    _, result = _study_killing_a_worker(tmp_path)
+    assert isinstance(result, tp2p.study.StudyResult), result
     assert_same_study(reference[0], tmp_path)
+
+
+def test_without_retries_the_same_kill_fails_the_study(local_ray, tmp_path):
+    # The kill above does hit a running task: with no retries left, the study fails.
+    _, result = _study_killing_a_worker(tmp_path, max_retries=0)
+    assert isinstance(result, ray.exceptions.WorkerCrashedError), result
+    assert not (tmp_path / "study.json").exists()
 
 
 def test_the_module_on_its_own_local_instance_equals_tp2p_study(reference, tmp_path):
