@@ -385,6 +385,59 @@ mod tests {
         }
     }
 
+    fn report(arm: Arm, seed: u64) -> RunReport {
+        RunReport {
+            arm,
+            learner: crate::Learner::Ppo,
+            frames: 10,
+            seed,
+            success_rate: 0.0,
+            env_return: 0.0,
+            shaped_return: 0.0,
+            eval: crate::Evaluation::default(),
+            frames_to_90: None,
+            wall_s: 0.0,
+            frames_per_s: 0.0,
+            sigma_max: Vec::new(),
+            log: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn gathered_runs_go_in_job_order_and_must_be_the_jobs() {
+        let spec = StudySpec {
+            arms: vec![Arm::Plain, Arm::WfaPaper],
+            seeds: 2,
+            threads: 2,
+            base: RunSpec::default(),
+        };
+        let jobs = spec.jobs();
+        assert_eq!(
+            jobs,
+            [
+                (Arm::Plain, 0),
+                (Arm::Plain, 1),
+                (Arm::WfaPaper, 0),
+                (Arm::WfaPaper, 1)
+            ]
+        );
+        // Finished in any order (as remote workers finish): put back in job order.
+        let shuffled = [3, 0, 2, 1].map(|i| report(jobs[i].0, jobs[i].1)).to_vec();
+        let study = Study::gather(&spec, None, shuffled, 1.0).unwrap();
+        let order: Vec<(Arm, u64)> = study.runs.iter().map(|r| (r.arm, r.seed)).collect();
+        assert_eq!(order, jobs);
+        assert_eq!(study.summary[1].seeds, 2);
+        // A job missing, or one run twice: refused, naming both lists.
+        let missing = jobs[..3].iter().map(|&(a, s)| report(a, s)).collect();
+        let e = Study::gather(&spec, None, missing, 1.0).unwrap_err();
+        assert!(
+            e.to_string().contains("got plain/0, plain/1, wfa-paper/0"),
+            "{e}"
+        );
+        let twice = [0, 0, 2, 3].map(|i| report(jobs[i].0, jobs[i].1)).to_vec();
+        assert!(Study::gather(&spec, None, twice, 1.0).is_err());
+    }
+
     #[test]
     fn a_reward_loop_is_shaping_up_while_the_environment_goes_down() {
         // Farming: the shaped return keeps rising after the environment return peaked.
