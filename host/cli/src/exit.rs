@@ -123,6 +123,7 @@ classified![
     tp2p_ipc::daemon::DaemonError,
     tp2p_learn::LearnError,
     tp2p_learn::vector::VectorError,
+    tp2p_learn::study::GatherError,
     tp2p_label::rollouts::RolloutsError,
     tp2p_label::server::ServerError,
     tp2p_label::media::MediaError,

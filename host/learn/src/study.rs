@@ -212,6 +212,13 @@ pub struct GatherError {
     pub got: String,
 }
 
+impl tp2p_fault::Classify for GatherError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        // The caller handed in runs that are not the study's: its input, as LearnError::Gather says.
+        tp2p_fault::Fault::Input
+    }
+}
+
 fn job_list(jobs: impl Iterator<Item = (Arm, u64)>) -> String {
     let v: Vec<String> = jobs.map(|(a, s)| format!("{a}/{s}")).collect();
     v.join(", ")
