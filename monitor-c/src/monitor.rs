@@ -4,7 +4,7 @@
 use ::tp2p_monitor::{Event, Step, StepKind};
 
 use crate::storage::{self, Mon, tp2p_monitor, tp2p_task};
-use crate::{StepKindCode, tp2p_status, tp2p_step};
+use crate::{StepKindCode, status, tp2p_status, tp2p_step};
 
 /// Sets `monitor` to the start of `task`'s `sigma_max` (progress 0, no deviation). The monitor
 /// copies the automaton: `task` and its bytes may be reused or freed afterwards. Returns
@@ -46,12 +46,9 @@ pub unsafe extern "C" fn tp2p_monitor_step(
     event: u16,
     step: *mut tp2p_step,
 ) -> tp2p_status {
-    if step.is_null() {
-        return tp2p_status::TP2P_ERR_NULL;
-    }
     // SAFETY: the caller's contract.
-    let Some(m) = (unsafe { storage::monitor_mut(monitor) }) else {
-        return tp2p_status::TP2P_ERR_NULL;
+    let (Some(m), false) = (unsafe { storage::monitor_mut(monitor) }, step.is_null()) else {
+        return status::cold(tp2p_status::TP2P_ERR_NULL);
     };
     match m.step(Event::new(event)) {
         Ok(s) => {
@@ -59,7 +56,7 @@ pub unsafe extern "C" fn tp2p_monitor_step(
             unsafe { step.write(s.into()) };
             tp2p_status::TP2P_OK
         }
-        Err(e) => e.into(),
+        Err(e) => status::cold(e.into()),
     }
 }
 

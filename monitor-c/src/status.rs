@@ -175,3 +175,13 @@ pub extern "C" fn tp2p_status_str(status: StatusCode) -> *const c_char {
         .map_or(c"unknown status", |s| s.message());
     text.as_ptr()
 }
+
+/// `status`, returned through a cold call: the error returns of a hot function (`NULL`, an
+/// unknown event in `tp2p_monitor_step`) then leave its straight line alone, which returns
+/// `TP2P_OK` with one move instead of merging three statuses into one register (2 instructions
+/// per event on Cortex-M). `black_box`: else LLVM folds the constant back into the caller.
+#[cold]
+#[inline(never)]
+pub(crate) fn cold(status: tp2p_status) -> tp2p_status {
+    core::hint::black_box(status)
+}
