@@ -50,12 +50,11 @@ pub unsafe extern "C" fn tp2p_monitor_step(
     let (Some(m), false) = (unsafe { storage::monitor_mut(monitor) }, step.is_null()) else {
         return status::cold(tp2p_status::TP2P_ERR_NULL);
     };
-    match m.step(Event::new(event)) {
-        Ok(s) => {
-            // SAFETY: `step` is non-NULL and writable.
-            unsafe { step.write(s.into()) };
-            tp2p_status::TP2P_OK
-        }
+    // `step_with`: each outcome writes `*step` itself (one register copy fewer per event).
+    // SAFETY: `step` is non-NULL and writable; `put` runs only on success.
+    let put = |s: Step| unsafe { step.write(s.into()) };
+    match m.step_with(Event::new(event), put) {
+        Ok(()) => tp2p_status::TP2P_OK,
         Err(e) => status::cold(e.into()),
     }
 }

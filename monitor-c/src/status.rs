@@ -176,12 +176,13 @@ pub extern "C" fn tp2p_status_str(status: StatusCode) -> *const c_char {
     text.as_ptr()
 }
 
-/// `status`, returned through a cold call: the error returns of a hot function (`NULL`, an
-/// unknown event in `tp2p_monitor_step`) then leave its straight line alone, which returns
-/// `TP2P_OK` with one move instead of merging three statuses into one register (2 instructions
-/// per event on Cortex-M). `black_box`: else LLVM folds the constant back into the caller.
+/// `status`, through a cold call: a hot function's error returns (`tp2p_monitor_step`'s NULL and
+/// unknown-event ones) become tail calls off its straight line, which then returns `TP2P_OK`
+/// with one move instead of merging three statuses into one register (2 instructions per event
+/// on Cortex-M). `extern "C"`: returns the C enum as it is, so the tail call needs no
+/// conversion. `black_box`: else LLVM folds the constant back into the caller.
 #[cold]
 #[inline(never)]
-pub(crate) fn cold(status: tp2p_status) -> tp2p_status {
+pub(crate) extern "C" fn cold(status: tp2p_status) -> tp2p_status {
     core::hint::black_box(status)
 }

@@ -392,6 +392,31 @@ impl<const L: usize> Monitor<L> {
     /// [`StepError::UnknownEvent`] for ids outside the alphabet.
     #[inline]
     pub fn step(&mut self, e: Event) -> Result<Step, StepError> {
+        self.step_with(e, |s| s)
+    }
+
+    /// [`Monitor::step`], handing the [`Step`] to `put` where each outcome is decided, before
+    /// the monitor changes (so if `put` panics, the event was not read). For a caller that
+    /// stores the step (the C API's out-parameter): each outcome then writes its own, where
+    /// one returned `Step` makes the compiler merge the three writes and pay a register copy
+    /// per event (README, "On microcontrollers").
+    ///
+    /// ```
+    /// use tp2p_monitor::{AcceptingWfa, Event, Params, StepKind};
+    /// let wfa = AcceptingWfa::<8>::new(&[Event::new(0)], 1, Params::paper())?;
+    /// let mut m = wfa.monitor();
+    /// let mut log = [None; 2];
+    /// m.step_with(Event::EPSILON, |s| log[0] = Some(s.kind))?;
+    /// m.step_with(Event::new(0), |s| log[1] = Some(s.kind))?;
+    /// assert_eq!(log, [Some(StepKind::Epsilon), Some(StepKind::Advanced)]);
+    /// assert!(m.step_with(Event::new(7), |_| unreachable!()).is_err());
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`Monitor::step`]; `put` is not called then.
+    #[inline]
+    pub fn step_with<R>(&mut self, e: Event, put: impl FnOnce(Step) -> R) -> Result<R, StepError> {
         // The decision of `AcceptingWfa::next_from_valid`, in its order (ε, `sigma_max[k]`, the
         // rest of the alphabet, unknown), on the cached `next`, which once done matches no
         // event (ε is ruled out first), so progress never passes `n`. `progress <= n` holds:
@@ -400,35 +425,38 @@ impl<const L: usize> Monitor<L> {
         // fewer instructions per event on Cortex-M (README, "On microcontrollers").
         let from = self.progress;
         if e.is_epsilon() {
-            self.last = Some(StepKind::Epsilon);
-            return Ok(Step {
+            let r = put(Step {
                 kind: StepKind::Epsilon,
                 from,
                 to: from,
             });
+            self.last = Some(StepKind::Epsilon);
+            return Ok(r);
         }
         if u32::from(e.id()) == self.next {
             // `from < n`, so neither `+ 1` overflows.
-            self.progress = from + 1;
-            self.next = self.wfa.next_id(usize::from(from) + 1);
-            self.last = Some(StepKind::Advanced);
-            return Ok(Step {
+            let r = put(Step {
                 kind: StepKind::Advanced,
                 from,
                 to: from + 1,
             });
+            self.progress = from + 1;
+            self.next = self.wfa.next_id(usize::from(from) + 1);
+            self.last = Some(StepKind::Advanced);
+            return Ok(r);
         }
         // `Event::OTHER` (a name outside the vocabulary, kept as off-task) deviates too.
         // One compare for both: shifted by 2, OTHER (`u16::MAX - 1`) is 0 and the alphabet
         // `2..n + 2` (ε, which would be 1, returned above); u32, so `n + 2` cannot wrap.
         if u32::from(e.id().wrapping_add(2)) < u32::from(self.wfa.n_events) + 2 {
-            self.deviations.increment();
-            self.last = Some(StepKind::Deviated);
-            return Ok(Step {
+            let r = put(Step {
                 kind: StepKind::Deviated,
                 from,
                 to: from,
             });
+            self.deviations.increment();
+            self.last = Some(StepKind::Deviated);
+            return Ok(r);
         }
         Err(StepError::UnknownEvent)
     }

@@ -35,11 +35,13 @@ static void event_mix(const uint16_t *sigma, uint16_t n, uint16_t n_events) {
     }
 }
 
-__attribute__((noinline)) static uint32_t base_loop(const counter *c, const uint16_t *ev, int n) {
+/* The timed loops walk a pointer, as the Rust program's slice loops do (an index loop makes GCC
+ * reload the array's address after each call on the M0: one instruction the Rust loop lacks). */
+__attribute__((noinline, noclone)) static uint32_t base_loop(const counter *c, const uint16_t *ev, int n) {
+    const uint16_t *p, *end = ev + n;
     uint32_t t0 = counter_now(), t1;
-    int i;
-    for (i = 0; i < n; i++) {
-        uint16_t e = ev[i];
+    for (p = ev; p != end; p++) {
+        uint16_t e = *p;
         /* As tests/embedded's base_loop, whose black_box(e) keeps each event in memory. */
         __asm__ volatile("" : : "r"(&e) : "memory");
     }
@@ -48,14 +50,14 @@ __attribute__((noinline)) static uint32_t base_loop(const counter *c, const uint
 }
 
 /* Instructions for stepping a copy of `m` through `n` events (the call included). */
-__attribute__((noinline)) static uint32_t time_steps(const counter *c, const tp2p_monitor *m,
+__attribute__((noinline, noclone)) static uint32_t time_steps(const counter *c, const tp2p_monitor *m,
                                                      const uint16_t *ev, int n) {
     tp2p_monitor copy = *m;
     tp2p_step step;
+    const uint16_t *p, *end = ev + n;
     uint32_t t0 = counter_now(), t1;
-    int i;
-    for (i = 0; i < n; i++) {
-        tp2p_status st = tp2p_monitor_step(&copy, ev[i], &step);
+    for (p = ev; p != end; p++) {
+        tp2p_status st = tp2p_monitor_step(&copy, *p, &step);
         __asm__ volatile("" : : "r"(st) : "memory");
     }
     t1 = counter_now();
