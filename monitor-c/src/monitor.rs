@@ -33,9 +33,9 @@ pub unsafe extern "C" fn tp2p_monitor_init(
 }
 
 /// Reads one event: its id in the task's vocabulary, or `TP2P_EPSILON` (nothing happened). O(1),
-/// no call, no allocation. Writes what it did to `*step` and returns `TP2P_OK`; returns
-/// `TP2P_ERR_UNKNOWN_EVENT` for any other id and `TP2P_ERR_NULL` for a NULL argument, and then
-/// changes neither the monitor nor `*step`.
+/// no allocation, no call but on an error return. Writes what it did to `*step` and returns
+/// `TP2P_OK`; returns `TP2P_ERR_UNKNOWN_EVENT` for any other id and `TP2P_ERR_NULL` for a NULL
+/// argument, and then changes neither the monitor nor `*step`.
 ///
 /// # Safety
 /// `monitor` is NULL or a `tp2p_monitor` set up by `tp2p_monitor_init`; `step` is NULL or
