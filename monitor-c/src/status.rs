@@ -175,3 +175,14 @@ pub extern "C" fn tp2p_status_str(status: StatusCode) -> *const c_char {
         .map_or(c"unknown status", |s| s.message());
     text.as_ptr()
 }
+
+/// `status`, through a cold call: a hot function's error returns (`tp2p_monitor_step`'s NULL and
+/// unknown-event ones) become tail calls off its straight line, which then returns `TP2P_OK`
+/// with one move instead of merging three statuses into one register (2 instructions per event
+/// on Cortex-M). `extern "C"`: returns the C enum as it is, so the tail call needs no
+/// conversion. `black_box`: else LLVM folds the constant back into the caller.
+#[cold]
+#[inline(never)]
+pub(crate) extern "C" fn cold(status: tp2p_status) -> tp2p_status {
+    core::hint::black_box(status)
+}
