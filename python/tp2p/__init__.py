@@ -136,7 +136,7 @@ def infer(
 
 
 def _result(inference: Any) -> InferResult:
-    report = json.loads(inference.report_json())
+    report = inference.report()
     s = report["summary"]
     words = report["words"]
     ranking = []

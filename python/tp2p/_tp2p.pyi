@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -122,7 +122,7 @@ class TaskMonitorCore:
     @property
     def score(self) -> float: ...
 
-def train_json(
+def train_report(
     step: Callable[[List[int]], Any],
     reset: Callable[[int, int], Any],
     *,
@@ -137,12 +137,12 @@ def train_json(
     r_c: float,
     eval_episodes: int,
     unknown: str,
-) -> str: ...
+) -> Dict[str, Any]: ...
 
 class Inference:
     """A ranked dataset: the dataset and its Bradley–Terry ranking."""
 
-    def report_json(self) -> str: ...
+    def report(self) -> Dict[str, Any]: ...
     def compile(
         self,
         p: float = 1.25,

@@ -21,7 +21,6 @@ from the policy with a stream of the run's seed.
 
 from __future__ import annotations
 
-import json
 import os
 import warnings
 from typing import Any, Callable, List, Optional, Tuple, Union
@@ -30,7 +29,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from tp2p._tp2p import TaskFile, train_json
+from tp2p._tp2p import TaskFile, train_report
 
 __all__ = ["ARMS", "train"]
 
@@ -191,7 +190,7 @@ def train(
     flat = _Flattener(envs[0].observation_space)
     batch = _Batch(envs, [make_labeler(env) for env in envs], flat)
     try:
-        report = train_json(
+        report = train_report(
             batch.step,
             batch.reset,
             num_envs=num_envs,
@@ -209,4 +208,4 @@ def train(
     finally:
         for env in envs:
             env.close()
-    return json.loads(report)
+    return report

@@ -1,6 +1,6 @@
 //! `tp2p.infer`: Bradley–Terry over a preference dataset (paper Sec. 4.1, eq. 5/6). The
-//! report is that of `tp2p infer --json`, as JSON text (the Python side parses it), so both
-//! give the same numbers by construction; [`PyInference::compile`] is `tp2p compile PREFS`'s
+//! report is that of `tp2p infer --json`, handed over as a dict built from the same serde form
+//! (pythonize, no JSON text in between), so both give the same numbers by construction; [`PyInference::compile`] is `tp2p compile PREFS`'s
 //! [`tp2p_task::task_from_ranking`].
 
 use std::io::Cursor;
@@ -11,8 +11,8 @@ use pyo3::prelude::*;
 use tp2p_bt::{FitParams, Method, Ranking, SummaryOptions, rank};
 use tp2p_prefs::{Dataset, DatasetError, Format, ReadOptions};
 
-use super::chain;
 use super::task::{PyTaskFile, names_arg, params_arg};
+use super::{chain, to_python};
 
 /// A ranked dataset: the dataset and its Bradley–Terry ranking.
 #[pyclass(frozen, module = "tp2p._tp2p", name = "Inference")]
@@ -23,9 +23,9 @@ pub(crate) struct PyInference {
 
 #[pymethods]
 impl PyInference {
-    /// The report of `tp2p infer --json`, as JSON text.
-    fn report_json(&self) -> PyResult<String> {
-        serde_json::to_string(&self.ranking).map_err(|e| PyValueError::new_err(e.to_string()))
+    /// The report of `tp2p infer --json`, as a dict.
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, &self.ranking)
     }
 
     /// `sigma_max` as a task file with weights `p` and `c`; the vocabulary is every event of

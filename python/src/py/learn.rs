@@ -177,12 +177,12 @@ impl ProductEnvs for PyEnvs {
 }
 
 /// Trains `arm` with PPO on the Python environments behind `step` and `reset`; returns the
-/// report of `tp2p train --json` as JSON text.
+/// report of `tp2p train --json` as a dict.
 #[pyfunction]
 #[pyo3(signature = (step, reset, *, num_envs, obs_len, n_actions, task, arm, frames, seed, r_p, r_c, eval_episodes, unknown))]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn train_json(
-    py: Python<'_>,
+pub(crate) fn train_report<'py>(
+    py: Python<'py>,
     step: Py<PyAny>,
     reset: Py<PyAny>,
     num_envs: usize,
@@ -196,7 +196,7 @@ pub(crate) fn train_json(
     r_c: f64,
     eval_episodes: u64,
     unknown: &str,
-) -> PyResult<String> {
+) -> PyResult<Bound<'py, PyAny>> {
     let arm: Arm =
         serde_json::from_value(serde_json::Value::String(arm.to_owned())).map_err(|_| {
             let names: Vec<&str> = Arm::ALL.iter().map(|a| a.name()).collect();
@@ -249,5 +249,5 @@ pub(crate) fn train_json(
             },
             other => PyValueError::new_err(chain(&other)),
         })?;
-    serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))
+    super::to_python(py, &report)
 }

@@ -25,6 +25,16 @@ pub(crate) fn chain(e: &dyn std::error::Error) -> String {
     s
 }
 
+/// `value`'s serde form as Python objects (dicts, lists, str, int, float, None), built here
+/// rather than written as JSON text and parsed back in Python.
+pub(crate) fn to_python<'py>(
+    py: Python<'py>,
+    value: &impl serde::Serialize,
+) -> PyResult<Bound<'py, PyAny>> {
+    pythonize::pythonize(py, value)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
+}
+
 #[pymodule]
 #[pyo3(name = "_tp2p")]
 fn tp2p_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -40,7 +50,7 @@ fn tp2p_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(infer::infer_ranking, m)?)?;
     m.add_class::<pipeline::PyLearned>()?;
     m.add_function(wrap_pyfunction!(pipeline::learn_from_files, m)?)?;
-    m.add_function(wrap_pyfunction!(learn::train_json, m)?)?;
+    m.add_function(wrap_pyfunction!(learn::train_report, m)?)?;
     m.add("WAREHOUSE_EVENTS", env::event_names())?;
     m.add(
         "WAREHOUSE_TASK",
