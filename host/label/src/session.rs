@@ -19,7 +19,9 @@ use tp2p_prefs::{Dataset, DatasetBuilder, DatasetError, NewJudgment};
 
 use crate::posterior::{Outcome, Posterior};
 use crate::rollouts::Behaviour;
-use crate::store::{AnswerRecord, CannotTellRecord, Opened, Record, Retraction, Store, StoreError};
+use crate::store::{
+    CannotTellRecord, JudgmentRecord, Opened, Record, Retraction, Store, StoreError,
+};
 use crate::strategy::{Context, Strategy, ordered};
 
 /// How a session asks and when it stops.
@@ -261,7 +263,7 @@ impl Session {
                 self.live.remove(i);
                 return Ok(());
             }
-            Record::Answer(a) => {
+            Record::Judgment(a) => {
                 let words = (a.preferred, a.rejected);
                 (words, a.tie, true, a.id, a.annotator, a.time_s)
             }
@@ -576,7 +578,7 @@ impl Session {
             time_s.filter(|t| t.is_finite() && *t >= 0.0),
         );
         let record = if judged {
-            Record::Answer(AnswerRecord {
+            Record::Judgment(JudgmentRecord {
                 preferred: word(outcome.winner),
                 rejected: word(outcome.loser),
                 tie: outcome.tie,

@@ -20,49 +20,9 @@ use std::fs::{File, OpenOptions};
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
-pub use tp2p_prefs::CannotTellRecord;
-
-/// One judgment line, in the dataset's canonical field order.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AnswerRecord {
-    /// The preferred word (the left one for a tie).
-    pub preferred: Vec<String>,
-    /// The other word.
-    pub rejected: Vec<String>,
-    /// "Equal".
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub tie: bool,
-    /// Who answered.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub annotator: Option<String>,
-    /// Seconds the person took.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time_s: Option<f64>,
-    /// `q<k>:r<left>-r<right>`: the question number and the two rollouts, left first.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub id: Option<String>,
-}
-
-/// A retraction record: withdraws the latest earlier judgment (or can't-tell) with this id.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Retraction {
-    /// The id of the judgment withdrawn.
-    pub retract: String,
-}
-
-/// A line of the answer file.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Record {
-    /// A judgment.
-    Answer(AnswerRecord),
-    /// "Can't tell".
-    CannotTell(CannotTellRecord),
-    /// An undo.
-    Retract(Retraction),
-}
+// The answer file's lines are the dataset's records, parsed and checked by the dataset's rules,
+// so resume accepts exactly the lines `tp2p infer` reads.
+pub use tp2p_prefs::{CannotTellRecord, JudgmentRecord, Record, Retraction};
 
 /// A torn last line that was cut off on resume.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -173,15 +133,7 @@ pub struct Opened {
 }
 
 fn parse_record(line: &str) -> Result<Record, String> {
-    if let Ok(r) = serde_json::from_str::<Retraction>(line) {
-        return Ok(Record::Retract(r));
-    }
-    if let Ok(c) = serde_json::from_str::<CannotTellRecord>(line) {
-        return Ok(Record::CannotTell(c));
-    }
-    serde_json::from_str::<AnswerRecord>(line)
-        .map(Record::Answer)
-        .map_err(|e| e.to_string())
+    Record::parse(line)
 }
 
 /// Parses the complete lines of `text` (blank lines skipped).
@@ -339,7 +291,7 @@ impl Store {
     pub fn append(&mut self, record: &Record) -> Result<(), StoreError> {
         self.repair()?;
         let mut line = match record {
-            Record::Answer(a) => serde_json::to_vec(a),
+            Record::Judgment(a) => serde_json::to_vec(a),
             Record::CannotTell(c) => serde_json::to_vec(c),
             Record::Retract(r) => serde_json::to_vec(r),
         }
@@ -418,7 +370,7 @@ mod tests {
     use super::*;
 
     fn answer(id: &str) -> Record {
-        Record::Answer(AnswerRecord {
+        Record::Judgment(JudgmentRecord {
             preferred: vec!["a".into()],
             rejected: vec![],
             tie: false,
@@ -473,6 +425,39 @@ mod tests {
             "{err}"
         );
         assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+    }
+
+    /// Resume accepts exactly the lines `tp2p infer` reads: an empty event name, a word
+    /// compared with itself or a negative time is refused (issue 21: they were accepted).
+    #[test]
+    fn resume_refuses_what_the_dataset_reader_refuses() {
+        let dir = tempfile::tempdir().unwrap();
+        for (line, says) in [
+            (r#"{"preferred":["a",""],"rejected":["b"]}"#, "empty"),
+            (
+                r#"{"preferred":["a"],"rejected":["a"]}"#,
+                "compares a word with itself",
+            ),
+            (
+                r#"{"preferred":[],"rejected":[]}"#,
+                "compares a word with itself",
+            ),
+            (
+                r#"{"preferred":["a"],"rejected":["b"],"time_s":-1}"#,
+                "non-negative",
+            ),
+            (r#"{"cannot_tell":[["a b"],["c"]]}"#, "whitespace"),
+        ] {
+            let path = dir.path().join("p.jsonl");
+            std::fs::write(&path, format!("{line}\n")).unwrap();
+            let err = Store::open(&path).unwrap_err().to_string();
+            assert!(
+                err.contains("p.jsonl:1:") && err.contains(says),
+                "{line}: {err}"
+            );
+            let read = tp2p_prefs::Dataset::read_path(&path, &tp2p_prefs::ReadOptions::default());
+            assert!(read.is_err(), "{line}: the dataset reader accepts it");
+        }
     }
 
     /// A disk that takes `room` more bytes, then fails a write part-way (ENOSPC); `sync_fails`
@@ -544,7 +529,7 @@ mod tests {
         let ids: Vec<_> = text
             .lines()
             .map(|l| match parse_record(l).unwrap() {
-                Record::Answer(a) => a.id.unwrap(),
+                Record::Judgment(a) => a.id.unwrap(),
                 _ => panic!("{l}"),
             })
             .collect();

@@ -11,6 +11,7 @@ use std::io::BufRead;
 use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visitor};
 
 use super::intern::Interner;
+use super::record::{Retraction, SECONDS};
 use super::{
     Builder, CannotTell, CannotTellRecord, DatasetError, Field as Key, Judgment, Problem,
     char_column, check_event, self_comparison_of, utf8,
@@ -288,18 +289,13 @@ impl Chunk {
     }
 }
 
-/// A can't-tell record ([`CannotTellRecord`]), checked by the judgment rules (event names,
-/// seconds); its line is 0.
+/// A can't-tell record ([`CannotTellRecord`]), checked by its rules
+/// ([`CannotTellRecord::check`]); its line is 0.
 fn cannot_tell(line: &str) -> Result<CannotTell, String> {
     let r: CannotTellRecord =
         serde_json::from_str(line).map_err(|e| strip_position(&e.to_string()))?;
+    r.check().map_err(|p| cannot_tell_problem(&p))?;
     let (left, right) = r.cannot_tell;
-    for name in left.iter().chain(&right) {
-        check_event("cannot_tell", name).map_err(|p| p.to_string())?;
-    }
-    if r.time_s.is_some_and(|t| t < 0.0) {
-        return Err(format!("time_s must be {SECONDS}"));
-    }
     Ok(CannotTell {
         line: 0,
         left,
@@ -310,14 +306,19 @@ fn cannot_tell(line: &str) -> Result<CannotTell, String> {
     })
 }
 
-/// The id of a retraction record, `{"retract": "<id>"}` (an undo: see the module docs of
+/// The message of a can't-tell's problem, as the reader has always worded it.
+fn cannot_tell_problem(p: &Problem) -> String {
+    match p {
+        Problem::WrongValue {
+            field: "time_s", ..
+        } => format!("time_s must be {SECONDS}"),
+        other => other.to_string(),
+    }
+}
+
+/// The id of a retraction record ([`Retraction`]: an undo, see the module docs of
 /// [`super`]), or `None` if the line is not one.
 fn retraction(line: &str) -> Option<String> {
-    #[derive(serde::Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct Retraction {
-        retract: String,
-    }
     if !line.contains("\"retract\"") {
         return None;
     }
@@ -720,8 +721,6 @@ impl<'de> Visitor<'de> for Annotator<'_> {
 }
 
 struct TimeS<'s>(Field<'s>);
-
-const SECONDS: &str = "a non-negative number of seconds";
 
 impl<'de> DeserializeSeed<'de> for TimeS<'_> {
     type Value = Option<f64>;

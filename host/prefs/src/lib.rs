@@ -65,6 +65,7 @@ mod csv_format;
 mod error;
 mod intern;
 mod jsonl;
+pub mod record;
 
 use std::fmt;
 use std::io::{self, BufRead, BufReader, Write};
@@ -74,6 +75,7 @@ use std::str::FromStr;
 use serde::Serialize;
 
 pub use error::{DatasetError, FIELDS, Location, Problem};
+pub use record::{CannotTellRecord, JudgmentRecord, Record, Retraction};
 
 /// The fields of a judgment, shared by the JSON Lines keys and the CSV columns ([`FIELDS`]).
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -330,7 +332,7 @@ impl Dataset {
             while let Some(c) = cannot.next_if(|c| c.line < j.line) {
                 write_line(&mut w, &CannotTellRecord::from(c))?;
             }
-            write_line(&mut w, &JudgmentLine::of(self, j))?;
+            write_line(&mut w, &JudgmentRecord::of(self, j))?;
         }
         for c in cannot {
             write_line(&mut w, &CannotTellRecord::from(c))?;
@@ -342,83 +344,6 @@ impl Dataset {
 fn write_line(mut w: impl Write, line: &impl Serialize) -> io::Result<()> {
     serde_json::to_writer(&mut w, line).map_err(io::Error::other)?;
     w.write_all(b"\n")
-}
-
-/// A judgment as [`Dataset::write_jsonl`] writes it.
-#[derive(Serialize)]
-struct JudgmentLine<'a> {
-    preferred: &'a [String],
-    rejected: &'a [String],
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
-    tie: bool,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    annotator: Option<&'a str>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    time_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    id: Option<&'a str>,
-}
-
-impl<'a> JudgmentLine<'a> {
-    fn of(d: &'a Dataset, j: &'a Judgment) -> Self {
-        let word = |i: usize| d.items.get(i).map_or(&[][..], Vec::as_slice);
-        Self {
-            preferred: word(j.preferred),
-            rejected: word(j.rejected),
-            tie: j.tie,
-            annotator: j.annotator.as_deref(),
-            time_s: j.time_s,
-            id: j.id.as_deref(),
-        }
-    }
-}
-
-/// A can't-tell record as a JSON Lines line, the one shape the readers parse, `write_jsonl`
-/// writes and `tp2p label` appends:
-/// `{"cannot_tell": [left, right], "annotator"?, "time_s"?, "id"?}` (module docs). An integer
-/// `id` is read as its decimal text, as for a judgment.
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CannotTellRecord {
-    /// The word shown on the left, then the one on the right.
-    pub cannot_tell: (Vec<String>, Vec<String>),
-    /// Who looked.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub annotator: Option<String>,
-    /// Seconds the person took.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time_s: Option<f64>,
-    /// The question's id.
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "id_text"
-    )]
-    pub id: Option<String>,
-}
-
-impl From<&CannotTell> for CannotTellRecord {
-    fn from(c: &CannotTell) -> Self {
-        Self {
-            cannot_tell: (c.left.clone(), c.right.clone()),
-            annotator: c.annotator.clone(),
-            time_s: c.time_s,
-            id: c.id.clone(),
-        }
-    }
-}
-
-/// A string or an integer (kept as its decimal text), or `null`.
-fn id_text<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, D::Error> {
-    use serde::Deserialize;
-    match Option::<serde_json::Value>::deserialize(d)? {
-        None | Some(serde_json::Value::Null) => Ok(None),
-        Some(serde_json::Value::String(s)) => Ok(Some(s)),
-        Some(serde_json::Value::Number(n)) if n.is_i64() || n.is_u64() => Ok(Some(n.to_string())),
-        Some(other) => Err(serde::de::Error::custom(format!(
-            "id must be a string or an integer, found {other}"
-        ))),
-    }
 }
 
 /// A word as text: events joined by spaces, `(empty)` for the empty word.
