@@ -123,7 +123,7 @@ class TaskMonitorCore:
     @property
     def score(self) -> float: ...
 
-def train_json(
+def train_report(
     step: Callable[[List[int]], Any],
     reset: Callable[[int, int], Any],
     *,
@@ -138,12 +138,12 @@ def train_json(
     r_c: float,
     eval_episodes: int,
     unknown: str,
-) -> str: ...
+) -> Dict[str, Any]: ...
 
 class Inference:
     """A ranked dataset: the dataset and its Bradley–Terry ranking."""
 
-    def report_json(self) -> str: ...
+    def report(self) -> Dict[str, Any]: ...
     def compile(
         self,
         p: float = 1.25,

@@ -21,7 +21,6 @@ from the policy with a stream of the run's seed.
 
 from __future__ import annotations
 
-import json
 import os
 import warnings
 from typing import Any, Callable, List, Optional, Tuple, Union
@@ -30,7 +29,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from tp2p._tp2p import TaskFile, train_json
+from tp2p._tp2p import TaskFile, train_report
 
 __all__ = ["ARMS", "train"]
 
@@ -202,7 +201,7 @@ def train(
     task = _task(task)
     batch, n_actions = _make_batch(make_env, make_labeler, num_envs)
     try:
-        report = train_json(
+        report = train_report(
             batch.step,
             batch.reset,
             num_envs=num_envs,
@@ -219,4 +218,4 @@ def train(
         )
     finally:
         batch.close()
-    return json.loads(report)
+    return report

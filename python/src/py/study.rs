@@ -18,7 +18,7 @@ use tp2p_pipeline::{PipelineConfig, Vocabulary};
 use tp2p_task::Compiled;
 
 use super::chain;
-use super::learn::{PyBatch, train_report};
+use super::learn::{PyBatch, run_train};
 use super::task::{PyTaskFile, unknown_rule};
 
 fn learn_error(e: &LearnError) -> PyErr {
@@ -230,7 +230,7 @@ impl PyStudyPlan {
             obs_len,
             n_actions,
         };
-        let report = train_report(py, batch, &self.task, &spec)?;
+        let report = run_train(py, batch, &self.task, &spec)?;
         Ok(PyRunResult { report })
     }
 
