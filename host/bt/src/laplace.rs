@@ -40,7 +40,6 @@ pub(crate) struct Information<'a> {
 impl<'a> Information<'a> {
     /// The observed information of `fit`'s objective at its scores (module docs of `summary`).
     pub(crate) fn new(agg: &'a Aggregated, fit: &Fit) -> Self {
-        let n = agg.n_items;
         let theta = &fit.scores;
         let curv = agg
             .pairs
@@ -50,6 +49,14 @@ impl<'a> Information<'a> {
                 (p.wij + p.wji) * prob * (1.0 - prob)
             })
             .collect();
+        Self::with_curvature(agg, fit, curv)
+    }
+
+    /// The information of `fit`'s prior plus a likelihood whose curvature in `θ_i − θ_j` is
+    /// `curv` per pair (in `agg.pairs` order).
+    pub(crate) fn with_curvature(agg: &'a Aggregated, fit: &Fit, curv: Vec<f64>) -> Self {
+        let n = agg.n_items;
+        let theta = &fit.scores;
         let alpha = fit.alpha;
         let prior = if alpha <= 0.0 {
             vec![0.0; n]
@@ -67,6 +74,11 @@ impl<'a> Information<'a> {
             prior,
             rank_one: alpha <= 0.0,
         }
+    }
+
+    /// Number of items.
+    pub(crate) fn n_items(&self) -> usize {
+        self.agg.n_items
     }
 
     /// The lower triangle of dense `H` (plus `11ᵀ/n` when α = 0), all the factorisation reads;

@@ -54,6 +54,7 @@
 //! likelihood term `½ log σ(d) + ½ log σ(−d)` is still a Bradley–Terry likelihood, maximised at
 //! `d = 0`, so a tie pulls two items together without adding any model parameter.
 
+mod crowd;
 mod data;
 mod draws;
 mod identifiability;
@@ -69,8 +70,14 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
+pub use crowd::{
+    CrowdError, CrowdFit, CrowdInference, Reliability, ReliabilityPrior, fit_crowd, infer_crowd,
+};
 pub use identifiability::{Identifiability, check_identifiability};
-pub use report::{CONFIDENT_P_BEST, RankError, Ranking, Warning, comparisons, rank};
+pub use report::{
+    AnnotatorSummary, CONFIDENT_P_BEST, RankError, Ranking, Warning, annotated_comparisons,
+    comparisons, rank, rank_with,
+};
 pub use summary::{
     Inference, ItemSummary, Sensitivity, SensitivityPoint, Summary, SummaryOptions, TopSummary,
     Unavailable, alpha_grid, alpha_sensitivity, infer, summarize,
@@ -143,6 +150,55 @@ impl FromStr for Method {
     }
 }
 
+/// Which model [`rank_with`] fits: one reliable judge, or a crowd of annotators of unequal
+/// reliability.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum Model {
+    /// Bradley–Terry: every answer counts the same (paper Sec. 4.1).
+    #[default]
+    #[cfg_attr(
+        feature = "clap",
+        value(help = "Bradley–Terry: every answer counts the same (paper Sec. 4.1)")
+    )]
+    Bt,
+    /// Crowd-BT (Chen et al. 2013): one reliability per annotator, fitted with the strengths.
+    #[cfg_attr(
+        feature = "clap",
+        value(help = "Crowd-BT (Chen et al. 2013): one reliability per annotator, fitted jointly")
+    )]
+    CrowdBt,
+}
+
+impl Model {
+    /// Stable name (`"bt"` / `"crowd-bt"`), as used in JSON and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Bt => "bt",
+            Self::CrowdBt => "crowd-bt",
+        }
+    }
+}
+
+impl fmt::Display for Model {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Model {
+    type Err = ParamError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().replace('_', "-").as_str() {
+            "bt" => Ok(Self::Bt),
+            "crowd-bt" | "crowdbt" => Ok(Self::CrowdBt),
+            _ => Err(ParamError::UnknownModel { name: s.to_owned() }),
+        }
+    }
+}
+
 /// Invalid [`FitParams`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
@@ -167,6 +223,12 @@ pub enum ParamError {
     /// A method name other than `mm` or `map`.
     #[error("unknown method {name:?} (expected \"mm\" or \"map\")")]
     UnknownMethod {
+        /// The rejected name.
+        name: String,
+    },
+    /// A model name other than `bt` or `crowd-bt`.
+    #[error("unknown model {name:?} (expected \"bt\" or \"crowd-bt\")")]
+    UnknownModel {
         /// The rejected name.
         name: String,
     },

@@ -13,8 +13,8 @@ use serde::{Serialize, Serializer};
 use tp2p_prefs::{Dataset, Format, Skipped, word_text};
 
 use crate::{
-    Comparison, Fit, FitError, FitParams, Identifiability, Method, Summary, SummaryOptions,
-    Termination, infer,
+    Comparison, CrowdError, Fit, FitError, FitParams, Identifiability, Method, Model,
+    ReliabilityPrior, Summary, SummaryOptions, Termination, infer, infer_crowd,
 };
 
 /// Below this P(best) the ranking warns that `sigma_max` is uncertain.
@@ -36,6 +36,93 @@ pub fn comparisons(dataset: &Dataset) -> Vec<Comparison> {
         } else {
             out.push(c(j.preferred, j.rejected, 1.0));
         }
+    }
+    out
+}
+
+/// [`comparisons`] with, for each, the index of its judgment's annotator, and the annotators
+/// by index (in order of first answer; judgments without one share the annotator `None`).
+pub fn annotated_comparisons(
+    dataset: &Dataset,
+) -> (Vec<Comparison>, Vec<usize>, Vec<Option<String>>) {
+    let mut names: Vec<Option<String>> = Vec::new();
+    let mut index: std::collections::HashMap<Option<&str>, usize> =
+        std::collections::HashMap::new();
+    let mut of = Vec::with_capacity(dataset.judgments().len());
+    for j in dataset.judgments() {
+        let key = j.annotator.as_deref();
+        let k = *index.entry(key).or_insert_with(|| {
+            names.push(key.map(str::to_owned));
+            names.len() - 1
+        });
+        of.push(k);
+        if j.tie {
+            of.push(k);
+        }
+    }
+    (comparisons(dataset), of, names)
+}
+
+/// One annotator in a [`Ranking`] (`tp2p infer`'s table of annotators).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AnnotatorSummary {
+    /// The name in the dataset (`None`: judgments without an annotator).
+    pub annotator: Option<String>,
+    /// Judgments (ties included).
+    pub n: usize,
+    /// Crowd-BT's reliability `η` (`None` under `bt`).
+    pub reliability: Option<f64>,
+    /// Its standard error given the strengths.
+    pub reliability_se: Option<f64>,
+    /// Fraction of the annotator's non-tie judgments that the fitted ranking agrees with
+    /// (a judgment between equal scores counts ½); `None` without non-tie judgments.
+    pub agreement: Option<f64>,
+}
+
+/// The annotators of `dataset` (names as from [`annotated_comparisons`]) with their agreement
+/// with `scores`, and `reliability` when the model fitted one.
+fn annotator_summaries(
+    dataset: &Dataset,
+    names: &[Option<String>],
+    scores: &[f64],
+    reliability: Option<&[crate::Reliability]>,
+) -> Vec<AnnotatorSummary> {
+    let mut out: Vec<AnnotatorSummary> = names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let r = reliability.and_then(|r| r.get(k));
+            AnnotatorSummary {
+                annotator: name.clone(),
+                n: 0,
+                reliability: r.map(|r| r.eta),
+                reliability_se: r.and_then(|r| r.se),
+                agreement: None,
+            }
+        })
+        .collect();
+    let mut agree = vec![(0.0, 0usize); names.len()];
+    for j in dataset.judgments() {
+        let Some(k) = names
+            .iter()
+            .position(|n| n.as_deref() == j.annotator.as_deref())
+        else {
+            continue;
+        };
+        out[k].n += 1;
+        if !j.tie {
+            let d = scores.get(j.preferred).copied().unwrap_or(0.0)
+                - scores.get(j.rejected).copied().unwrap_or(0.0);
+            agree[k].0 += if d.abs() <= 1e-9 {
+                0.5
+            } else {
+                f64::from(u8::from(d > 0.0))
+            };
+            agree[k].1 += 1;
+        }
+    }
+    for (a, (sum, count)) in out.iter_mut().zip(agree) {
+        a.agreement = (count > 0).then(|| sum / count as f64);
     }
     out
 }
@@ -84,6 +171,17 @@ pub enum Warning {
     PriorFlips {
         /// (α, argmax) on the grid.
         moves: Vec<(f64, Labelled)>,
+    },
+    /// An annotator disagrees with the fitted ranking on most of their answers.
+    Contrary {
+        /// The annotator (`None`: judgments without one).
+        annotator: Option<String>,
+        /// Their agreement with the ranking.
+        agreement: f64,
+        /// Their judgments.
+        n: usize,
+        /// The model that ranked.
+        model: Model,
     },
     /// The fit stopped at its iteration cap.
     IterationCap {
@@ -147,6 +245,25 @@ impl fmt::Display for Warning {
                  {delta:.2e}); scores may be inaccurate"
             ),
             Self::Skipped { lines } => write!(f, "{lines} invalid line(s) were skipped"),
+            Self::Contrary {
+                annotator,
+                agreement,
+                n,
+                model,
+            } => {
+                let who = annotator.as_deref().unwrap_or("(no annotator)");
+                write!(
+                    f,
+                    "annotator {who} agrees with the ranking on {:.0}% of {n} judgment(s)",
+                    100.0 * agreement
+                )?;
+                match model {
+                    Model::Bt => {
+                        f.write_str(": a crowd of unequal reliability (try the crowd-bt model)")
+                    }
+                    Model::CrowdBt => f.write_str(": crowd-bt counts their answers reversed"),
+                }
+            }
         }
     }
 }
@@ -175,12 +292,16 @@ pub struct Ranking {
     pub skipped: Vec<Skipped>,
     /// The word of each item, by item index.
     pub words: Vec<Vec<String>>,
+    /// The model fitted.
+    pub model: Model,
     /// Beat-graph diagnosis.
     pub identifiability: Identifiability,
     /// The fit (scores by item index, centred).
     pub fit: Fit,
     /// Ranking, standard errors, P(best), margin, α-sensitivity.
     pub summary: Summary,
+    /// The annotators, in order of first judgment.
+    pub annotators: Vec<AnnotatorSummary>,
     /// The top word: `sigma_max`.
     pub sigma_max: Vec<String>,
     /// What a user should know before trusting `sigma_max`.
@@ -205,9 +326,12 @@ pub enum RankError {
     /// The fit failed (invalid parameters, or a numerical failure).
     #[error("cannot fit Bradley–Terry")]
     Fit(#[source] FitError),
+    /// The Crowd-BT model could not be set up (method, prior).
+    #[error("cannot fit Crowd-BT")]
+    Crowd(#[source] CrowdError),
 }
 
-/// Ranks the behaviours of `dataset`.
+/// Ranks the behaviours of `dataset` with Bradley–Terry ([`rank_with`] and [`Model::Bt`]).
 ///
 /// # Errors
 /// [`RankError::NoMle`] for `alpha = 0` on data without a finite MLE (naming the items),
@@ -217,25 +341,129 @@ pub fn rank(
     params: &FitParams,
     options: &SummaryOptions,
 ) -> Result<Ranking, RankError> {
+    rank_with(dataset, Model::Bt, params, options)
+}
+
+/// What either model hands to the report.
+struct Fitted {
+    identifiability: Identifiability,
+    fit: Fit,
+    summary: Summary,
+    reliability: Option<Vec<crate::Reliability>>,
+}
+
+/// Fits `model` (Crowd-BT with the default [`ReliabilityPrior`]).
+fn fit_model(
+    dataset: &Dataset,
+    model: Model,
+    params: &FitParams,
+    options: &SummaryOptions,
+    names: &mut Vec<Option<String>>,
+) -> Result<Fitted, CrowdError> {
+    let n = dataset.items().len();
+    match model {
+        Model::Bt => {
+            let inf = infer(n, &comparisons(dataset), params, options)?;
+            Ok(Fitted {
+                identifiability: inf.identifiability,
+                fit: inf.fit,
+                summary: inf.summary,
+                reliability: None,
+            })
+        }
+        Model::CrowdBt => {
+            let (cmp, of, who) = annotated_comparisons(dataset);
+            *names = who;
+            let prior = ReliabilityPrior::default();
+            let inf = infer_crowd(n, &cmp, &of, names.len(), params, &prior, options)?;
+            Ok(Fitted {
+                identifiability: inf.identifiability,
+                fit: inf.crowd.fit,
+                summary: inf.summary,
+                reliability: Some(inf.crowd.reliability),
+            })
+        }
+    }
+}
+
+/// Ranks the behaviours of `dataset` with `model`.
+///
+/// # Errors
+/// [`RankError::NoMle`] for `alpha = 0` on data without a finite MLE (naming the items),
+/// [`RankError::Fit`] for invalid parameters, [`RankError::Crowd`] for a method other than
+/// `map` with [`Model::CrowdBt`].
+pub fn rank_with(
+    dataset: &Dataset,
+    model: Model,
+    params: &FitParams,
+    options: &SummaryOptions,
+) -> Result<Ranking, RankError> {
+    if model == Model::CrowdBt && params.method != Method::Map {
+        return Err(RankError::Crowd(CrowdError::Method {
+            method: params.method,
+        }));
+    }
     let words = dataset.items().to_vec();
     let label = |item: usize| Labelled {
         item,
         word: words.get(item).cloned().unwrap_or_default(),
     };
-    let inference = match infer(words.len(), &comparisons(dataset), params, options) {
+    let mut names = Vec::new();
+    let inference = match fit_model(dataset, model, params, options, &mut names) {
         Ok(inf) => inf,
-        Err(FitError::NoMle {
+        Err(CrowdError::Fit(FitError::NoMle {
             identifiability, ..
-        }) => {
+        })) => {
             return Err(RankError::NoMle {
                 dataset: dataset.source().to_owned(),
                 reason: identifiability.explain_with(|i| label(i).to_string()),
             });
         }
-        Err(e) => return Err(RankError::Fit(e)),
+        Err(CrowdError::Fit(e)) => return Err(RankError::Fit(e)),
+        Err(e) => return Err(RankError::Crowd(e)),
     };
+    if names.is_empty() {
+        names = annotated_comparisons(dataset).2;
+    }
+    let annotators = annotator_summaries(
+        dataset,
+        &names,
+        &inference.fit.scores,
+        inference.reliability.as_deref(),
+    );
+    let warnings = warnings(dataset, model, params, &inference, &annotators, &label);
     let summary = inference.summary;
     let sigma_max = words.get(summary.top.item).cloned().unwrap_or_default();
+    Ok(Ranking {
+        source: dataset.source().to_owned(),
+        format: dataset.format(),
+        n_judgments: dataset.judgments().len(),
+        n_ties: dataset.judgments().iter().filter(|j| j.tie).count(),
+        n_cannot_tell: dataset.cannot_tell().len(),
+        skipped: dataset.skipped().to_vec(),
+        words,
+        model,
+        identifiability: inference.identifiability,
+        fit: inference.fit,
+        summary,
+        annotators,
+        sigma_max,
+        warnings,
+    })
+}
+
+/// Fewest judgments for which an annotator's disagreement is worth a warning.
+const CONTRARY_MIN_JUDGMENTS: usize = 5;
+
+/// The warnings of a ranking, in a fixed order.
+fn warnings(
+    dataset: &Dataset,
+    model: Model,
+    params: &FitParams,
+    inference: &Fitted,
+    annotators: &[AnnotatorSummary],
+    label: &dyn Fn(usize) -> Labelled,
+) -> Vec<Warning> {
     let mut warnings = Vec::new();
     if !inference.identifiability.has_mle() {
         warnings.push(Warning::NoMle {
@@ -246,7 +474,20 @@ pub fn rank(
             alpha: params.alpha,
         });
     }
-    warnings.extend(top_warnings(&summary, &label));
+    warnings.extend(top_warnings(&inference.summary, label));
+    for a in annotators {
+        if let Some(agreement) = a.agreement
+            && agreement < 0.5
+            && a.n >= CONTRARY_MIN_JUDGMENTS
+        {
+            warnings.push(Warning::Contrary {
+                annotator: a.annotator.clone(),
+                agreement,
+                n: a.n,
+                model,
+            });
+        }
+    }
     if inference.fit.termination == Termination::MaxIterations {
         warnings.push(Warning::IterationCap {
             iterations: inference.fit.iterations,
@@ -258,20 +499,7 @@ pub fn rank(
             lines: dataset.skipped().len(),
         });
     }
-    Ok(Ranking {
-        source: dataset.source().to_owned(),
-        format: dataset.format(),
-        n_judgments: dataset.judgments().len(),
-        n_ties: dataset.judgments().iter().filter(|j| j.tie).count(),
-        n_cannot_tell: dataset.cannot_tell().len(),
-        skipped: dataset.skipped().to_vec(),
-        words,
-        identifiability: inference.identifiability,
-        fit: inference.fit,
-        summary,
-        sigma_max,
-        warnings,
-    })
+    warnings
 }
 
 /// Warnings about the top of the ranking: ties, P(best), the prior's influence.

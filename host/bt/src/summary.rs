@@ -276,7 +276,7 @@ pub fn alpha_sensitivity(
 }
 
 /// The α-grid refits: `(α, fit)` for every grid point but `params.alpha`, in grid order.
-type Refits = Result<Vec<(f64, Fit)>, FitError>;
+pub(crate) type Refits = Result<Vec<(f64, Fit)>, FitError>;
 
 /// [`alpha_sensitivity`] on aggregated comparisons.
 fn sensitivity_aggregated(
@@ -456,12 +456,10 @@ fn ranks(order: &[usize], n_items: usize) -> Vec<usize> {
 /// [`SummaryOptions::dense_limit`] items (P(best) and the margin then come from the sparse
 /// path), or everything when the information matrix is not positive definite.
 fn posterior_or_reason<'a>(
-    agg: &'a Aggregated,
-    fit: &Fit,
+    info: Information<'a>,
     options: &SummaryOptions,
 ) -> (Option<Posterior<'a>>, Option<Unavailable>) {
-    let n_items = agg.n_items;
-    let info = Information::new(agg, fit);
+    let n_items = info.n_items();
     if n_items > options.dense_limit {
         (
             Some(Posterior::Sparse(Sparse::new(info))),
@@ -617,10 +615,44 @@ fn summary_with(
     options: &SummaryOptions,
     refits: impl FnOnce() -> Option<Refits>,
 ) -> Result<Summary, FitError> {
+    summary_from(
+        agg,
+        params,
+        fit,
+        options,
+        Information::new(agg, fit),
+        refits,
+    )
+}
+
+/// [`summary_with`] for a model whose observed information per pair is `curvature` (in
+/// `agg.pairs` order) instead of Bradley–Terry's: Crowd-BT given its reliabilities.
+pub(crate) fn summary_with_curvature(
+    agg: &Aggregated,
+    params: &FitParams,
+    fit: &Fit,
+    options: &SummaryOptions,
+    curvature: Vec<f64>,
+    refits: impl FnOnce() -> Option<Refits>,
+) -> Result<Summary, FitError> {
+    check_summary_inputs(agg, params, fit, options)?;
+    let info = Information::with_curvature(agg, fit, curvature);
+    summary_from(agg, params, fit, options, info, refits)
+}
+
+/// The summary of `fit` under the Laplace posterior of `info`.
+fn summary_from(
+    agg: &Aggregated,
+    params: &FitParams,
+    fit: &Fit,
+    options: &SummaryOptions,
+    info: Information<'_>,
+    refits: impl FnOnce() -> Option<Refits>,
+) -> Result<Summary, FitError> {
     let scores = &fit.scores;
     let order = ranking(scores);
     let rank = ranks(&order, agg.n_items);
-    let (posterior, mut unavailable) = posterior_or_reason(agg, fit, options);
+    let (posterior, mut unavailable) = posterior_or_reason(info, options);
     let items = item_summaries(agg, scores, &rank, posterior.as_ref());
     let top = top_summary(
         scores,

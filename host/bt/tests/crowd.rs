@@ -1,0 +1,264 @@
+//! The crowd case of issue 21: 117 judgments over 9 warehouse words, two honest annotators
+//! with 5% mistakes and a third (70 questions) who answers backwards 95% of the time.
+//! Bradley–Terry follows the majority of answers and misses the task; Crowd-BT finds the task
+//! and the third annotator's low reliability. The dataset is generated here (seeded
+//! `ChaCha8Rng`) and checked in as `examples/data/crowd_prefs.jsonl`; the first test fails if
+//! the two drift apart (`TP2P_REGENERATE=1` rewrites the file).
+
+#![allow(clippy::float_cmp)]
+
+use std::path::{Path, PathBuf};
+
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tp2p_bt::{
+    Comparison, FitParams, Model, ReliabilityPrior, SummaryOptions, fit_crowd, rank_with,
+};
+use tp2p_prefs::{Dataset, DatasetBuilder, NewJudgment, ReadOptions};
+
+const TASK: &str = "pickup_key open_door close_door drop_key pickup_box";
+
+/// The candidates, best first: their true utility is `8 − index`.
+const WORDS: [&str; 9] = [
+    TASK,
+    "pickup_key open_door close_door drop_key",
+    "pickup_key open_door close_door pickup_box",
+    "pickup_key open_door drop_key pickup_box",
+    "pickup_key open_door close_door",
+    "pickup_key open_door",
+    "pickup_key",
+    "pickup_box",
+    "pickup_ball",
+];
+
+/// (annotator, judgments, probability of answering against the truth).
+const CROWD: [(&str, usize, f64); 3] = [("ann", 24, 0.05), ("bob", 23, 0.05), ("cy", 70, 0.95)];
+
+fn fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/data/crowd_prefs.jsonl")
+}
+
+/// The dataset: uniformly random pairs of distinct words shown in random order, annotators in
+/// a shuffled order, each answer the better word except with the annotator's flip rate.
+fn generate() -> Dataset {
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let mut who: Vec<usize> = CROWD
+        .iter()
+        .enumerate()
+        .flat_map(|(k, &(_, n, _))| std::iter::repeat_n(k, n))
+        .collect();
+    who.shuffle(&mut rng);
+    let words: Vec<Vec<String>> = WORDS
+        .iter()
+        .map(|w| w.split(' ').map(str::to_owned).collect())
+        .collect();
+    let mut builder = DatasetBuilder::new("crowd_prefs.jsonl");
+    for (q, &k) in who.iter().enumerate() {
+        let a = rng.random_range(0..WORDS.len());
+        let b = (a + rng.random_range(1..WORDS.len())) % WORDS.len();
+        // The lower index is the better word.
+        let (better, worse) = (a.min(b), a.max(b));
+        let (name, _, flip) = CROWD[k];
+        let (preferred, rejected) = if rng.random_bool(flip) {
+            (worse, better)
+        } else {
+            (better, worse)
+        };
+        let id = format!("q{}", q + 1);
+        builder
+            .push(&NewJudgment {
+                preferred: &words[preferred],
+                rejected: &words[rejected],
+                annotator: Some(name),
+                id: Some(&id),
+                ..NewJudgment::default()
+            })
+            .unwrap();
+    }
+    builder.build().unwrap()
+}
+
+#[test]
+fn the_fixture_is_the_generator_output() {
+    let mut bytes = Vec::new();
+    generate().write_jsonl(&mut bytes).unwrap();
+    if std::env::var_os("TP2P_REGENERATE").is_some() {
+        std::fs::write(fixture(), &bytes).unwrap();
+    }
+    let on_disk = std::fs::read(fixture()).unwrap();
+    assert!(
+        on_disk == bytes,
+        "examples/data/crowd_prefs.jsonl differs from the generator (TP2P_REGENERATE=1 rewrites it)"
+    );
+    assert_eq!(bytes.iter().filter(|&&b| b == b'\n').count(), 117);
+}
+
+fn read() -> Dataset {
+    Dataset::read_path(&fixture(), &ReadOptions::default()).unwrap()
+}
+
+#[test]
+fn bt_misses_the_task_and_crowd_bt_finds_it() {
+    let d = read();
+    let (params, options) = (FitParams::default(), SummaryOptions::default());
+    let bt = rank_with(&d, Model::Bt, &params, &options).unwrap();
+    assert_ne!(bt.sigma_max.join(" "), TASK);
+    let crowd = rank_with(&d, Model::CrowdBt, &params, &options).unwrap();
+    assert_eq!(crowd.sigma_max.join(" "), TASK);
+    let eta: Vec<f64> = crowd
+        .annotators
+        .iter()
+        .map(|a| a.reliability.unwrap())
+        .collect();
+    let names: Vec<&str> = crowd
+        .annotators
+        .iter()
+        .map(|a| a.annotator.as_deref().unwrap())
+        .collect();
+    let cy = names.iter().position(|&n| n == "cy").unwrap();
+    for (k, &e) in eta.iter().enumerate() {
+        if k != cy {
+            assert!(eta[cy] < e, "{names:?} {eta:?}");
+            assert!(e > 0.8, "{names:?} {eta:?}");
+        }
+    }
+    assert!(eta[cy] < 0.15, "{eta:?}");
+    assert_eq!(crowd.annotators[cy].n, 70);
+    // The consensus is the task's ranking: cy disagrees with it, the others agree.
+    assert!(crowd.annotators[cy].agreement.unwrap() < 0.2);
+    let p = crowd.summary.top.p_best.unwrap();
+    assert!(p > 0.0 && p <= 1.0);
+    // Bradley–Terry's table says the same about cy, pointing at the crowd model.
+    assert!(bt.annotators.iter().all(|a| a.reliability.is_none()));
+    // Bradley–Terry follows cy's majority of answers: the honest annotators disagree with it,
+    // and the warning points at the crowd model.
+    assert!(
+        bt.warnings
+            .iter()
+            .any(|w| w.to_string().contains("try the crowd-bt model")),
+        "{:?}",
+        bt.warnings
+    );
+}
+
+/// Crowd-BT with every `η = 1` fixed is Bradley–Terry: a single annotator who never
+/// contradicts the fit gets a high reliability and the same ranking as `bt`.
+#[test]
+fn one_consistent_annotator_is_plain_bt() {
+    let c = |winner, loser| Comparison {
+        winner,
+        loser,
+        weight: 1.0,
+    };
+    let data = [
+        c(0, 1),
+        c(1, 2),
+        c(0, 2),
+        c(2, 3),
+        c(1, 3),
+        c(0, 3),
+        c(3, 1),
+    ];
+    let params = FitParams::default();
+    let crowd = fit_crowd(4, &data, &[0; 7], 1, &params, &ReliabilityPrior::default()).unwrap();
+    let bt = tp2p_bt::fit(4, &data, &params).unwrap();
+    let order = |s: &[f64]| {
+        let mut o: Vec<usize> = (0..s.len()).collect();
+        o.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
+        o
+    };
+    assert_eq!(order(&crowd.fit.scores), order(&bt.scores));
+    assert!(crowd.reliability[0].eta > 0.8, "{:?}", crowd.reliability);
+}
+
+#[test]
+fn crowd_bt_refuses_mm_and_bad_priors() {
+    let data = [Comparison {
+        winner: 0,
+        loser: 1,
+        weight: 1.0,
+    }];
+    let mm = FitParams {
+        method: tp2p_bt::Method::Mm,
+        ..FitParams::default()
+    };
+    let e = fit_crowd(2, &data, &[0], 1, &mm, &ReliabilityPrior::default()).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "crowd-bt fits by maximum a posteriori (map), not mm"
+    );
+    let bad = ReliabilityPrior { a: 0.5, b: 1.0 };
+    assert!(fit_crowd(2, &data, &[0], 1, &FitParams::default(), &bad).is_err());
+    let e = fit_crowd(
+        2,
+        &data,
+        &[3],
+        1,
+        &FitParams::default(),
+        &ReliabilityPrior::default(),
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "comparison #0: annotator 3 is out of range (n_annotators = 1)"
+    );
+}
+
+/// Small random crowd problems: EM never lowers the log-posterior (checked by comparing the
+/// returned fit with nearby points) — the fit is a local maximum of the objective.
+#[test]
+fn the_fit_is_a_local_maximum_of_the_log_posterior() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..5 {
+        let n_items = 6;
+        let mut data = Vec::new();
+        let mut who = Vec::new();
+        for _ in 0..60 {
+            let a = rng.random_range(0..n_items);
+            let b = (a + rng.random_range(1..n_items)) % n_items;
+            let k = rng.random_range(0..3);
+            let honest = if k == 2 {
+                rng.random_bool(0.1)
+            } else {
+                rng.random_bool(0.9)
+            };
+            let (w, l) = if (a < b) == honest { (a, b) } else { (b, a) };
+            data.push(Comparison {
+                winner: w,
+                loser: l,
+                weight: 1.0,
+            });
+            who.push(k);
+        }
+        let params = FitParams::default();
+        let prior = ReliabilityPrior::default();
+        let f = fit_crowd(n_items, &data, &who, 3, &params, &prior).unwrap();
+        let eta: Vec<f64> = f.reliability.iter().map(|r| r.eta).collect();
+        let objective = |theta: &[f64], eta: &[f64]| {
+            let mut v = -params.alpha * theta.iter().map(|t| t * t).sum::<f64>();
+            for (c, &k) in data.iter().zip(&who) {
+                let q = 1.0 / (1.0 + (theta[c.loser] - theta[c.winner]).exp());
+                v += (eta[k] * q + (1.0 - eta[k]) * (1.0 - q)).ln();
+            }
+            v + eta.iter().map(|e| e.ln()).sum::<f64>()
+        };
+        let best = objective(&f.fit.scores, &eta);
+        for i in 0..n_items {
+            for h in [-1e-3, 1e-3] {
+                let mut t = f.fit.scores.clone();
+                t[i] += h;
+                assert!(objective(&t, &eta) <= best + 1e-9);
+            }
+        }
+        for k in 0..3 {
+            for h in [-1e-3, 1e-3] {
+                let mut e = eta.clone();
+                e[k] = (e[k] + h).clamp(1e-9, 1.0);
+                let at = objective(&f.fit.scores, &e);
+                // EM approaches a MAP on the boundary η = 1 sublinearly: 1e-6 of slack.
+                assert!(at <= best + 1e-6, "{k} {eta:?} {at} {best}");
+            }
+        }
+    }
+}
