@@ -41,6 +41,21 @@ def test_infer_equals_the_cli_json(tp2p_bin, name, method, alpha):
     assert [r.item for r in got.ranking] == expected["summary"]["ranking"]
 
 
+def test_crowd_bt_equals_the_cli_json(tp2p_bin):
+    # The crowd case of issue 21: bt misses the task, crowd-bt finds it and the backwards
+    # annotator's low reliability.
+    path = DATA / "crowd_prefs.jsonl"
+    expected = cli_json(tp2p_bin, path, "--model", "crowd-bt")
+    got = tp2p.infer(str(path), model="crowd-bt")
+    assert got.report == expected
+    assert " ".join(got.sigma_max) == "pickup_key open_door close_door drop_key pickup_box"
+    eta = {a["annotator"]: a["reliability"] for a in got.report["annotators"]}
+    assert eta["cy"] < min(eta["ann"], eta["bob"])
+    assert tp2p.infer(str(path)).report["model"] == "bt"
+    with pytest.raises(ValueError, match="model"):
+        tp2p.infer(str(path), model="crowd")
+
+
 def test_skipped_lines_equal_the_cli_json(tp2p_bin, tmp_path):
     # The skipped-lines warning is the library's text; only the CLI's human table adds a hint.
     path = tmp_path / "bad.jsonl"

@@ -112,6 +112,7 @@ def infer(
     *,
     format: Optional[str] = None,
     skip_invalid: bool = False,
+    model: str = "bt",
 ) -> InferResult:
     """Fits Bradley–Terry to a preference dataset and ranks its words (paper Sec. 4.1).
 
@@ -119,9 +120,11 @@ def infer(
     with ``preferred``/``rejected`` lists of event names (and optional ``tie``, ``annotator``,
     ``time_s``, ``id``), or ``(preferred, rejected[, tie])`` tuples; errors name
     ``<judgments>:LINE`` with line ``i + 1`` for ``judgments[i]``. ``method`` is ``"map"``
-    (default, alpha 0.5) or ``"mm"``. The numbers are those of ``tp2p infer --json``.
+    (default, alpha 0.5) or ``"mm"``. ``model`` is ``"bt"`` (default) or ``"crowd-bt"`` (one
+    reliability per annotator, fitted jointly; ``report["annotators"]`` lists them). The numbers
+    are those of ``tp2p infer --json``.
     """
-    kw = dict(format=format, method=method, alpha=alpha, skip_invalid=skip_invalid)
+    kw = dict(format=format, method=method, alpha=alpha, skip_invalid=skip_invalid, model=model)
     if isinstance(data, (str, os.PathLike)):
         inference = infer_ranking(path=os.fspath(data), **kw)
     elif isinstance(data, (bytes, bytearray)):

@@ -159,6 +159,7 @@ def infer_ranking(
     method: str = "map",
     alpha: Optional[float] = None,
     skip_invalid: bool = False,
+    model: str = "bt",
 ) -> Inference: ...
 
 class Learned:

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::str::FromStr;
 
 use clap::{Args, Parser, Subcommand};
-use tp2p_bt::{FitParams, Method};
+use tp2p_bt::{FitParams, Method, Model};
 use tp2p_label::Strategy;
 use tp2p_monitor::{Params, UnknownEvent};
 use tp2p_plan::{Objective, PlanConfig};
@@ -85,6 +85,10 @@ pub struct DatasetArgs {
 /// How to fit Bradley–Terry.
 #[derive(Debug, Clone, Args)]
 pub struct FitArgs {
+    /// Model: bt (every answer counts the same) or crowd-bt (one reliability per annotator,
+    /// fitted jointly; map only).
+    #[arg(long, value_enum, default_value_t = Model::Bt)]
+    pub model: Model,
     /// Estimator.
     #[arg(long, value_enum, default_value_t = Method::Map)]
     pub method: Method,

@@ -88,10 +88,11 @@ fn parse_names(arg: &str, what: &str) -> anyhow::Result<Vec<String>> {
     Ok(names)
 }
 
-/// Ranks `dataset` with the default summary options.
+/// Ranks `dataset` with `--model` and the default summary options.
 fn rank(dataset: &Dataset, fit: &FitArgs) -> anyhow::Result<Ranking> {
-    Ok(tp2p_bt::rank(
+    Ok(tp2p_bt::rank_with(
         dataset,
+        fit.model,
         &fit_params(fit)?,
         &SummaryOptions::default(),
     )?)

@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-use tp2p_bt::{Ranking, Termination, Warning};
+use tp2p_bt::{AnnotatorSummary, Model, Ranking, Termination, Warning};
 use tp2p_prefs::word_text;
 use tp2p_task::Example2;
 
@@ -64,7 +64,12 @@ impl fmt::Display for RankingTable<'_> {
         )?;
         writeln!(
             f,
-            "fit: {} alpha = {}, {} after {} iteration(s), log-likelihood {:.4}",
+            "fit: {}{} alpha = {}, {} after {} {}(s), log-likelihood {:.4}",
+            if r.model == Model::CrowdBt {
+                "crowd-bt, "
+            } else {
+                ""
+            },
             r.fit.method,
             r.fit.alpha,
             match r.fit.termination {
@@ -72,6 +77,11 @@ impl fmt::Display for RankingTable<'_> {
                 Termination::MaxIterations => "stopped at the iteration cap",
             },
             r.fit.iterations,
+            if r.model == Model::CrowdBt {
+                "EM iteration"
+            } else {
+                "iteration"
+            },
             r.fit.log_likelihood
         )?;
         writeln!(f)?;
@@ -103,6 +113,7 @@ impl fmt::Display for RankingTable<'_> {
             )?;
         }
         writeln!(f)?;
+        self.fmt_annotators(f)?;
         self.fmt_top(f)?;
         for w in &r.warnings {
             writeln!(f, "warning: {}", warning(w))?;
@@ -112,6 +123,43 @@ impl fmt::Display for RankingTable<'_> {
 }
 
 impl RankingTable<'_> {
+    /// The annotators' table: under crowd-bt, or when more than one annotator answered.
+    fn fmt_annotators(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let r = self.ranking;
+        if r.model == Model::Bt && r.annotators.len() < 2 {
+            return Ok(());
+        }
+        let name = |a: &AnnotatorSummary| {
+            a.annotator
+                .clone()
+                .unwrap_or_else(|| "(no annotator)".to_owned())
+        };
+        let w = r
+            .annotators
+            .iter()
+            .map(|a| name(a).chars().count())
+            .chain([9])
+            .max()
+            .unwrap_or(9);
+        writeln!(
+            f,
+            "{:<w$}  {:>7}  {:>11}  {:>9}",
+            "annotator", "answers", "reliability", "agreement"
+        )?;
+        for a in &r.annotators {
+            let eta = match (a.reliability, a.reliability_se) {
+                (Some(e), Some(se)) => format!("{e:.2} ± {se:.2}"),
+                (Some(e), None) => format!("{e:.2}"),
+                _ => "-".to_owned(),
+            };
+            let agree = a
+                .agreement
+                .map_or_else(|| "-".to_owned(), |x| format!("{:.0}%", 100.0 * x));
+            writeln!(f, "{:<w$}  {:>7}  {eta:>11}  {agree:>9}", name(a), a.n)?;
+        }
+        writeln!(f)
+    }
+
     /// The `sigma_max` block: P(best), margin, α-sensitivity.
     fn fmt_top(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let s = &self.ranking.summary;

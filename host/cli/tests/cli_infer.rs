@@ -280,3 +280,52 @@ fn extra_events_join_the_vocabulary() {
     assert_eq!(err, "error: event name 2 of the --events list is empty\n");
     assert!(!d.join("u.wfa").exists());
 }
+
+/// The crowd case of issue 21 (`host/bt/tests/crowd.rs` generates it): `bt` misses the task,
+/// `--model crowd-bt` finds it and reports the backwards annotator.
+#[test]
+fn infer_crowd_bt_table_and_json() {
+    let dir = TempDir::new().unwrap();
+    let prefs = data("crowd_prefs.jsonl");
+    let path = prefs.to_str().unwrap();
+    let (code, out, err) = tp2p(
+        &["infer", path, "--model", "crowd-bt", "--top", "3"],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{err}");
+    insta::assert_snapshot!("infer_crowd", out.replace(path, "crowd_prefs.jsonl"));
+    let bt = json(&["infer", "--json", path]);
+    assert_ne!(bt["sigma_max"].as_array().unwrap().len(), 5);
+    assert_eq!(bt["model"], "bt");
+    assert!(bt["annotators"][0]["reliability"].is_null());
+    let v = json(&["infer", "--json", "--model", "crowd-bt", path]);
+    assert_eq!(v["model"], "crowd-bt");
+    let sigma: Vec<&str> = v["sigma_max"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_str().unwrap())
+        .collect();
+    assert_eq!(sigma.join(" "), WAREHOUSE_TOP);
+    let annotators = v["annotators"].as_array().unwrap();
+    let eta = |name: &str| {
+        let a = annotators.iter().find(|a| a["annotator"] == name).unwrap();
+        a["reliability"].as_f64().unwrap()
+    };
+    assert!(
+        eta("cy") < eta("ann") && eta("cy") < eta("bob"),
+        "{annotators:?}"
+    );
+    let n: u64 = annotators.iter().map(|a| a["n"].as_u64().unwrap()).sum();
+    assert_eq!(n, 117);
+    // The model is MAP only: mm is refused with exit code 2 and a message naming both.
+    let (code, _, err) = tp2p(
+        &["infer", path, "--model", "crowd-bt", "--method", "mm"],
+        dir.path(),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("crowd-bt fits by maximum a posteriori (map), not mm"),
+        "{err}"
+    );
+}

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
-use tp2p_bt::{FitParams, Method, Ranking, SummaryOptions, rank};
+use tp2p_bt::{FitParams, Method, Model, Ranking, SummaryOptions, rank_with};
 use tp2p_prefs::{Dataset, DatasetError, Format, ReadOptions};
 
 use super::chain;
@@ -50,7 +50,7 @@ impl PyInference {
 /// Reads the dataset from `path` or from `text` (named `source` in messages) and fits it.
 /// The GIL is released while reading and fitting.
 #[pyfunction]
-#[pyo3(signature = (*, path = None, text = None, source = "<judgments>".to_owned(), format = None, method = "map".to_owned(), alpha = None, skip_invalid = false))]
+#[pyo3(signature = (*, path = None, text = None, source = "<judgments>".to_owned(), format = None, method = "map".to_owned(), alpha = None, skip_invalid = false, model = "bt".to_owned()))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn infer_ranking(
     py: Python<'_>,
@@ -61,7 +61,11 @@ pub(crate) fn infer_ranking(
     method: String,
     alpha: Option<f64>,
     skip_invalid: bool,
+    model: String,
 ) -> PyResult<PyInference> {
+    let model: Model = model
+        .parse()
+        .map_err(|e| PyValueError::new_err(format!("model: {e}")))?;
     let method: Method = method
         .parse()
         .map_err(|e| PyValueError::new_err(format!("method: {e}")))?;
@@ -93,7 +97,7 @@ pub(crate) fn infer_ranking(
             DatasetError::Io { .. } => PyOSError::new_err(chain(&e)),
             _ => PyValueError::new_err(chain(&e)),
         })?;
-        let ranking = rank(&dataset, &params, &SummaryOptions::default())
+        let ranking = rank_with(&dataset, model, &params, &SummaryOptions::default())
             .map_err(|e| PyValueError::new_err(chain(&e)))?;
         Ok(PyInference { dataset, ranking })
     })
