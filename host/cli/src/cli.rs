@@ -355,6 +355,12 @@ pub struct LabelStudyArgs {
     /// The P(best) threshold of auto.
     #[arg(long, value_name = "P", default_value_t = 0.9)]
     pub stop_at: f64,
+    /// Study a crowd instead: for each share S given, the backwards annotator answers S of the
+    /// questions and an oracle, a noisy, a mistaken and a random annotator share the rest;
+    /// sigma_max is ranked with bt and with crowd-bt (the humans and synthetic rows are not
+    /// run).
+    #[arg(long, value_name = "S,S", value_delimiter = ',')]
+    pub crowd: Vec<f64>,
     /// Write the plot here (SVG).
     #[arg(long, value_name = "FILE.svg")]
     pub svg: Option<PathBuf>,

@@ -12,6 +12,8 @@ use tp2p_warehouse::record::Rollout;
 
 use crate::cli::LabelStudyArgs;
 use crate::commands::{line, print, print_json};
+use crate::exit::Usage;
+use tp2p_label::crowd::{EtaRow, crowd, crowd_markdown, crowd_rows, run_crowd_trial};
 use tp2p_label::simulated::{Simulated, SimulatedHuman, answer_rng};
 use tp2p_pipeline::rollouts::hidden_returns;
 use tp2p_pipeline::{PipelineConfig, behaviours, candidates, true_word};
@@ -90,12 +92,79 @@ fn synthetic_rows(a: &LabelStudyArgs, max: usize) -> anyhow::Result<Vec<Row>> {
     Ok(table)
 }
 
+/// `--crowd`: per backwards share and strategy, `--seeds` crowd sessions on the warehouse
+/// layouts (or the rollouts file), ranked with both models.
+fn crowd_study(a: &LabelStudyArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    for &share in &a.crowd {
+        if !(0.0..=1.0).contains(&share) {
+            return Err(Usage(format!("--crowd {share}: a share must be within 0..1")).into());
+        }
+    }
+    let trials: Vec<(Trial, Vec<(usize, f64)>)> = match &a.rollouts {
+        Some(path) => {
+            let set = RolloutSet::read(path)?;
+            let returns = set.hidden_returns()?;
+            let trial =
+                Trial::from_returns(&path.display().to_string(), &set.behaviours, &returns)?;
+            (0..a.seeds)
+                .map(|_| (trial.clone(), returns.clone()))
+                .collect()
+        }
+        None => (0..a.seeds)
+            .map(|seed| {
+                let (trial, rollouts) = warehouse_trial(seed);
+                (trial, hidden_returns(&rollouts))
+            })
+            .collect(),
+    };
+    let regime = a.rollouts.as_ref().map_or_else(
+        || "warehouse".to_owned(),
+        |p| {
+            p.file_name().map_or_else(
+                || "rollouts".to_owned(),
+                |n| n.to_string_lossy().into_owned(),
+            )
+        },
+    );
+    let (mut rows, mut etas) = (Vec::new(), Vec::new());
+    for &share in &a.crowd {
+        let members = crowd(share);
+        for &s in &a.strategies {
+            let results = (0..)
+                .zip(&trials)
+                .map(|(seed, (trial, returns))| {
+                    run_crowd_trial(trial, s, &a.budgets, &members, returns, seed)
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            let (r, e) = crowd_rows(&regime, &members, s, &a.budgets, &results);
+            rows.extend(r);
+            // The reliabilities do not depend on the strategy's name: keep the first's.
+            if etas
+                .iter()
+                .all(|x: &EtaRow| x.backwards.to_bits() != share.to_bits())
+            {
+                etas.extend(e);
+            }
+        }
+    }
+    if a.json {
+        return print_json(
+            out,
+            &serde_json::json!({ "rows": rows, "reliability": etas }),
+        );
+    }
+    print(out, &crowd_markdown(&rows, &etas, &a.budgets))
+}
+
 /// Runs the study and prints the table (or JSON rows); writes the plot if asked.
 pub(crate) fn run(
     a: &LabelStudyArgs,
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> anyhow::Result<()> {
+    if !a.crowd.is_empty() {
+        return crowd_study(a, out);
+    }
     let max = a.budgets.iter().copied().max().unwrap_or(15);
     let mut table = match &a.rollouts {
         Some(path) => file_rows(a, path, max)?,

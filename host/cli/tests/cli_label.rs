@@ -611,3 +611,53 @@ fn simulate_and_study_any_file_with_hidden_returns() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("no single best word"), "{err}");
 }
+
+/// `label-study --crowd`: a backwards annotator with half of the questions; crowd-bt beats bt
+/// on the warehouse layouts (the full table is in docs/crowd.md).
+#[test]
+fn label_study_crowd() {
+    let study = Command::new(BIN)
+        .args([
+            "label-study",
+            "--crowd",
+            "0.5",
+            "--seeds",
+            "4",
+            "--strategies",
+            "random",
+            "--budgets",
+            "60",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        study.status.success(),
+        "{}",
+        String::from_utf8_lossy(&study.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&study.stdout).unwrap();
+    let correct = |model: &str| {
+        v["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["model"] == model)
+            .unwrap()["correct"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(correct("crowd-bt") > correct("bt"), "{v}");
+    let back = v["reliability"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["annotator"] == "simulated-backwards")
+        .unwrap();
+    assert!(back["eta"].as_f64().unwrap() < 0.2, "{v}");
+    let o = Command::new(BIN)
+        .args(["label-study", "--crowd", "1.5", "--seeds", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}

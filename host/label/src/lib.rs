@@ -22,6 +22,7 @@
 //! assert_eq!(p.leader(), Some(2));
 //! ```
 
+pub mod crowd;
 pub mod media;
 pub mod posterior;
 pub mod rollouts;

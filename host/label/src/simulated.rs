@@ -16,7 +16,8 @@
 //! 4. then flip the answer with probability `mistake`.
 //!
 //! The [presets](Preset) are B-Pref's teachers (myopic is left out: the hidden return here is
-//! a final score, not a sum over steps).
+//! a final score, not a sum over steps), plus two members of a careless crowd (issue 21): one
+//! who reads the task backwards (95 % flipped) and one who answers at random (50 %).
 
 use std::collections::HashMap;
 
@@ -41,16 +42,22 @@ pub enum Preset {
     Skip,
     /// The oracle, but a tie when the returns differ by at most 1 (B-Pref's "equal").
     Equal,
+    /// Reads the task backwards: the oracle with 95 % of answers flipped (issue 21's crowd).
+    Backwards,
+    /// Answers at random: the oracle with half of the answers flipped (a spammer).
+    Random,
 }
 
 impl Preset {
     /// All presets.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 7] = [
         Self::Oracle,
         Self::Noisy,
         Self::Mistake,
         Self::Skip,
         Self::Equal,
+        Self::Backwards,
+        Self::Random,
     ];
 
     /// Its name.
@@ -61,6 +68,8 @@ impl Preset {
             Self::Mistake => "mistake",
             Self::Skip => "skip",
             Self::Equal => "equal",
+            Self::Backwards => "backwards",
+            Self::Random => "random",
         }
     }
 }
@@ -106,6 +115,14 @@ impl SimulatedHuman {
             },
             Preset::Equal => Self {
                 equal_within: 1.0,
+                ..oracle
+            },
+            Preset::Backwards => Self {
+                mistake: 0.95,
+                ..oracle
+            },
+            Preset::Random => Self {
+                mistake: 0.5,
                 ..oracle
             },
         }
@@ -225,6 +242,12 @@ mod tests {
         let equal = SimulatedHuman::preset(Preset::Equal);
         assert_eq!(rate(&equal, 3, 2, Verdict::Equal), 1.0);
         assert_eq!(rate(&equal, 4, 2, Verdict::Left), 1.0);
+        let backwards = SimulatedHuman::preset(Preset::Backwards);
+        let p = rate(&backwards, 6, 0, Verdict::Right);
+        assert!((p - 0.95).abs() < 0.01, "{p}");
+        let random = SimulatedHuman::preset(Preset::Random);
+        let p = rate(&random, 6, 0, Verdict::Right);
+        assert!((p - 0.5).abs() < 0.015, "{p}");
     }
 
     #[test]

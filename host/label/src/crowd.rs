@@ -1,0 +1,406 @@
+//! The crowd study (issue 21): several simulated annotators answer the same session, each
+//! question going to one of them at random in proportion to its share, and `sigma_max` is
+//! ranked from the written answers with Bradley–Terry (`bt`: every answer the same) and with
+//! Crowd-BT (`crowd-bt`: one reliability `η` per annotator, Chen et al. 2013, see
+//! `tp2p_bt`'s `crowd` module).
+//!
+//! The default crowd ([`crowd`]) is an oracle, a noisy (B-Pref "stoc") and a mistaken
+//! annotator and a random one sharing what the backwards annotator (95 % flipped) leaves. With
+//! the backwards share at 50 % or more, the majority of *answers* points the wrong way while
+//! the majority of *annotators* does not: that is the case Crowd-BT's prior is for.
+
+use std::fmt::Write as _;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use tp2p_bt::{FitParams, Model, ReliabilityPrior, annotated_comparisons, fit_crowd};
+use tp2p_prefs::{Dataset, Format, ReadOptions};
+
+use crate::session::{Answerer, Session, SessionConfig, SessionError};
+use crate::simulated::{Preset, Simulated, SimulatedHuman, answer_rng};
+use crate::store::{Opened, Store};
+use crate::strategy::Strategy;
+use crate::study::{Trial, sigma_max};
+
+/// One annotator of a crowd and the share of the questions it answers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Member {
+    /// The simulated annotator.
+    pub human: SimulatedHuman,
+    /// Probability that a question goes to it (shares sum to 1).
+    pub share: f64,
+}
+
+/// The default crowd: `backwards` of the questions to [`Preset::Backwards`], the rest split
+/// evenly among [`Preset::Oracle`], [`Preset::Noisy`], [`Preset::Mistake`] and
+/// [`Preset::Random`].
+pub fn crowd(backwards: f64) -> Vec<Member> {
+    let rest = (1.0 - backwards) / 4.0;
+    let member = |preset, share| Member {
+        human: SimulatedHuman::preset(preset),
+        share,
+    };
+    vec![
+        member(Preset::Oracle, rest),
+        member(Preset::Noisy, rest),
+        member(Preset::Mistake, rest),
+        member(Preset::Random, rest),
+        member(Preset::Backwards, backwards),
+    ]
+}
+
+/// What one crowd session did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrowdResult {
+    /// Per budget (in the order given): `sigma_max` under `bt` was the true word.
+    pub bt: Vec<bool>,
+    /// The same under `crowd-bt`.
+    pub crowd_bt: Vec<bool>,
+    /// At the largest budget, each member's `η` (`None` without answers).
+    pub eta: Vec<Option<f64>>,
+    /// Answers written by each member.
+    pub answers: Vec<usize>,
+}
+
+/// `sigma_max` of `jsonl`'s judgments under Crowd-BT (default priors; the first item on
+/// ties to 1e-9, as [`sigma_max`]) and each annotator's `η` by name.
+pub fn crowd_sigma_max(jsonl: &[u8]) -> Option<(Vec<String>, Vec<(Option<String>, f64)>)> {
+    let d = Dataset::read(jsonl, "answers", Format::Jsonl, &ReadOptions::default()).ok()?;
+    let (cmp, of, names) = annotated_comparisons(&d);
+    let prior = ReliabilityPrior::default();
+    let f = fit_crowd(
+        d.items().len(),
+        &cmp,
+        &of,
+        names.len(),
+        &FitParams::default(),
+        &prior,
+    )
+    .ok()?;
+    let mut best = 0;
+    for (i, s) in f.fit.scores.iter().enumerate() {
+        if *s > f.fit.scores.get(best).copied().unwrap_or(f64::NEG_INFINITY) + 1e-9 {
+            best = i;
+        }
+    }
+    let eta = names
+        .into_iter()
+        .zip(f.reliability.iter().map(|r| r.eta))
+        .collect();
+    Some((d.items().get(best).cloned()?, eta))
+}
+
+/// The member answering the next question: drawn by share from `rng`.
+fn pick(members: &[Member], rng: &mut ChaCha8Rng) -> usize {
+    let mut u = rng.random::<f64>();
+    for (k, m) in members.iter().enumerate() {
+        if u < m.share {
+            return k;
+        }
+        u -= m.share;
+    }
+    members.len().saturating_sub(1)
+}
+
+/// Runs one session of `strategy` on `trial` answered by `members` (each judging from the
+/// hidden `returns`) up to the largest of `budgets`, and ranks the answers with both models
+/// at each budget.
+///
+/// # Errors
+/// Only an in-memory store failure, which cannot happen; reported rather than unwrapped.
+pub fn run_crowd_trial(
+    trial: &Trial,
+    strategy: Strategy,
+    budgets: &[usize],
+    members: &[Member],
+    returns: &[(usize, f64)],
+    seed: u64,
+) -> Result<CrowdResult, SessionError> {
+    let max = budgets.iter().copied().max().unwrap_or(0);
+    let config = SessionConfig {
+        strategy,
+        budget: max,
+        seed,
+        prefetch: 1,
+        ..SessionConfig::default()
+    };
+    let opened = Opened {
+        store: Store::memory(),
+        records: Vec::new(),
+        torn: None,
+    };
+    let mut session = Session::new(&trial.behaviours, opened, config)?;
+    let mut who: Vec<Simulated> = (0u64..)
+        .zip(members)
+        .map(|(k, m)| Simulated::new(m.human, returns.iter().copied(), answer_rng(seed * 16 + k)))
+        .collect();
+    let names: Vec<String> = who.iter().map(Answerer::annotator).collect();
+    // Stream 3: shares no draws with the session (0), rollouts (1) or answers (2).
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(3);
+    let mut result = CrowdResult {
+        bt: Vec::new(),
+        crowd_bt: Vec::new(),
+        eta: vec![None; members.len()],
+        answers: vec![0; members.len()],
+    };
+    for b in 1..=max {
+        let k = pick(members, &mut rng);
+        if let Some(q) = session.questions(&names[k], b as f64).into_iter().next() {
+            let v = who[k].answer(q.left, q.right);
+            session.answer(&names[k], q.lease, v, Some(&names[k]), None, b as f64)?;
+            result.answers[k] += 1;
+        }
+        if budgets.contains(&b) {
+            record(&session, trial, &names, b == max, &mut result);
+        }
+    }
+    Ok(result)
+}
+
+/// Ranks the session's answers so far with both models into `result` (the `η`s too when
+/// `last`).
+fn record(
+    session: &Session,
+    trial: &Trial,
+    names: &[String],
+    last: bool,
+    result: &mut CrowdResult,
+) {
+    let bytes = session.store().memory_bytes().unwrap_or_default();
+    result
+        .bt
+        .push(sigma_max(bytes).is_some_and(|w| w == trial.truth));
+    let crowd = crowd_sigma_max(bytes);
+    result
+        .crowd_bt
+        .push(crowd.as_ref().is_some_and(|(w, _)| *w == trial.truth));
+    if last && let Some((_, eta)) = crowd {
+        for (name, e) in eta {
+            if let Some(k) = names.iter().position(|n| Some(n) == name.as_ref()) {
+                result.eta[k] = Some(e);
+            }
+        }
+    }
+}
+
+/// One line of the crowd table: a model's accuracy at one budget.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CrowdRow {
+    /// The candidates.
+    pub regime: String,
+    /// Share of the questions answered by the backwards annotator.
+    pub backwards: f64,
+    /// The strategy.
+    pub strategy: Strategy,
+    /// The model ranking the answers.
+    pub model: Model,
+    /// The budget.
+    pub budget: usize,
+    /// Fraction of trials with `sigma_max` the true task.
+    pub correct: f64,
+    /// Trials.
+    pub trials: usize,
+}
+
+/// One member's reliability at the largest budget, over the trials.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EtaRow {
+    /// Share of the backwards annotator in this crowd.
+    pub backwards: f64,
+    /// The member's annotator name.
+    pub annotator: String,
+    /// Its share of the questions.
+    pub share: f64,
+    /// Mean answers per trial.
+    pub answers: f64,
+    /// Mean `η` over the trials where it answered.
+    pub eta: Option<f64>,
+    /// Fraction of trials in which the backwards annotator's `η` is below this member's
+    /// (`None` for the backwards annotator itself).
+    pub backwards_below: Option<f64>,
+}
+
+/// The study's rows for one crowd: accuracy per model and budget, and the `η` table.
+pub fn crowd_rows(
+    regime: &str,
+    members: &[Member],
+    strategy: Strategy,
+    budgets: &[usize],
+    results: &[CrowdResult],
+) -> (Vec<CrowdRow>, Vec<EtaRow>) {
+    let n = results.len().max(1) as f64;
+    let backwards = members
+        .iter()
+        .position(|m| m.human.preset == Preset::Backwards);
+    let share = backwards
+        .and_then(|k| members.get(k))
+        .map_or(0.0, |m| m.share);
+    let mut rows = Vec::new();
+    for model in [Model::Bt, Model::CrowdBt] {
+        for (i, &budget) in budgets.iter().enumerate() {
+            let hits = results
+                .iter()
+                .filter(|r| match model {
+                    Model::Bt => r.bt.get(i).copied().unwrap_or(false),
+                    Model::CrowdBt => r.crowd_bt.get(i).copied().unwrap_or(false),
+                })
+                .count();
+            rows.push(CrowdRow {
+                regime: regime.to_owned(),
+                backwards: share,
+                strategy,
+                model,
+                budget,
+                correct: hits as f64 / n,
+                trials: results.len(),
+            });
+        }
+    }
+    let etas = members
+        .iter()
+        .enumerate()
+        .map(|(k, m)| eta_row(k, m, backwards, share, results))
+        .collect();
+    (rows, etas)
+}
+
+fn eta_row(
+    k: usize,
+    m: &Member,
+    backwards: Option<usize>,
+    share: f64,
+    results: &[CrowdResult],
+) -> EtaRow {
+    let n = results.len().max(1) as f64;
+    let etas: Vec<f64> = results
+        .iter()
+        .filter_map(|r| r.eta.get(k).copied().flatten())
+        .collect();
+    let below = backwards.filter(|&b| b != k).map(|b| {
+        results
+            .iter()
+            .filter(|r| {
+                match (
+                    r.eta.get(b).copied().flatten(),
+                    r.eta.get(k).copied().flatten(),
+                ) {
+                    (Some(eb), Some(ek)) => eb < ek,
+                    // A member without answers cannot be compared: the trial does not count.
+                    _ => false,
+                }
+            })
+            .count() as f64
+            / n
+    });
+    EtaRow {
+        backwards: share,
+        annotator: m.human.annotator(),
+        share: m.share,
+        answers: results
+            .iter()
+            .map(|r| r.answers.get(k).copied().unwrap_or(0) as f64)
+            .sum::<f64>()
+            / n,
+        eta: (!etas.is_empty()).then(|| etas.iter().sum::<f64>() / etas.len() as f64),
+        backwards_below: below,
+    }
+}
+
+/// Both tables as Markdown: accuracy per (crowd, strategy, model) and budget, then the `η`s.
+pub fn crowd_markdown(rows: &[CrowdRow], etas: &[EtaRow], budgets: &[usize]) -> String {
+    let mut out = String::from("| candidates | backwards share | strategy | model |");
+    for b in budgets {
+        let _ = write!(out, " {b} |");
+    }
+    out.push_str("\n|---|---:|---|---|");
+    out.push_str(&"---:|".repeat(budgets.len()));
+    out.push('\n');
+    for (i, r) in rows.iter().enumerate() {
+        if i % budgets.len().max(1) == 0 {
+            let _ = write!(
+                out,
+                "| {} | {:.0}% | {} | {} |",
+                r.regime,
+                100.0 * r.backwards,
+                r.strategy.name(),
+                r.model
+            );
+        }
+        let _ = write!(out, " {:.0}% |", 100.0 * r.correct);
+        if i % budgets.len().max(1) + 1 == budgets.len() {
+            out.push('\n');
+        }
+    }
+    let last = budgets.iter().max().copied().unwrap_or(0);
+    let _ = write!(
+        out,
+        "\n| backwards share | annotator | share | answers | mean η at {last} | backwards η below it |\n|---:|---|---:|---:|---:|---:|\n"
+    );
+    for e in etas {
+        let eta = e.eta.map_or_else(|| "-".to_owned(), |x| format!("{x:.2}"));
+        let below = e
+            .backwards_below
+            .map_or_else(|| "-".to_owned(), |x| format!("{:.0}%", 100.0 * x));
+        let _ = writeln!(
+            out,
+            "| {:.0}% | {} | {:.0}% | {:.1} | {eta} | {below} |",
+            100.0 * e.backwards,
+            e.annotator,
+            100.0 * e.share,
+            e.answers
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rollouts::Behaviour;
+
+    /// Six words whose hidden return is their index; the best is `w5`.
+    fn trial() -> (Trial, Vec<(usize, f64)>) {
+        let behaviours: Vec<Behaviour> = (0..6)
+            .map(|i| Behaviour {
+                id: i,
+                word: vec![format!("w{i}")],
+                video: None,
+            })
+            .collect();
+        let returns = (0..6).map(|i| (i, i as f64)).collect();
+        let truth = vec!["w5".to_owned()];
+        (Trial { behaviours, truth }, returns)
+    }
+
+    #[test]
+    /// Half of 80 answers from the backwards annotator, 10 from each other member: `bt` is
+    /// wrong in 7 of 8 sessions, `crowd-bt` right in all 8 (measured).
+    fn crowd_bt_sees_through_a_prolific_backwards_annotator() {
+        let (trial, returns) = trial();
+        let members = crowd(0.5);
+        assert!((members.iter().map(|m| m.share).sum::<f64>() - 1.0).abs() < 1e-12);
+        let results: Vec<CrowdResult> = (0..8)
+            .map(|seed| {
+                run_crowd_trial(&trial, Strategy::Random, &[80], &members, &returns, seed).unwrap()
+            })
+            .collect();
+        let (rows, etas) = crowd_rows("w6", &members, Strategy::Random, &[80], &results);
+        let bt = rows.iter().find(|r| r.model == Model::Bt).unwrap();
+        let cbt = rows.iter().find(|r| r.model == Model::CrowdBt).unwrap();
+        assert!(cbt.correct > bt.correct, "{rows:?}");
+        assert!(cbt.correct >= 0.75, "{rows:?}");
+        let back = etas.last().unwrap();
+        assert_eq!(back.annotator, "simulated-backwards");
+        assert!(back.eta.unwrap() < 0.15, "{etas:?}");
+        for e in &etas[..3] {
+            assert!(e.backwards_below.unwrap() >= 0.875, "{etas:?}");
+        }
+        let table = crowd_markdown(&rows, &etas, &[40]);
+        assert!(
+            table.contains("| w6 | 50% | random | crowd-bt |"),
+            "{table}"
+        );
+    }
+}
