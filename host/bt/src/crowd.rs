@@ -349,15 +349,15 @@ impl<'a> Problem<'a> {
 
     /// One E-step at `(theta, eta)`: the posterior probability `r` that each comparison was
     /// answered truthfully, and the mixture log-likelihood.
-    fn e_step(&self, theta: &[f64], eta: &[f64], r: &mut [f64]) -> f64 {
+    fn e_step(&self, theta: &[f64], eta: &[f64], truthful: &mut [f64]) -> f64 {
         let mut log_lik = 0.0;
         for (c, cmp) in self.comparisons.iter().enumerate() {
-            let e = eta[self.annotators[c]];
-            let q = sigmoid(theta[cmp.winner] - theta[cmp.loser]);
-            let (t, f) = (e * q, (1.0 - e) * (1.0 - q));
-            let p = t + f;
-            r[c] = if p > 0.0 { t / p } else { 0.5 };
-            log_lik += cmp.weight * p.max(f64::MIN_POSITIVE).ln();
+            let rel = eta[self.annotators[c]];
+            let prob = sigmoid(theta[cmp.winner] - theta[cmp.loser]);
+            let (honest, flipped) = (rel * prob, (1.0 - rel) * (1.0 - prob));
+            let total = honest + flipped;
+            truthful[c] = if total > 0.0 { honest / total } else { 0.5 };
+            log_lik += cmp.weight * total.max(f64::MIN_POSITIVE).ln();
         }
         log_lik
     }
@@ -513,29 +513,30 @@ fn reliabilities(
     problem: &Problem<'_>,
     prior: &ReliabilityPrior,
     em: &Em,
-    n: &[f64],
+    weights: &[f64],
 ) -> Vec<Reliability> {
     let mut info = vec![0.0; problem.n_annotators];
     for (c, cmp) in problem.comparisons.iter().enumerate() {
-        let k = problem.annotators[c];
-        let e = em.eta[k];
-        let q = sigmoid(em.theta[cmp.winner] - em.theta[cmp.loser]);
-        let u = e * q + (1.0 - e) * (1.0 - q);
-        if u > 0.0 {
-            info[k] += cmp.weight * (2.0 * q - 1.0).powi(2) / (u * u);
+        let who = problem.annotators[c];
+        let rel = em.eta[who];
+        let prob = sigmoid(em.theta[cmp.winner] - em.theta[cmp.loser]);
+        let total = rel * prob + (1.0 - rel) * (1.0 - prob);
+        if total > 0.0 {
+            info[who] += cmp.weight * (2.0 * prob - 1.0).powi(2) / (total * total);
         }
     }
     em.eta
         .iter()
         .zip(&info)
-        .zip(n)
-        .map(|((&eta, &i), &n)| {
-            let curv =
-                i + if prior.a > 1.0 {
+        .zip(weights)
+        .map(|((&eta, &data_info), &n)| {
+            let curv = data_info
+                + if prior.a > 1.0 {
                     (prior.a - 1.0) / (eta * eta)
                 } else {
                     0.0
-                } + if prior.b > 1.0 {
+                }
+                + if prior.b > 1.0 {
                     (prior.b - 1.0) / ((1.0 - eta) * (1.0 - eta))
                 } else {
                     0.0
@@ -554,14 +555,16 @@ fn reliabilities(
 fn curvature(problem: &Problem<'_>, theta: &[f64], eta: &[f64]) -> Vec<f64> {
     let mut curv = vec![0.0; problem.agg.pairs.len()];
     for (c, cmp) in problem.comparisons.iter().enumerate() {
-        let e = eta[problem.annotators[c]];
-        let q = sigmoid(theta[cmp.winner] - theta[cmp.loser]);
-        let (a, b) = (1.0 - e, 2.0 * e - 1.0);
-        let u = a + b * q;
-        let q1 = q * (1.0 - q);
-        let q2 = q1 * (1.0 - 2.0 * q);
-        if u > 0.0 {
-            curv[problem.slot[c].0] += cmp.weight * ((b * q1 / u).powi(2) - b * q2 / u);
+        let rel = eta[problem.annotators[c]];
+        let prob = sigmoid(theta[cmp.winner] - theta[cmp.loser]);
+        // u = (1 − η) + b σ(d), b = 2η − 1; σ' and σ'' of d.
+        let slope = 2.0 * rel - 1.0;
+        let total = (1.0 - rel) + slope * prob;
+        let d1 = prob * (1.0 - prob);
+        let d2 = d1 * (1.0 - 2.0 * prob);
+        if total > 0.0 {
+            curv[problem.slot[c].0] +=
+                cmp.weight * ((slope * d1 / total).powi(2) - slope * d2 / total);
         }
     }
     curv

@@ -91,7 +91,7 @@ fn the_fixture_is_the_generator_output() {
         on_disk == bytes,
         "examples/data/crowd_prefs.jsonl differs from the generator (TP2P_REGENERATE=1 rewrites it)"
     );
-    assert_eq!(bytes.iter().filter(|&&b| b == b'\n').count(), 117);
+    assert_eq!(String::from_utf8(bytes).unwrap().lines().count(), 117);
 }
 
 fn read() -> Dataset {
@@ -215,21 +215,21 @@ fn the_fit_is_a_local_maximum_of_the_log_posterior() {
         let mut data = Vec::new();
         let mut who = Vec::new();
         for _ in 0..60 {
-            let a = rng.random_range(0..n_items);
-            let b = (a + rng.random_range(1..n_items)) % n_items;
-            let k = rng.random_range(0..3);
-            let honest = if k == 2 {
-                rng.random_bool(0.1)
+            let first = rng.random_range(0..n_items);
+            let second = (first + rng.random_range(1..n_items)) % n_items;
+            let annotator = rng.random_range(0..3);
+            let honest = rng.random_bool(if annotator == 2 { 0.1 } else { 0.9 });
+            let (winner, loser) = if (first < second) == honest {
+                (first, second)
             } else {
-                rng.random_bool(0.9)
+                (second, first)
             };
-            let (w, l) = if (a < b) == honest { (a, b) } else { (b, a) };
             data.push(Comparison {
-                winner: w,
-                loser: l,
+                winner,
+                loser,
                 weight: 1.0,
             });
-            who.push(k);
+            who.push(annotator);
         }
         let params = FitParams::default();
         let prior = ReliabilityPrior::default();

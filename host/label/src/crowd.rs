@@ -63,9 +63,18 @@ pub struct CrowdResult {
     pub answers: Vec<usize>,
 }
 
+/// What [`crowd_sigma_max`] finds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrowdTop {
+    /// The top word.
+    pub sigma_max: Vec<String>,
+    /// Each annotator's `η`, by name (`None`: judgments without one).
+    pub eta: Vec<(Option<String>, f64)>,
+}
+
 /// `sigma_max` of `jsonl`'s judgments under Crowd-BT (default priors; the first item on
 /// ties to 1e-9, as [`sigma_max`]) and each annotator's `η` by name.
-pub fn crowd_sigma_max(jsonl: &[u8]) -> Option<(Vec<String>, Vec<(Option<String>, f64)>)> {
+pub fn crowd_sigma_max(jsonl: &[u8]) -> Option<CrowdTop> {
     let d = Dataset::read(jsonl, "answers", Format::Jsonl, &ReadOptions::default()).ok()?;
     let (cmp, of, names) = annotated_comparisons(&d);
     let prior = ReliabilityPrior::default();
@@ -88,7 +97,10 @@ pub fn crowd_sigma_max(jsonl: &[u8]) -> Option<(Vec<String>, Vec<(Option<String>
         .into_iter()
         .zip(f.reliability.iter().map(|r| r.eta))
         .collect();
-    Some((d.items().get(best).cloned()?, eta))
+    Some(CrowdTop {
+        sigma_max: d.items().get(best).cloned()?,
+        eta,
+    })
 }
 
 /// The member answering the next question: drawn by share from `rng`.
@@ -175,9 +187,9 @@ fn record(
     let crowd = crowd_sigma_max(bytes);
     result
         .crowd_bt
-        .push(crowd.as_ref().is_some_and(|(w, _)| *w == trial.truth));
-    if last && let Some((_, eta)) = crowd {
-        for (name, e) in eta {
+        .push(crowd.as_ref().is_some_and(|c| c.sigma_max == trial.truth));
+    if last && let Some(top) = crowd {
+        for (name, e) in top.eta {
             if let Some(k) = names.iter().position(|n| Some(n) == name.as_ref()) {
                 result.eta[k] = Some(e);
             }
