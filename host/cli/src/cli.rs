@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::str::FromStr;
 
 use clap::{Args, Parser, Subcommand};
-use tp2p_bt::{FitParams, Method};
+use tp2p_bt::{FitParams, Method, Model};
 use tp2p_label::Strategy;
 use tp2p_monitor::{Params, UnknownEvent};
 use tp2p_plan::{Objective, PlanConfig};
@@ -85,6 +85,10 @@ pub struct DatasetArgs {
 /// How to fit Bradley–Terry.
 #[derive(Debug, Clone, Args)]
 pub struct FitArgs {
+    /// Model: bt (every answer counts the same) or crowd-bt (one reliability per annotator,
+    /// fitted jointly; map only).
+    #[arg(long, value_enum, default_value_t = Model::Bt)]
+    pub model: Model,
     /// Estimator.
     #[arg(long, value_enum, default_value_t = Method::Map)]
     pub method: Method,
@@ -351,6 +355,12 @@ pub struct LabelStudyArgs {
     /// The P(best) threshold of auto.
     #[arg(long, value_name = "P", default_value_t = 0.9)]
     pub stop_at: f64,
+    /// Study a crowd instead: for each share S given, the backwards annotator answers S of the
+    /// questions and an oracle, a noisy, a mistaken and a random annotator share the rest;
+    /// sigma_max is ranked with bt and with crowd-bt (the humans and synthetic rows are not
+    /// run).
+    #[arg(long, value_name = "S,S", value_delimiter = ',')]
+    pub crowd: Vec<f64>,
     /// Write the plot here (SVG).
     #[arg(long, value_name = "FILE.svg")]
     pub svg: Option<PathBuf>,
