@@ -117,6 +117,16 @@ pub enum CrowdError {
     Fit(#[from] FitError),
 }
 
+impl tp2p_fault::Classify for CrowdError {
+    fn fault(&self) -> tp2p_fault::Fault {
+        match self {
+            Self::Fit(f) => f.fault(),
+            // The prior and method are the caller's parameters; lengths and indices its data.
+            _ => tp2p_fault::Fault::Input,
+        }
+    }
+}
+
 impl ReliabilityPrior {
     /// Checks `a, b >= 1` (finite).
     ///

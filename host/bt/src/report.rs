@@ -536,6 +536,7 @@ impl tp2p_fault::Classify for RankError {
         match self {
             Self::Fit(f) => f.fault(),
             Self::NoMle { .. } => tp2p_fault::Fault::Input,
+            Self::Crowd(c) => c.fault(),
         }
     }
 }

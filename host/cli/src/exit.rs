@@ -109,6 +109,7 @@ classified![
     tp2p_bt::ParamError,
     tp2p_bt::FitError,
     tp2p_bt::RankError,
+    tp2p_bt::CrowdError,
     tp2p_task::CompileError,
     tp2p_task::EncodeError,
     tp2p_task::ReadError,
