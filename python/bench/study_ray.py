@@ -2,13 +2,14 @@
 run one after another in this process (the single-worker baseline), measured in one run
 (targets: >= 0.8*N x the baseline with N workers; <= 5 s fixed overhead).
 
-Usage: python python/bench/study_ray.py [--frames N] [--jobs J]
+Usage: python python/bench/study_ray.py [--frames N] [--jobs J] [--rounds R]
 
 The study is `--jobs` runs of wfa-paper (seeds 0..J) on the warehouse, `--frames` each.
 Throughput is total frames / wall-clock seconds from submitting the first job to the files
-written. The fixed overhead is Ray's: starting the local instance (`ray.init`) plus the study
-on 1 worker minus the baseline (task submission, worker start-up, pickling, gathering).
-Each configuration runs in a fresh process so that its instance's start-up is timed too.
+written. The fixed overhead is Ray's alone: starting the local instance (`ray.init`) plus a
+512-frame job on 1 worker, minus the same job in process (task submission, worker start-up,
+pickling, gathering). Each measurement runs in a fresh process, so each instance's start-up is
+timed; the configurations are interleaved per round and the ratios are taken per round.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -55,23 +57,35 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--frames", type=int, default=100_000)
     p.add_argument("--jobs", type=int, default=4)
+    p.add_argument("--rounds", type=int, default=2, help="interleaved repetitions (medians reported)")
     a = p.parse_args()
-    base = measure(0, a.frames, a.jobs)
-    rows = [("in process (baseline)", base)]
-    for n in (1, 2):
-        rows.append((f"Ray, {n} worker{'s' if n > 1 else ''}", measure(n, a.frames, a.jobs)))
-    fps0 = base["frames"] / base["wall_s"]
-    print(f"{a.jobs} jobs x {a.frames} frames (wfa-paper, warehouse); cores: {os.cpu_count()}, "
+    names = ["in process (baseline)", "Ray, 1 worker", "Ray, 2 workers"]
+    runs: dict = {n: [] for n in names}
+    ratios: dict = {n: [] for n in names}
+    overheads = []
+    for _ in range(a.rounds):
+        # One round: every configuration right after the other, so they see about the same load.
+        ms = [measure(w, a.frames, a.jobs) for w in (0, 1, 2)]
+        fps0 = ms[0]["frames"] / ms[0]["wall_s"]
+        for n, m in zip(names, ms):
+            runs[n].append(m)
+            ratios[n].append(m["frames"] / m["wall_s"] / fps0)
+        # Fixed costs alone: one 512-frame job on a fresh 1-worker instance against in process.
+        tiny_ray, tiny_here = measure(1, 512, 1), measure(0, 512, 1)
+        overheads.append(tiny_ray["init_s"] + tiny_ray["wall_s"] - tiny_here["wall_s"])
+    print(f"{a.jobs} jobs x {a.frames} frames (wfa-paper, warehouse), {a.rounds} rounds; cores: {os.cpu_count()}, "
           f"load average {os.getloadavg()[0]:.1f}")
-    print("| configuration | ray.init s | study wall s | frames/s | x baseline | target |")
+    print("| configuration | ray.init s | study wall s | frames/s | x baseline (per round) | target |")
     print("|---|---|---|---|---|---|")
-    for i, (name, m) in enumerate(rows):
-        fps = m["frames"] / m["wall_s"]
+    for i, n in enumerate(names):
+        m = runs[n]
+        fps = statistics.median(x["frames"] / x["wall_s"] for x in m)
+        per = ", ".join(f"{r:.2f}x" for r in ratios[n])
         target = "" if i == 0 else f">= {0.8 * i:.1f}x"
-        print(f"| {name} | {m['init_s']:.1f} | {m['wall_s']:.1f} | {fps:,.0f} | {fps / fps0:.2f}x | {target} |")
-    one = rows[1][1]
-    overhead = one["init_s"] + one["wall_s"] - base["wall_s"]
-    print(f"fixed overhead (ray.init + 1-worker study - baseline): {overhead:.1f} s (target <= 5 s)")
+        print(f"| {n} | {statistics.median(x['init_s'] for x in m):.1f} | "
+              f"{statistics.median(x['wall_s'] for x in m):.1f} | {fps:,.0f} | {per} | {target} |")
+    per = ", ".join(f"{o:.1f}" for o in overheads)
+    print(f"fixed overhead (ray.init + a 512-frame job on 1 worker - the same job in process): {per} s (target <= 5 s)")
 
 
 if __name__ == "__main__":
