@@ -1,6 +1,7 @@
 """tp2p.study's throughput on a local Ray instance with 1 and 2 workers against the same jobs
 run one after another in this process (the single-worker baseline), measured in one run
-(targets: >= 0.8*N x the baseline with N workers; <= 5 s fixed overhead).
+(targets: >= 0.8*N x with N workers; <= 5 s fixed overhead). The ratios are printed against
+both the in-process loop and the 1-worker Ray study.
 
 Usage: python python/bench/study_ray.py [--frames N] [--jobs J] [--rounds R]
 
@@ -72,19 +73,20 @@ def main() -> None:
             ratios[n].append(m["frames"] / m["wall_s"] / fps0)
         # Fixed costs alone: one 512-frame job on a fresh 1-worker instance against in process.
         tiny_ray, tiny_here = measure(1, 512, 1), measure(0, 512, 1)
-        overheads.append(tiny_ray["init_s"] + tiny_ray["wall_s"] - tiny_here["wall_s"])
+        overheads.append((tiny_ray["init_s"], tiny_ray["wall_s"] - tiny_here["wall_s"]))
     print(f"{a.jobs} jobs x {a.frames} frames (wfa-paper, warehouse), {a.rounds} rounds; cores: {os.cpu_count()}, "
           f"load average {os.getloadavg()[0]:.1f}")
-    print("| configuration | ray.init s | study wall s | frames/s | x baseline (per round) | target |")
-    print("|---|---|---|---|---|---|")
+    print("| configuration | ray.init s | study wall s | frames/s | x baseline (per round) | x 1 Ray worker (per round) | target |")
+    print("|---|---|---|---|---|---|---|")
     for i, n in enumerate(names):
         m = runs[n]
         fps = statistics.median(x["frames"] / x["wall_s"] for x in m)
         per = ", ".join(f"{r:.2f}x" for r in ratios[n])
+        per1 = ", ".join(f"{r / r1:.2f}x" for r, r1 in zip(ratios[n], ratios[names[1]])) if i else ""
         target = "" if i == 0 else f">= {0.8 * i:.1f}x"
         print(f"| {n} | {statistics.median(x['init_s'] for x in m):.1f} | "
-              f"{statistics.median(x['wall_s'] for x in m):.1f} | {fps:,.0f} | {per} | {target} |")
-    per = ", ".join(f"{o:.1f}" for o in overheads)
+              f"{statistics.median(x['wall_s'] for x in m):.1f} | {fps:,.0f} | {per} | {per1} | {target} |")
+    per = ", ".join(f"{i + r:.1f} (ray.init {i:.1f} + {r:.1f})" for i, r in overheads)
     print(f"fixed overhead (ray.init + a 512-frame job on 1 worker - the same job in process): {per} s (target <= 5 s)")
 
 

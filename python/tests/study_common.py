@@ -37,7 +37,7 @@ def assert_same_study(a: Path, b: Path) -> None:
     for name in ("study.csv", "study.svg"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     ja, jb = (json.loads((d / "study.json").read_text()) for d in (a, b))
-    assert len(ja["runs"]) == SEEDS * len(ARMS) or len(ja["runs"]) > 0
+    assert len(ja["runs"]) == SEEDS * len(ARMS)
     assert _timeless(ja) == _timeless(jb)
 
 

@@ -308,6 +308,7 @@ class StudyResult:
     json: pathlib.Path
     svg: pathlib.Path
     wall_s: float
+    sigma_max: List[str]
 
 def write_study(plan: StudyPlan, results: List[RunResult], out: Union[str, os.PathLike[str]], wall_s: float) -> StudyResult: ...
 def learning_task(pipeline_seed: int = 0, vocab: str = "rooms") -> TaskFile: ...

@@ -266,6 +266,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (ValueError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except _ray().exceptions.RayError as e:
+        # A task that failed after its retries, or a cluster that went away.
+        print(f"error: the study failed on Ray: {e}", file=sys.stderr)
+        return 1
+    print(f"sigma_max = {' '.join(result.sigma_max)}", file=sys.stderr)
     sys.stdout.write(result.table)
     print(f"wrote {result.csv}, {result.json}, {result.svg} ({result.wall_s:.1f} s)")
     return 0

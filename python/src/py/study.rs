@@ -393,6 +393,9 @@ pub(crate) struct PyStudyResult {
     /// Wall-clock seconds of the study.
     #[pyo3(get)]
     wall_s: f64,
+    /// `sigma_max` trained on.
+    #[pyo3(get)]
+    sigma_max: Vec<String>,
 }
 
 /// Gathers `results` (one per job of `plan`, any order) into the study and writes
@@ -424,6 +427,7 @@ pub(crate) fn write_study(
         json: files.json,
         svg: files.svg,
         wall_s,
+        sigma_max: study.sigma_max,
     })
 }
 
