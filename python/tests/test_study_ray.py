@@ -129,3 +129,14 @@ def test_a_python_environment_on_ray_equals_the_same_jobs_in_process(local_ray, 
     ja, jb = (json.loads((tmp_path / d / "study.json").read_text()) for d in ("ray", "here"))
     strip = lambda runs: [{k: v for k, v in r.items() if k not in ("wall_s", "frames_per_s")} for r in runs]  # noqa: E731
     assert strip(ja["runs"]) == strip(jb["runs"])
+
+
+def test_bad_flags_exit_2_before_any_instance_starts(tmp_path):
+    need(ray is not None, 'ray is not installed (pip install "./python[ray]")')
+    cmd = [sys.executable, "-m", "tp2p.study", "--ray", "local", "--arms", "best", "--out", str(tmp_path)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2, r
+    assert r.stderr.strip().splitlines()[-1] == (
+        'error: arm "best": expected one of plain, wfa-paper, wfa-potential, wfa-state, shaping-only'
+    )
+    assert "Started a local Ray instance" not in r.stderr and not any(tmp_path.iterdir())

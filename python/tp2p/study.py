@@ -192,9 +192,13 @@ def run(
             on_done(results[-1])
     else:
         ray_mod = _ray()
-        _connect(ray_mod, ray, num_cpus)
-        settings.setdefault("threads", max(1, int(ray_mod.cluster_resources().get("CPU", 1))))
+        # Bad settings are refused before any Ray instance starts; the plan is then made again
+        # (its task kept) with the cluster's CPUs as `threads`.
         study = plan(arms=arms, seeds=seeds, frames=frames, task=task, **settings)
+        _connect(ray_mod, ray, num_cpus)
+        if "threads" not in settings:
+            cpus = max(1, int(ray_mod.cluster_resources().get("CPU", 1)))
+            study = plan(arms=arms, seeds=seeds, frames=frames, task=study.task(), threads=cpus, **settings)
         results = _gather_ray(ray_mod, study, env, max_retries, on_done)
     return write_study(study, results, os.fspath(out), time.perf_counter() - start)
 
