@@ -2,6 +2,9 @@
 //! (the paper's Fig. 4, with ablations).
 //!
 //! Each run is single-threaded; runs are spread over `threads` worker threads (one per core).
+//! A study is also its jobs ([`StudySpec::jobs`], each run by [`run_job`]) and their gathered
+//! results ([`Study::gather`], then [`write()`]), so the runs can be spread over machines
+//! (`tp2p.study` on Ray, docs/ray.md) and still give this module's files.
 //! A run's log points sit at the same frame counts in every seed (updates are whole), so the
 //! figure's mean and band are taken point by point.
 
