@@ -450,8 +450,9 @@ fn run_em(
             termination = Termination::MaxIterations;
             break;
         }
-        iterations += 1;
-        delta = em_step(problem, &inner, prior, &n, &mut em)?;
+        let (steps, change) = squarem_step(problem, &inner, prior, &n, &mut em)?;
+        iterations += steps;
+        delta = change;
     }
     let log_posterior = problem.log_posterior(&mut em, params.alpha, prior);
     let log_likelihood = problem.e_step(&em.theta, &em.eta, &mut em.r);
@@ -470,6 +471,83 @@ fn run_em(
         prior: *prior,
     };
     Ok((fit, log_posterior))
+}
+
+/// One SQUAREM cycle (Varadhan & Roland 2008, scheme S3, as `mm.rs` uses for MM) on the EM
+/// map `F` of `(θ, η)`: from `x₀`, `x₁ = F(x₀)`, `x₂ = F(x₁)`, `r = x₁ − x₀`,
+/// `v = x₂ − 2x₁ + x₀`, step `s = −‖r‖/‖v‖ ≤ −1`, `x' = x₀ − 2sr + s²v` (η clamped into
+/// `[1e-3, 1 − 1e-3]` unless `x₂` is nearer the boundary), stabilised by one more `F`; kept only if its log-posterior is at least `x₂`'s, so
+/// the cycle never does worse than two EM steps. Plain EM crawls here: with an annotator near
+/// `η = ½`, scaling `θ` up and that `η` towards ½ changes the likelihood little (1,388 EM
+/// iterations at 200 items / 10,000 judgments). Returns (EM maps applied, last change).
+fn squarem_step(
+    problem: &Problem<'_>,
+    inner: &FitParams,
+    prior: &ReliabilityPrior,
+    n: &[f64],
+    em: &mut Em,
+) -> Result<(usize, f64), FitError> {
+    let x0 = (em.theta.clone(), em.eta.clone());
+    let d1 = em_step(problem, inner, prior, n, em)?;
+    if d1 <= EM_TOL {
+        return Ok((1, d1));
+    }
+    let x1 = (em.theta.clone(), em.eta.clone());
+    let d2 = em_step(problem, inner, prior, n, em)?;
+    if d2 <= EM_TOL {
+        return Ok((2, d2));
+    }
+    let x2 = (em.theta.clone(), em.eta.clone());
+    let diff = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
+    let (r_t, r_e) = (diff(&x1.0, &x0.0), diff(&x1.1, &x0.1));
+    let v_t: Vec<f64> =
+        x2.0.iter()
+            .zip(&x1.0)
+            .zip(&x0.0)
+            .map(|((a, b), c)| a - 2.0 * b + c)
+            .collect();
+    let v_e: Vec<f64> =
+        x2.1.iter()
+            .zip(&x1.1)
+            .zip(&x0.1)
+            .map(|((a, b), c)| a - 2.0 * b + c)
+            .collect();
+    let norm = |a: &[f64], b: &[f64]| (a.iter().chain(b).map(|x| x * x).sum::<f64>()).sqrt();
+    let (rn, vn) = (norm(&r_t, &r_e), norm(&v_t, &v_e));
+    if !(vn > 0.0 && rn.is_finite()) {
+        return Ok((2, d2));
+    }
+    let step = (-rn / vn).min(-1.0);
+    let extrapolate = |x: &[f64], r: &[f64], v: &[f64]| -> Vec<f64> {
+        x.iter()
+            .zip(r)
+            .zip(v)
+            .map(|((x, r), v)| x - 2.0 * step * r + step * step * v)
+            .collect()
+    };
+    let mut trial = Em {
+        theta: extrapolate(&x0.0, &r_t, &v_t),
+        // Not nearer the boundary than 1e-3 unless x₂ already is: near η = 1 the E-step gives
+        // r ≈ 1 and EM could hardly move back.
+        eta: extrapolate(&x0.1, &r_e, &v_e)
+            .into_iter()
+            .zip(&x2.1)
+            .map(|(e, &at)| e.clamp(at.min(1e-3), at.max(1.0 - 1e-3)))
+            .collect(),
+        r: vec![0.0; em.r.len()],
+    };
+    let d3 = em_step(problem, inner, prior, n, &mut trial)?;
+    let plain = problem.log_posterior(em, inner.alpha, prior);
+    let accel = problem.log_posterior(&mut trial, inner.alpha, prior);
+    if accel.is_finite() && accel >= plain && trial.theta.iter().all(|t| t.is_finite()) {
+        let change = super::data::mean_abs_diff(&trial.theta, &x2.0)
+            .max(super::data::mean_abs_diff(&trial.eta, &x2.1))
+            .max(d3);
+        *em = trial;
+        Ok((3, change))
+    } else {
+        Ok((3, d2))
+    }
 }
 
 /// One EM iteration; returns the larger of the mean absolute changes of `θ` and `η`.
