@@ -23,26 +23,32 @@ fn arg(i: usize, default: usize) -> Result<usize, Box<dyn std::error::Error>> {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let (n, m, k) = (arg(1, 1000)?, arg(2, 100_000)?, arg(3, 20)?);
+    let (items, judgments, annotators) = (arg(1, 1000)?, arg(2, 100_000)?, arg(3, 20)?);
     let mut rng = ChaCha8Rng::seed_from_u64(21);
-    let theta: Vec<f64> = (0..n).map(|_| StandardNormal.sample(&mut rng)).collect();
-    let words: Vec<Vec<String>> = (0..n).map(|i| vec![format!("w{i}")]).collect();
-    let names: Vec<String> = (0..k).map(|a| format!("a{a}")).collect();
+    let theta: Vec<f64> = (0..items)
+        .map(|_| StandardNormal.sample(&mut rng))
+        .collect();
+    let words: Vec<Vec<String>> = (0..items).map(|i| vec![format!("w{i}")]).collect();
+    let names: Vec<String> = (0..annotators).map(|a| format!("a{a}")).collect();
     let mut builder = DatasetBuilder::new("crowd_bench");
-    for _ in 0..m {
-        let i = rng.random_range(0..n);
-        let j = (i + rng.random_range(1..n)) % n;
-        let who = rng.random_range(0..k);
-        let p = 1.0 / (1.0 + (theta[j] - theta[i]).exp());
+    for _ in 0..judgments {
+        let first = rng.random_range(0..items);
+        let second = (first + rng.random_range(1..items)) % items;
+        let who = rng.random_range(0..annotators);
+        let prob = 1.0 / (1.0 + (theta[second] - theta[first]).exp());
         let says_i = match who {
-            0 => !rng.random_bool(p),      // backwards
+            0 => !rng.random_bool(prob),   // backwards
             1 | 2 => rng.random_bool(0.5), // random
-            _ => rng.random_bool(p),
+            _ => rng.random_bool(prob),
         };
-        let (w, l) = if says_i { (i, j) } else { (j, i) };
+        let (winner, loser) = if says_i {
+            (first, second)
+        } else {
+            (second, first)
+        };
         builder.push(&NewJudgment {
-            preferred: &words[w],
-            rejected: &words[l],
+            preferred: &words[winner],
+            rejected: &words[loser],
             annotator: Some(&names[who]),
             ..NewJudgment::default()
         })?;
@@ -56,10 +62,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut iterations = 0;
         for _ in 0..1 {
             let start = Instant::now();
-            let d = Dataset::read_path(&path, &ReadOptions::default())?;
-            let r = rank_with(&d, model, &FitParams::default(), &SummaryOptions::default())?;
+            let dataset = Dataset::read_path(&path, &ReadOptions::default())?;
+            let ranking = rank_with(
+                &dataset,
+                model,
+                &FitParams::default(),
+                &SummaryOptions::default(),
+            )?;
             best = best.min(start.elapsed().as_secs_f64());
-            iterations = r.fit.iterations;
+            iterations = ranking.fit.iterations;
         }
         Ok((best, iterations))
     };
@@ -67,7 +78,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (crowd, crowd_it) = run(Model::CrowdBt)?;
     std::fs::remove_file(&path)?;
     println!(
-        "{n} behaviours, {m} judgments, {k} annotators: bt {bt:.3} s ({bt_it} Newton steps), \
+        "{items} behaviours, {judgments} judgments, {annotators} annotators: bt {bt:.3} s ({bt_it} Newton steps), \
          crowd-bt {crowd:.3} s ({crowd_it} EM iterations); ratio {:.2} (target <= 3)",
         crowd / bt
     );
