@@ -26,6 +26,7 @@ def cli_json(tp2p_bin, path, *args):
         ("warehouse_prefs.csv", "map", None),
         ("warehouse_prefs.jsonl", "mm", 0.1),
         ("warehouse_prefs.jsonl", "map", 2.0),
+        ("warehouse_prefs.jsonl", "MAP", None),
         ("paper_example2.jsonl", "map", None),
     ],
 )
@@ -37,7 +38,7 @@ def test_infer_equals_the_cli_json(tp2p_bin, name, method, alpha):
     assert got.report == expected
     assert got.sigma_max == expected["sigma_max"]
     assert got.p_best == expected["summary"]["top"]["p_best"]
-    assert got.warnings == expected["warnings"]
+    assert got.warnings == [w["message"] for w in expected["warnings"]]
     assert [r.item for r in got.ranking] == expected["summary"]["ranking"]
 
 

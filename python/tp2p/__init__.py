@@ -159,7 +159,7 @@ def _result(inference: Any) -> InferResult:
         ranking=ranking,
         p_best=top.get("p_best"),
         margin=top.get("margin"),
-        warnings=report["warnings"],
+        warnings=[w["message"] for w in report["warnings"]],
         report=report,
         _inference=inference,
     )

@@ -55,8 +55,10 @@ impl fmt::Display for Labelled {
     }
 }
 
-/// What a user should know before trusting `sigma_max`.
-#[derive(Debug, Clone, PartialEq)]
+/// What a user should know before trusting `sigma_max`. Its `kind` ([`Warning::kind`], e.g.
+/// `no-mle`) is stable; `--json` writes `{"kind", "message"}`.
+#[derive(Debug, Clone, PartialEq, strum::IntoStaticStr)]
+#[strum(serialize_all = "kebab-case")]
 #[non_exhaustive]
 pub enum Warning {
     /// The MLE does not exist; the prior sets the scale.
@@ -151,10 +153,22 @@ impl fmt::Display for Warning {
     }
 }
 
-/// Warnings serialise as their text (the stable `--json` field is a list of strings).
+impl Warning {
+    /// The stable name of the warning's kind (`no-mle`, `tied`, `uncertain`, `prior-flips`,
+    /// `iteration-cap`, `skipped`), for scripts; the message may change wording.
+    pub fn kind(&self) -> &'static str {
+        self.into()
+    }
+}
+
+/// Warnings serialise as `{"kind": "no-mle", "message": "..."}`.
 impl Serialize for Warning {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.collect_str(self)
+        use serde::ser::SerializeStruct as _;
+        let mut st = s.serialize_struct("Warning", 2)?;
+        st.serialize_field("kind", self.kind())?;
+        st.serialize_field("message", &self.to_string())?;
+        st.end()
     }
 }
 

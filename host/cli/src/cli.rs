@@ -85,8 +85,8 @@ pub struct DatasetArgs {
 /// How to fit Bradley–Terry.
 #[derive(Debug, Clone, Args)]
 pub struct FitArgs {
-    /// Estimator.
-    #[arg(long, value_enum, default_value_t = Method::Map)]
+    /// Estimator (case-insensitive, as `tp2p.infer(method=...)`).
+    #[arg(long, value_enum, ignore_case = true, default_value_t = Method::Map)]
     pub method: Method,
     /// Prior strength: map penalises alpha·Σθ² (θ ~ N(0, 1/(2·alpha))); mm adds alpha
     /// pseudo-wins as choix.mm_pairwise does. 0 asks for the plain MLE, refused when it does

@@ -72,13 +72,30 @@ fn infer_json_is_complete_and_honest() {
     let sum: f64 = scores.iter().map(|s| s.as_f64().unwrap()).sum();
     assert!(sum.abs() < 1e-9);
     let warnings = v["warnings"].as_array().unwrap();
+    // Each warning is tagged with a stable kind beside its message.
     assert!(
-        warnings.iter().any(|w| w
-            .as_str()
-            .unwrap()
-            .contains("no finite maximum-likelihood estimate")),
+        warnings.iter().any(|w| w["kind"] == "no-mle"
+            && w["message"]
+                .as_str()
+                .unwrap()
+                .contains("no finite maximum-likelihood estimate")),
         "{warnings:?}"
     );
+}
+
+/// `--method MAP` is `map`, as in Python (`tp2p.infer(..., method="MAP")`); `opt` is its alias.
+#[test]
+fn method_names_ignore_case() {
+    let prefs = data("warehouse_prefs.jsonl");
+    let p = prefs.to_str().unwrap();
+    let map = json(&["infer", "--json", p, "--method", "map"]);
+    for name in ["MAP", "Map", "opt", "OPT"] {
+        assert_eq!(
+            json(&["infer", "--json", p, "--method", name]),
+            map,
+            "{name}"
+        );
+    }
 }
 
 #[test]

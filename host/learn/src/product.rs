@@ -119,8 +119,23 @@ impl Task {
 }
 
 /// One arm of the study: what the learner sees and what it is paid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantArray,
+)]
 #[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Arm {
     /// The observation and the environment's reward (no WFA).
@@ -137,23 +152,12 @@ pub enum Arm {
 
 impl Arm {
     /// All arms, in the order of the study's tables.
-    pub const ALL: [Self; 5] = [
-        Self::Plain,
-        Self::WfaPaper,
-        Self::WfaPotential,
-        Self::WfaState,
-        Self::ShapingOnly,
-    ];
+    pub const ALL: &[Self] = <Self as strum::VariantArray>::VARIANTS;
 
-    /// Its name on the command line and in files.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::Plain => "plain",
-            Self::WfaPaper => "wfa-paper",
-            Self::WfaPotential => "wfa-potential",
-            Self::WfaState => "wfa-state",
-            Self::ShapingOnly => "shaping-only",
-        }
+    /// Its name on the command line and in files (`plain`, `wfa-paper`, ...; `FromStr` reads
+    /// it back). Derived (strum), as serde's and clap's are, so the three cannot drift.
+    pub fn name(self) -> &'static str {
+        self.into()
     }
 
     /// Whether the learner sees the WFA state.

@@ -344,9 +344,11 @@ mod tests {
         for l in [Learner::Ppo, Learner::Q, Learner::QCrm] {
             assert_eq!(serde_json::to_value(l).unwrap(), l.name());
         }
-        for a in Arm::ALL {
+        for &a in Arm::ALL {
             assert_eq!(serde_json::to_value(a).unwrap(), a.name());
+            assert_eq!(a.name().parse::<Arm>(), Ok(a));
         }
+        assert_eq!(Arm::ALL.len(), 5);
     }
 
     #[test]

@@ -197,14 +197,13 @@ pub(crate) fn train_report<'py>(
     eval_episodes: u64,
     unknown: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let arm: Arm =
-        serde_json::from_value(serde_json::Value::String(arm.to_owned())).map_err(|_| {
-            let names: Vec<&str> = Arm::ALL.iter().map(|a| a.name()).collect();
-            PyValueError::new_err(format!(
-                "arm = {arm:?}: expected one of {}",
-                names.join(", ")
-            ))
-        })?;
+    let arm: Arm = arm.parse().map_err(|_| {
+        let names: Vec<&str> = Arm::ALL.iter().map(|a| a.name()).collect();
+        PyValueError::new_err(format!(
+            "arm = {arm:?}: expected one of {}",
+            names.join(", ")
+        ))
+    })?;
     let unknown = unknown_rule(unknown)?;
     let spec = RunSpec {
         arm,

@@ -279,13 +279,10 @@ pub(crate) fn names_arg(v: &Bound<'_, PyAny>, field: &'static str) -> PyResult<V
     Ok(names)
 }
 
-/// Lower-case name of a step kind, as `tp2p score --json` writes it.
-pub(crate) fn kind_name(kind: StepKind) -> &'static str {
-    match kind {
-        StepKind::Advanced => "advanced",
-        StepKind::Deviated => "deviated",
-        StepKind::Epsilon => "epsilon",
-    }
+/// A step kind's name as `tp2p score --json` writes it (its serde name, so there is no second
+/// table to keep in step).
+fn kind_name(py: Python<'_>, kind: StepKind) -> PyResult<Bound<'_, PyAny>> {
+    super::to_python(py, &kind)
 }
 
 /// One monitor step: what happened, and the monitor after it.
@@ -307,8 +304,8 @@ pub(crate) struct PyStep {
 impl PyStep {
     /// `"advanced"`, `"deviated"` or `"epsilon"`.
     #[getter]
-    fn kind(&self) -> &'static str {
-        kind_name(self.step.kind)
+    fn kind<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        kind_name(py, self.step.kind)
     }
 
     /// Progress after the step.
@@ -329,15 +326,15 @@ impl PyStep {
         self.step.to == self.length
     }
 
-    fn __repr__(&self) -> String {
-        format!(
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!(
             "Step(kind='{}', progress={}, length={}, score={}, log_score={})",
-            self.kind(),
+            self.kind(py)?,
             self.step.to,
             self.length,
             self.score,
             self.log_score
-        )
+        ))
     }
 }
 
@@ -367,7 +364,11 @@ impl PyMonitor {
     }
 
     /// Reads a word; returns the kinds of its steps.
-    fn run(&mut self, word: Vec<Bound<'_, PyAny>>) -> PyResult<Vec<&'static str>> {
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        word: Vec<Bound<'py, PyAny>>,
+    ) -> PyResult<Vec<Bound<'py, PyAny>>> {
         let task = self.task.get();
         let events = word
             .iter()
@@ -379,7 +380,7 @@ impl PyMonitor {
                 .monitor
                 .step(e)
                 .map_err(|err| PyValueError::new_err(err.to_string()))?;
-            kinds.push(kind_name(s.kind));
+            kinds.push(kind_name(py, s.kind)?);
         }
         Ok(kinds)
     }
@@ -582,13 +583,13 @@ impl PyTaskMonitorCore {
     /// One product step: `event` (a name, an id or `None`) after an environment step with
     /// `env_reward`, `terminated`, `truncated`. Returns `(kind, progress, shaping, terminated)`;
     /// `terminated` includes the end at completion. On error nothing changes.
-    fn step(
+    fn step<'py>(
         &mut self,
-        event: &Bound<'_, PyAny>,
+        event: &Bound<'py, PyAny>,
         env_reward: f64,
         terminated: bool,
         truncated: bool,
-    ) -> PyResult<(&'static str, u16, f64, bool)> {
+    ) -> PyResult<(Bound<'py, PyAny>, u16, f64, bool)> {
         let e = self.task.get().resolve_with(event, self.unknown)?;
         let env = EnvStep {
             reward: env_reward,
@@ -599,7 +600,12 @@ impl PyTaskMonitorCore {
             .step(&mut self.monitor, e, env)
             .map_err(|err| PyValueError::new_err(err.to_string()))?;
         let ended = p.end == EpisodeEnd::Terminated;
-        Ok((kind_name(p.step.kind), p.step.to, p.reward.shaping, ended))
+        Ok((
+            kind_name(event.py(), p.step.kind)?,
+            p.step.to,
+            p.reward.shaping,
+            ended,
+        ))
     }
 
     /// `(k, k', shaping)` for every WFA state `k`: what the same step would have done there.
