@@ -4,7 +4,7 @@
 use ::tp2p_monitor::{Event, Step, StepKind};
 
 use crate::storage::{self, Mon, tp2p_monitor, tp2p_task};
-use crate::{StepKindCode, tp2p_status, tp2p_step};
+use crate::{StepKindCode, status, tp2p_status, tp2p_step};
 
 /// Sets `monitor` to the start of `task`'s `sigma_max` (progress 0, no deviation). The monitor
 /// copies the automaton: `task` and its bytes may be reused or freed afterwards. Returns
@@ -33,9 +33,9 @@ pub unsafe extern "C" fn tp2p_monitor_init(
 }
 
 /// Reads one event: its id in the task's vocabulary, or `TP2P_EPSILON` (nothing happened). O(1),
-/// no call, no allocation. Writes what it did to `*step` and returns `TP2P_OK`; returns
-/// `TP2P_ERR_UNKNOWN_EVENT` for any other id and `TP2P_ERR_NULL` for a NULL argument, and then
-/// changes neither the monitor nor `*step`.
+/// no allocation, no call but on an error return. Writes what it did to `*step` and returns
+/// `TP2P_OK`; returns `TP2P_ERR_UNKNOWN_EVENT` for any other id and `TP2P_ERR_NULL` for a NULL
+/// argument, and then changes neither the monitor nor `*step`.
 ///
 /// # Safety
 /// `monitor` is NULL or a `tp2p_monitor` set up by `tp2p_monitor_init`; `step` is NULL or
@@ -46,20 +46,16 @@ pub unsafe extern "C" fn tp2p_monitor_step(
     event: u16,
     step: *mut tp2p_step,
 ) -> tp2p_status {
-    if step.is_null() {
-        return tp2p_status::TP2P_ERR_NULL;
-    }
     // SAFETY: the caller's contract.
-    let Some(m) = (unsafe { storage::monitor_mut(monitor) }) else {
-        return tp2p_status::TP2P_ERR_NULL;
+    let (Some(m), false) = (unsafe { storage::monitor_mut(monitor) }, step.is_null()) else {
+        return status::cold(tp2p_status::TP2P_ERR_NULL);
     };
-    match m.step(Event::new(event)) {
-        Ok(s) => {
-            // SAFETY: `step` is non-NULL and writable.
-            unsafe { step.write(s.into()) };
-            tp2p_status::TP2P_OK
-        }
-        Err(e) => e.into(),
+    // `step_with`: each outcome writes `*step` itself (one register copy fewer per event).
+    // SAFETY: `step` is non-NULL and writable; `put` runs only on success.
+    let put = |s: Step| unsafe { step.write(s.into()) };
+    match m.step_with(Event::new(event), put) {
+        Ok(()) => tp2p_status::TP2P_OK,
+        Err(e) => status::cold(e.into()),
     }
 }
 
