@@ -272,7 +272,7 @@ impl fmt::Display for Warning {
 
 impl Warning {
     /// The stable name of the warning's kind (`no-mle`, `tied`, `uncertain`, `prior-flips`,
-    /// `iteration-cap`, `skipped`), for scripts; the message may change wording.
+    /// `contrary`, `iteration-cap`, `skipped`), for scripts; the message may change wording.
     pub fn kind(&self) -> &'static str {
         self.into()
     }

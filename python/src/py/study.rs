@@ -29,16 +29,13 @@ fn learn_error(e: &LearnError) -> PyErr {
 }
 
 fn arm_named(name: &str) -> PyResult<Arm> {
-    Arm::ALL
-        .into_iter()
-        .find(|a| a.name() == name)
-        .ok_or_else(|| {
-            let names: Vec<&str> = Arm::ALL.iter().map(|a| a.name()).collect();
-            PyValueError::new_err(format!(
-                "arm {name:?}: expected one of {}",
-                names.join(", ")
-            ))
-        })
+    name.parse::<Arm>().map_err(|_| {
+        let names: Vec<&str> = Arm::ALL.iter().map(|a| a.name()).collect();
+        PyValueError::new_err(format!(
+            "arm {name:?}: expected one of {}",
+            names.join(", ")
+        ))
+    })
 }
 
 fn learner_named(name: &str) -> PyResult<Learner> {
