@@ -87,10 +87,10 @@ pub struct DatasetArgs {
 pub struct FitArgs {
     /// Model: bt (every answer counts the same) or crowd-bt (one reliability per annotator,
     /// fitted jointly; map only).
-    #[arg(long, value_enum, default_value_t = Model::Bt)]
+    #[arg(long, value_enum, ignore_case = true, default_value_t = Model::Bt)]
     pub model: Model,
-    /// Estimator.
-    #[arg(long, value_enum, default_value_t = Method::Map)]
+    /// Estimator (case-insensitive, as `tp2p.infer(method=...)`).
+    #[arg(long, value_enum, ignore_case = true, default_value_t = Method::Map)]
     pub method: Method,
     /// Prior strength: map penalises alpha·Σθ² (θ ~ N(0, 1/(2·alpha))); mm adds alpha
     /// pseudo-wins as choix.mm_pairwise does. 0 asks for the plain MLE, refused when it does
