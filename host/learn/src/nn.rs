@@ -8,12 +8,69 @@
 //! policy's logits, the last is the value. (torch-ac's `ACModel` has separate 64-unit actor and
 //! critic heads on a shared embedding; one trunk halves the work and the pilot learned with it.)
 //! Parameters live in one flat vector, so gradient-norm clipping and Adam are loops over it.
+//!
+//! # Speed (issue 22)
+//! The activations use [`tanh`], a branch-free rational approximation the compiler vectorises
+//! over a slice (libm's scalar `tanhf` was half of a training run's instructions). A forward pass
+//! over a few rows (the 4 environments of one step) uses [`dense_rows`], a row-by-row product
+//! on the weights as they are stored: `matrixmultiply` has no pre-packed operands and packs both
+//! for every call, which costs more than the product itself at 4 rows; the minibatches (256
+//! rows) and the backward pass stay on its sgemm.
 
 use rand::Rng;
 use rand_distr::StandardNormal;
 
 /// Hidden width of both layers.
 pub const HIDDEN: usize = 64;
+
+/// Forward passes over at most this many rows use [`dense_rows`] instead of sgemm.
+const SMALL_ROWS: usize = 16;
+
+/// Beyond `±TANH_CLAMP`, `tanh` is ±1 in `f32` (to the last bit); the approximation is
+/// evaluated on the clamped input.
+const TANH_CLAMP: f32 = 9.0;
+
+/// `tanh(x)` for `f32`, as Eigen computes it (`generic_fast_tanh_float`: a 13/6-degree rational
+/// interpolant on `[−9, 9]`, ±1 outside), with the result clamped to `[−1, 1]` so that the
+/// derivative `1 − y²` used by the backward pass is never negative.
+///
+/// Hand-written (ten lines) rather than a SIMD crate: written without branches, the loop in
+/// [`tanh_in_place`] is vectorised by the compiler on every target, with no `unsafe` and no
+/// dependency. Maximum absolute error against `f32::tanh`: `4.2e-7` (at `x ≈ ±5.77`, 7 ulp of
+/// values near 1; stated as `< 5e-7`), measured by the test
+/// `tanh_is_within_its_stated_error_everywhere` over every 509th `f32`, a dense sweep of
+/// `[−12, 12]` and the extremes. `tanh(±∞) = ±1`, `tanh(NaN)` is NaN, `tanh(−0) = −0`.
+#[must_use]
+#[inline]
+pub fn tanh(x: f32) -> f32 {
+    // Eigen's coefficients (MathFunctionsImpl.h), odd numerator and even denominator in x².
+    const A: [f32; 7] = [
+        4.893_524_6e-3,
+        6.372_619_5e-4,
+        1.485_722_35e-5,
+        5.122_297_3e-8,
+        -8.604_672e-11,
+        2.000_188e-13,
+        -2.760_768_4e-16,
+    ];
+    const B: [f32; 4] = [4.893_525e-3, 2.268_434_7e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+    // `clamp` keeps NaN (a `max`/`min` pair would turn it into ±9).
+    let x = x.clamp(-TANH_CLAMP, TANH_CLAMP);
+    let x2 = x * x;
+    let mut p = A[6];
+    for a in A[..6].iter().rev() {
+        p = p * x2 + a;
+    }
+    let q = ((B[3] * x2 + B[2]) * x2 + B[1]) * x2 + B[0];
+    (x * p / q).clamp(-1.0, 1.0)
+}
+
+/// [`tanh`] of every value in `v`, in place (the loop the compiler vectorises).
+pub fn tanh_in_place(v: &mut [f32]) {
+    for x in v.iter_mut() {
+        *x = tanh(*x);
+    }
+}
 
 /// `C = A·B + beta·C` (BLAS names: `m`, `k`, `n`) for row-major `A` (`m×k`), `B` (`k×n`), `C` (`m×n`), with `A` or `B` read
 /// transposed when asked (their storage is then `k×m` or `n×k`).
@@ -169,6 +226,15 @@ impl Mlp {
         cache.h1.resize(rows * HIDDEN, 0.0);
         cache.h2.resize(rows * HIDDEN, 0.0);
         cache.out.resize(rows * l.outputs, 0.0);
+        if rows <= SMALL_ROWS {
+            let x = &x[..rows * l.input];
+            dense_rows(x, &p[l.w1..l.b1], &p[l.b1..l.w2], &mut cache.h1);
+            tanh_in_place(&mut cache.h1);
+            dense_rows(&cache.h1, &p[l.w2..l.b2], &p[l.b2..l.w3], &mut cache.h2);
+            tanh_in_place(&mut cache.h2);
+            dense_rows(&cache.h2, &p[l.w3..l.b3], &p[l.b3..l.len], &mut cache.out);
+            return;
+        }
         dense_tanh(
             x,
             &p[l.w1..l.b1],
@@ -256,8 +322,28 @@ impl Mlp {
 fn dense_tanh(x: &[f32], w: &[f32], b: &[f32], input: usize, rows: usize, out: &mut [f32]) {
     fill_bias(out, b);
     gemm(rows, input, HIDDEN, x, false, w, false, 1.0, out);
-    for v in out.iter_mut() {
-        *v = v.tanh();
+    tanh_in_place(out);
+}
+
+/// `out = x·w + b` for row-major `x` (`rows × input`), `w` (`input × n`), `b` (`n`), one row at
+/// a time: each input value scales one row of `w` into the output row (a loop over `n` that
+/// the compiler vectorises), zero inputs (most of an observation's codes) skipped. No packing:
+/// hand-written because sgemm packs both operands on every call (see the module docs).
+fn dense_rows(x: &[f32], w: &[f32], b: &[f32], out: &mut [f32]) {
+    let n = b.len();
+    let input = w.len() / n.max(1);
+    for (xr, or) in x
+        .chunks_exact(input.max(1))
+        .zip(out.chunks_exact_mut(n.max(1)))
+    {
+        or.copy_from_slice(b);
+        for (&xv, wr) in xr.iter().zip(w.chunks_exact(n)) {
+            if xv != 0.0 {
+                for (o, &wv) in or.iter_mut().zip(wr) {
+                    *o += xv * wv;
+                }
+            }
+        }
     }
 }
 
@@ -387,6 +473,82 @@ mod tests {
             worst = worst.max(err);
         }
         assert!(worst < 2e-2, "worst relative gradient error {worst}");
+    }
+
+    /// The error [`tanh`]'s docs state.
+    const TANH_MAX_ERROR: f32 = 5e-7;
+
+    #[test]
+    fn tanh_is_within_its_stated_error_everywhere() {
+        // Every 509th bit pattern (all magnitudes, subnormals to f32::MAX, both signs), a dense
+        // linear sweep of [−12, 12] where tanh bends, and the extremes.
+        let strided = (0..=u32::MAX).step_by(509).map(f32::from_bits);
+        #[allow(clippy::cast_precision_loss)]
+        let dense = (-1_200_000..=1_200_000).map(|i| i as f32 * 1e-5);
+        let extremes = [
+            0.0,
+            f32::MIN_POSITIVE,
+            1e-30,
+            TANH_CLAMP,
+            f32::MAX,
+            f32::INFINITY,
+        ];
+        let extremes = extremes.into_iter().flat_map(|x| [x, -x]);
+        let mut worst = (0.0_f32, 0.0_f32);
+        let mut checked = 0_u64;
+        for x in strided.chain(dense).chain(extremes) {
+            if x.is_nan() {
+                continue;
+            }
+            let (got, want) = (tanh(x), x.tanh());
+            assert!(got.abs() <= 1.0, "tanh({x}) = {got} outside [−1, 1]");
+            let err = (got - want).abs();
+            if err > worst.0 {
+                worst = (err, x);
+            }
+            checked += 1;
+        }
+        assert!(checked > 10_000_000, "{checked}");
+        assert!(
+            worst.0 < TANH_MAX_ERROR,
+            "max |tanh − f32::tanh| = {:e} at {}",
+            worst.0,
+            worst.1
+        );
+        assert!(tanh(f32::NAN).is_nan() && tanh(-f32::NAN).is_nan());
+        assert!(tanh(-0.0).is_sign_negative() && tanh(0.0).is_sign_positive());
+        assert!((tanh(f32::INFINITY) - 1.0).abs() < f32::EPSILON);
+        assert!((tanh(f32::NEG_INFINITY) + 1.0).abs() < f32::EPSILON);
+        // The slice version is the same function.
+        let mut v: Vec<f32> = (-40..40).map(|i| i as f32 * 0.3).collect();
+        let want: Vec<f32> = v.iter().map(|&x| tanh(x)).collect();
+        tanh_in_place(&mut v);
+        assert_eq!(v, want);
+    }
+
+    #[test]
+    fn small_rows_forward_agrees_with_sgemm() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let (input, outputs) = (151, 7);
+        let net = Mlp::new(input, outputs, &mut rng);
+        let rows = SMALL_ROWS + 1;
+        // Codes like an observation's: many zeros.
+        let x: Vec<f32> = (0..input * rows)
+            .map(|_| f32::from(rng.random_range(0_u8..4).saturating_sub(2)) / 10.0)
+            .collect();
+        let mut big = Cache::default();
+        net.forward(&x, rows, &mut big);
+        let mut small = Cache::default();
+        for r in 0..rows {
+            net.forward(&x[r * input..(r + 1) * input], 1, &mut small);
+            for (a, b) in small
+                .out
+                .iter()
+                .zip(&big.out[r * outputs..(r + 1) * outputs])
+            {
+                assert!((a - b).abs() < 1e-5, "row {r}: {a} vs {b}");
+            }
+        }
     }
 
     #[test]

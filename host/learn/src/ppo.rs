@@ -192,13 +192,15 @@ pub(crate) fn loss_and_grad(
     d_out.clear();
     d_out.resize(rows * outs, 0.0);
     let inv_b = 1.0 / rows as f32;
-    let mut probs = vec![0.0_f32; acts];
     let mut loss = 0.0_f64;
     for i in 0..rows {
         let out = &cache.out[i * outs..(i + 1) * outs];
         let (logits, v) = (&out[..acts], out[acts]);
-        let lse = softmax(logits, &mut probs);
-        let entropy: f32 = -probs
+        // The probabilities go into the row's gradient slots, each then turned into its
+        // gradient in place (no buffer per minibatch).
+        let d = &mut d_out[i * outs..(i + 1) * outs];
+        let lse = softmax(logits, &mut d[..acts]);
+        let entropy: f32 = -d[..acts]
             .iter()
             .zip(logits)
             .map(|(p, z)| p * (z - lse))
@@ -210,10 +212,9 @@ pub(crate) fn loss_and_grad(
         let surr2 = ratio.clamp(1.0 - cfg.clip, 1.0 + cfg.clip) * adv;
         // ∂(−min(surr1, surr2))/∂log π(a): surr2 is the smaller only where it is clipped.
         let g_logp = if surr1 <= surr2 { -ratio * adv } else { 0.0 };
-        let d = &mut d_out[i * outs..(i + 1) * outs];
-        for (j, (dz, p)) in d[..acts].iter_mut().zip(&probs).enumerate() {
-            let onehot = if j == a { 1.0 } else { 0.0 };
-            let logp = logits[j] - lse;
+        for (j, (dz, z)) in d[..acts].iter_mut().zip(logits).enumerate() {
+            let (p, onehot) = (*dz, if j == a { 1.0 } else { 0.0 });
+            let logp = z - lse;
             *dz = inv_b * (g_logp * (onehot - p) + cfg.entropy * p * (logp + entropy));
         }
         let (ret, old_v) = (mb.returns[i], mb.old_values[i]);
@@ -299,8 +300,10 @@ struct Actors<B> {
     obs_len: usize,
     steps: Vec<ProductStep>,
     actions: Vec<usize>,
-    /// Final observations at time-outs (bootstrapped).
+    /// Final observations at time-outs (bootstrapped), and after an update's last step.
     finals: Vec<f32>,
+    /// The values of the observations after an update's last step.
+    next_values: Vec<f32>,
 }
 
 impl<B: ProductEnvs> Actors<B> {
@@ -317,18 +320,23 @@ impl<B: ProductEnvs> Actors<B> {
             steps: vec![ProductStep::default(); n],
             actions: vec![0; n],
             finals: Vec::new(),
+            next_values: Vec::new(),
         })
     }
 }
 
-/// Draws an action from the logits.
-pub(crate) fn sample(logits: &[f32], probs: &mut [f32], rng: &mut impl Rng) -> (usize, f32) {
-    let lse = softmax(logits, probs);
+/// Draws an action from the logits; returns it and its log-probability. Two passes over the
+/// logits (the normaliser, then the running sum) instead of a probability buffer, so a step
+/// allocates nothing.
+pub(crate) fn sample(logits: &[f32], rng: &mut impl Rng) -> (usize, f32) {
+    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let sum: f32 = logits.iter().map(|z| (z - max).exp()).sum();
+    let lse = max + sum.ln();
     let u: f32 = rng.random();
     let mut acc = 0.0;
-    let mut pick = probs.len() - 1;
-    for (i, p) in probs.iter().enumerate() {
-        acc += p;
+    let mut pick = logits.len() - 1;
+    for (i, z) in logits.iter().enumerate() {
+        acc += (z - max).exp() / sum;
         if u < acc {
             pick = i;
             break;
@@ -349,6 +357,8 @@ pub struct Ppo<B> {
     mb: MiniBatch,
     grad: Vec<f32>,
     d_out: Vec<f32>,
+    /// The minibatch order (scratch, kept between updates).
+    order: Vec<usize>,
     /// Frames so far.
     pub frames: u64,
 }
@@ -376,6 +386,7 @@ impl<B: ProductEnvs> Ppo<B> {
             mb: MiniBatch::default(),
             grad: vec![0.0; len],
             d_out: Vec::new(),
+            order: Vec::new(),
             frames: 0,
         })
     }
@@ -415,14 +426,13 @@ impl<B: ProductEnvs> Ppo<B> {
             v.resize(rows, 0.0);
         }
         b.actions.resize(rows, 0);
-        let mut probs = vec![0.0; outs - 1];
         for t in 0..t_max {
             let obs = &mut b.obs[t * n_env * d..(t + 1) * n_env * d];
             self.actors.envs.observe(obs);
             self.net.forward(obs, n_env, &mut self.cache);
             for e in 0..n_env {
                 let out = &self.cache.out[e * outs..(e + 1) * outs];
-                let (a, logp) = sample(&out[..outs - 1], &mut probs, rng);
+                let (a, logp) = sample(&out[..outs - 1], rng);
                 let r = t * n_env + e;
                 (b.actions[r], b.logp[r], b.values[r]) = (a, logp, out[outs - 1]);
                 self.actors.actions[e] = a;
@@ -463,21 +473,25 @@ impl<B: ProductEnvs> Ppo<B> {
             }
         }
         self.frames += rows as u64;
-        // Values of the states after the last step, for bootstrapping.
-        let mut last = vec![0.0; n_env * d];
-        self.actors.envs.observe(&mut last);
-        self.net.forward(&last, n_env, &mut self.cache);
-        let next: Vec<f32> = (0..n_env)
-            .map(|e| self.cache.out[e * outs + outs - 1])
-            .collect();
-        gae(&self.cfg, &mut self.buf, &next);
+        // Values of the states after the last step, for bootstrapping (scratch reused).
+        let actors = &mut self.actors;
+        actors.finals.resize(n_env * d, 0.0);
+        actors.envs.observe(&mut actors.finals);
+        self.net.forward(&actors.finals, n_env, &mut self.cache);
+        actors.next_values.clear();
+        actors
+            .next_values
+            .extend((0..n_env).map(|e| self.cache.out[e * outs + outs - 1]));
+        gae(&self.cfg, &mut self.buf, &actors.next_values);
         Ok(())
     }
 
     fn optimise(&mut self, rng: &mut ChaCha8Rng) {
         let rows = self.buf.actions.len();
         let d = self.actors.obs_len;
-        let mut order: Vec<usize> = (0..rows).collect();
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        order.extend(0..rows);
         for _ in 0..self.cfg.epochs {
             order.shuffle(rng);
             for chunk in order.chunks(self.cfg.batch) {
@@ -508,6 +522,7 @@ impl<B: ProductEnvs> Ppo<B> {
                 self.adam.step(&mut self.net.params, &self.grad);
             }
         }
+        self.order = order;
     }
 
     /// The policy's action for one observation, sampled.
@@ -520,8 +535,7 @@ impl<B: ProductEnvs> Ppo<B> {
 pub(crate) fn act(net: &Mlp, cache: &mut Cache, obs: &[f32], rng: &mut impl Rng) -> usize {
     let outs = net.outputs();
     net.forward(obs, 1, cache);
-    let mut probs = vec![0.0; outs - 1];
-    sample(&cache.out[..outs - 1], &mut probs, rng).0
+    sample(&cache.out[..outs - 1], rng).0
 }
 
 #[cfg(test)]
