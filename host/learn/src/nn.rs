@@ -12,7 +12,7 @@
 //! # Speed (issue 22)
 //! The activations use [`tanh`], a branch-free rational approximation the compiler vectorises
 //! over a slice (libm's scalar `tanhf` was half of a training run's instructions). A forward pass
-//! over a few rows (the 4 environments of one step) uses [`dense_rows`], a row-by-row product
+//! over a few rows (the 4 environments of one step) uses `dense_rows`, a row-by-row product
 //! on the weights as they are stored: `matrixmultiply` has no pre-packed operands and packs both
 //! for every call, which costs more than the product itself at 4 rows; the minibatches (256
 //! rows) and the backward pass stay on its sgemm.
