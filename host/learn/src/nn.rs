@@ -65,11 +65,32 @@ pub fn tanh(x: f32) -> f32 {
     (x * p / q).clamp(-1.0, 1.0)
 }
 
-/// [`tanh`] of every value in `v`, in place (the loop the compiler vectorises).
+/// [`tanh`] of every value in `v`, in place (the loop the compiler vectorises; 8 lanes where
+/// the CPU has AVX2, same results: no fused multiply-add either way).
+#[inline(never)] // its own entry in a profile
 pub fn tanh_in_place(v: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked on the line above.
+        #[allow(unsafe_code)]
+        unsafe {
+            return tanh_slice_avx2(v);
+        }
+    }
+    tanh_slice(v);
+}
+
+#[inline(always)]
+fn tanh_slice(v: &mut [f32]) {
     for x in v.iter_mut() {
         *x = tanh(*x);
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn tanh_slice_avx2(v: &mut [f32]) {
+    tanh_slice(v);
 }
 
 /// `C = A·B + beta·C` (BLAS names: `m`, `k`, `n`) for row-major `A` (`m×k`), `B` (`k×n`), `C` (`m×n`), with `A` or `B` read
@@ -328,8 +349,29 @@ fn dense_tanh(x: &[f32], w: &[f32], b: &[f32], input: usize, rows: usize, out: &
 /// `out = x·w + b` for row-major `x` (`rows × input`), `w` (`input × n`), `b` (`n`), one row at
 /// a time: each input value scales one row of `w` into the output row (a loop over `n` that
 /// the compiler vectorises), zero inputs (most of an observation's codes) skipped. No packing:
-/// hand-written because sgemm packs both operands on every call (see the module docs).
+/// hand-written because sgemm packs both operands on every call (see the module docs). With
+/// AVX2 where the CPU has it (the same sums in the same order, so the same results).
+#[inline(never)] // its own entry in a profile
 fn dense_rows(x: &[f32], w: &[f32], b: &[f32], out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked on the line above.
+        #[allow(unsafe_code)]
+        unsafe {
+            return dense_rows_avx2(x, w, b, out);
+        }
+    }
+    dense_rows_any(x, w, b, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn dense_rows_avx2(x: &[f32], w: &[f32], b: &[f32], out: &mut [f32]) {
+    dense_rows_any(x, w, b, out);
+}
+
+#[inline(always)]
+fn dense_rows_any(x: &[f32], w: &[f32], b: &[f32], out: &mut [f32]) {
     let n = b.len();
     let input = w.len() / n.max(1);
     for (xr, or) in x
