@@ -80,6 +80,8 @@ pub fn tanh_in_place(v: &mut [f32]) {
     tanh_slice(v);
 }
 
+// Inlined into each caller so that it is compiled once per target feature set.
+#[allow(clippy::inline_always)]
 #[inline(always)]
 fn tanh_slice(v: &mut [f32]) {
     for x in v.iter_mut() {
@@ -370,6 +372,8 @@ fn dense_rows_avx2(x: &[f32], w: &[f32], b: &[f32], out: &mut [f32]) {
     dense_rows_any(x, w, b, out);
 }
 
+// Inlined into each caller so that it is compiled once per target feature set.
+#[allow(clippy::inline_always)]
 #[inline(always)]
 fn dense_rows_any(x: &[f32], w: &[f32], b: &[f32], out: &mut [f32]) {
     let n = b.len();
