@@ -1,6 +1,6 @@
-//! Event → progress latency through the monitor daemon, one run, three transports:
-//! iceoryx2 with blocking waits (the default), iceoryx2 with busy polling on both sides, and a
-//! Unix-socket baseline (a server process that reads the same 24-byte `tp2p.Event`, steps the
+//! Event → progress latency through the monitor daemon, one run, four transports:
+//! iceoryx2 with adaptive waits (the default: spin briefly, then sleep), iceoryx2 with blocking
+//! waits, iceoryx2 with busy polling on both sides, and a Unix-socket baseline (a server process that reads the same 24-byte `tp2p.Event`, steps the
 //! same monitor and writes the same 48-byte `tp2p.Progress`). Not a test: it prints a table.
 //!
 //! ```sh
@@ -35,34 +35,6 @@ impl Drop for Kill {
     }
 }
 
-fn event_bytes(e: &Event) -> [u8; 24] {
-    let mut b = [0; 24];
-    b[0..8].copy_from_slice(&e.seq.to_ne_bytes());
-    b[8..16].copy_from_slice(&e.stamp_ns.to_ne_bytes());
-    b[16..18].copy_from_slice(&e.event.to_ne_bytes());
-    b
-}
-
-fn progress_bytes(p: &Progress) -> [u8; 48] {
-    let mut b = [0; 48];
-    b[0..8].copy_from_slice(&p.seq.to_ne_bytes());
-    b[8..16].copy_from_slice(&p.event_seq.to_ne_bytes());
-    b[16..24].copy_from_slice(&p.stamp_ns.to_ne_bytes());
-    b[24..32].copy_from_slice(&p.log_score.to_ne_bytes());
-    b[32..40].copy_from_slice(&p.reward.to_ne_bytes());
-    b[40..42].copy_from_slice(&p.event.to_ne_bytes());
-    b[42..44].copy_from_slice(&p.progress.to_ne_bytes());
-    b[44..46].copy_from_slice(&p.length.to_ne_bytes());
-    b[46..48].copy_from_slice(&p.flags.to_ne_bytes());
-    b
-}
-
-fn u64_at(b: &[u8], i: usize) -> u64 {
-    let mut a = [0; 8];
-    a.copy_from_slice(&b[i..i + 8]);
-    u64::from_ne_bytes(a)
-}
-
 /// The Unix-socket server: the daemon's work (step, build progress) on the same payloads.
 fn uds_server(path: &Path) -> Result<(), Box<dyn core::error::Error>> {
     let wfa = AcceptingWfa::<8>::new(
@@ -73,15 +45,16 @@ fn uds_server(path: &Path) -> Result<(), Box<dyn core::error::Error>> {
     let mut m = wfa.monitor();
     let listener = UnixListener::bind(path)?;
     let (mut s, _) = listener.accept()?;
-    let mut buf = [0u8; 24];
+    let mut buf = [0u8; Event::SIZE];
     let mut seq = 0;
     while s.read_exact(&mut buf).is_ok() {
-        let id = u16::from_ne_bytes([buf[16], buf[17]]);
+        let e = Event::from_bytes(&buf).ok_or("short event")?;
+        let id = e.event;
         m.step(tp2p_monitor::Event::new(id))?;
         let p = Progress {
             seq,
-            event_seq: u64_at(&buf, 0),
-            stamp_ns: u64_at(&buf, 8),
+            event_seq: e.seq,
+            stamp_ns: e.stamp_ns,
             log_score: m.log_score(),
             reward: 0.0,
             event: id,
@@ -90,7 +63,7 @@ fn uds_server(path: &Path) -> Result<(), Box<dyn core::error::Error>> {
             flags: 0,
         };
         seq += 1;
-        s.write_all(&progress_bytes(&p))?;
+        s.write_all(&p.to_bytes())?;
     }
     Ok(())
 }
@@ -108,15 +81,17 @@ fn iceoryx(
     tp2p: &Path,
     dir: &Path,
     node: &Node,
-    busy: bool,
+    wait: Wait,
     rounds: usize,
 ) -> Result<Vec<Duration>, Box<dyn core::error::Error>> {
-    let name = if busy { "bench_busy" } else { "bench_block" };
-    let task = Task::new(name)?;
-    let mut args = vec!["monitor", "--wfa", "bench.wfa", "--task", name];
-    if busy {
-        args.push("--busy-poll");
-    }
+    let mode = match wait {
+        Wait::Adaptive => "adaptive",
+        Wait::Blocking => "blocking",
+        Wait::BusyPoll => "busy-poll",
+    };
+    let name = format!("bench_{mode}");
+    let task = Task::new(&name)?;
+    let args = ["monitor", "--wfa", "bench.wfa", "--task", &name, "--wait", mode];
     let _d = Kill(
         Command::new(tp2p)
             .args(&args)
@@ -124,7 +99,6 @@ fn iceoryx(
             .stderr(Stdio::null())
             .spawn()?,
     );
-    let wait = if busy { Wait::BusyPoll } else { Wait::Blocking };
     let mut events = node.event_publisher(&task)?;
     let progress = node.progress_subscriber(&task, wait)?;
     let end = Instant::now() + Duration::from_secs(10);
@@ -171,14 +145,14 @@ fn uds(dir: &Path, rounds: usize) -> Result<Vec<Duration>, Box<dyn core::error::
         }
         std::thread::sleep(Duration::from_millis(10));
     };
-    let mut buf = [0u8; 48];
+    let mut buf = [0u8; Progress::SIZE];
     let mut out = Vec::with_capacity(rounds);
     for i in 0..WARMUP + rounds {
         let t0 = Instant::now();
         let e = Event::new(i as u64, tp2p_ipc::now_ns(), 2);
-        s.write_all(&event_bytes(&e))?;
+        s.write_all(&e.to_bytes())?;
         s.read_exact(&mut buf)?;
-        if u64_at(&buf, 8) != e.seq {
+        if Progress::from_bytes(&buf).map(|p| p.event_seq) != Some(e.seq) {
             return Err("socket reply out of order".into());
         }
         if i >= WARMUP {
@@ -230,12 +204,16 @@ fn main() -> Result<(), Box<dyn core::error::Error>> {
     let node = Node::with_config("tp2p-bench", &tp2p_ipc::config_from_file(&cfg)?)?;
     let rows = [
         (
-            "iceoryx2, blocking wait (default)",
-            iceoryx(&tp2p, &dir, &node, false, rounds)?,
+            "iceoryx2, adaptive wait (default)",
+            iceoryx(&tp2p, &dir, &node, Wait::Adaptive, rounds)?,
+        ),
+        (
+            "iceoryx2, blocking wait",
+            iceoryx(&tp2p, &dir, &node, Wait::Blocking, rounds)?,
         ),
         (
             "iceoryx2, busy poll",
-            iceoryx(&tp2p, &dir, &node, true, rounds)?,
+            iceoryx(&tp2p, &dir, &node, Wait::BusyPoll, rounds)?,
         ),
         ("Unix socket, blocking read", uds(&dir, rounds)?),
     ];
@@ -246,7 +224,8 @@ fn main() -> Result<(), Box<dyn core::error::Error>> {
         "{:<36} {:>10} {:>10} {:>10}",
         "transport", "p50 µs", "p99 µs", "mean µs"
     );
-    let base = percentiles(rows[2].1.clone()).0;
+    let base = percentiles(rows[3].1.clone()).0;
+    let default = percentiles(rows[0].1.clone()).0;
     for (name, v) in rows {
         let (p50, p99, mean) = percentiles(v);
         println!(
@@ -254,6 +233,10 @@ fn main() -> Result<(), Box<dyn core::error::Error>> {
             p50 / base
         );
     }
+    println!(
+        "default (adaptive) p50 / Unix socket p50 = {:.2} (target <= 1.00)",
+        default / base
+    );
     let _ = std::fs::remove_dir_all(&dir);
     Ok(())
 }

@@ -22,9 +22,11 @@ use crate::{Event, Progress, Task, flags};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum DaemonError {
-    /// Another daemon runs for this task.
-    #[error("another tp2p monitor (pid {pid}) is running for task {task:?} (lock {})", path.display())]
+    /// Another process of the same role runs for this task.
+    #[error("another tp2p {role} (pid {pid}) is running for task {task:?} (lock {})", path.display())]
     AlreadyRunning {
+        /// Whose lock it is.
+        role: Role,
         /// The task.
         task: String,
         /// What the lock file says.
@@ -61,7 +63,33 @@ pub struct MonitorStats {
     pub restarted: bool,
 }
 
-/// The lock and restart marker of one task's daemon.
+/// Who holds a [`Marker`]: one process of each role per task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Role {
+    /// The monitor daemon (`tp2p-<task>.monitor`).
+    Monitor,
+    /// The Zenoh bridge (`tp2p-<task>.bridge`).
+    Bridge,
+}
+
+impl Role {
+    /// The marker file's extension and the role's name in messages.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Monitor => "monitor",
+            Self::Bridge => "bridge",
+        }
+    }
+}
+
+impl std::fmt::Display for Role {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The lock and restart marker of one task's daemon (or bridge).
 pub struct Marker {
     file: File,
     path: PathBuf,
@@ -74,7 +102,15 @@ impl Marker {
     /// [`DaemonError::AlreadyRunning`] while another daemon holds it, [`DaemonError::Lock`]
     /// if the file cannot be used.
     pub fn acquire(dir: &Path, task: &Task) -> Result<(Self, bool), DaemonError> {
-        let path = dir.join(format!("tp2p-{task}.monitor"));
+        Self::acquire_as(dir, task, Role::Monitor)
+    }
+
+    /// [`Marker::acquire`] for `role`: `<dir>/tp2p-<task>.<role>`.
+    ///
+    /// # Errors
+    /// As [`Marker::acquire`].
+    pub fn acquire_as(dir: &Path, task: &Task, role: Role) -> Result<(Self, bool), DaemonError> {
+        let path = dir.join(format!("tp2p-{task}.{role}"));
         let lock_err = |source| DaemonError::Lock {
             path: path.clone(),
             source,
@@ -93,6 +129,7 @@ impl Marker {
             Err(TryLockError::WouldBlock) => {
                 let _ = file.read_to_string(&mut before);
                 return Err(DaemonError::AlreadyRunning {
+                    role,
                     task: task.to_string(),
                     pid: before.trim().to_owned(),
                     path,

@@ -10,9 +10,10 @@
 //!   Def. 4.7 or its potential-based variant) to trainers, loggers, UIs and supervisors.
 //!
 //! Each publish-subscribe service has an iceoryx2 *event* service of the same name: a
-//! publisher notifies it after every sample, so a [`Wait::Blocking`] subscriber sleeps in the
-//! kernel until data arrives instead of spinning. [`Wait::BusyPoll`] spins for the lowest
-//! latency. The progress service keeps a history of one sample, so a late joiner gets the
+//! publisher notifies it after every sample, so a waiting subscriber can sleep in the kernel
+//! until data arrives. [`Wait::Adaptive`] (the default) spins for [`ADAPTIVE_SPIN`] first, so
+//! a prompt answer costs no wake-up; [`Wait::Blocking`] sleeps at once; [`Wait::BusyPoll`]
+//! spins for the lowest latency. The progress service keeps a history of one sample, so a late joiner gets the
 //! latest progress on connecting ([`Subscriber::latest`]).
 //!
 //! Publishers never wait for subscribers: a slow subscriber's buffer overflows and loses its
@@ -165,11 +166,22 @@ impl Payload for Progress {
     };
 }
 
+/// How long a [`Wait::Adaptive`] subscriber spins before it sleeps. A round trip through the
+/// daemon takes a few µs when neither side sleeps; 50 µs covers that with room for a
+/// preemption, and costs at most 50 µs of CPU per sample while a stream is idle.
+pub const ADAPTIVE_SPIN: Duration = Duration::from_micros(50);
+
 /// How a [`Subscriber`] waits for data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Wait {
-    /// Sleep on the iceoryx2 event service until a publisher notifies (no CPU while idle).
+    /// Spin on the queue for up to [`ADAPTIVE_SPIN`], then sleep on the event service: an
+    /// answer that comes within the spin costs no kernel wake-up, and an idle subscriber uses
+    /// no CPU.
     #[default]
+    Adaptive,
+    /// Sleep on the iceoryx2 event service until a publisher notifies (no CPU while idle;
+    /// every sample pays a kernel wake-up).
     Blocking,
     /// Spin on the subscriber's queue: the lowest latency, one core at 100 % while waiting.
     BusyPoll,
@@ -435,6 +447,12 @@ impl<T: Payload> Publisher<T> {
         &self.service
     }
 
+    /// This publisher's iceoryx2 id, as subscribers see it in [`Received::publisher`] (a
+    /// bridge uses it to skip its own samples).
+    pub fn id(&self) -> u128 {
+        self.port.id().value()
+    }
+
     /// Whether [`Publisher::send`] notifies the event service (default `true`). Turning it off
     /// saves a system call per sample when every subscriber busy-polls; blocking subscribers
     /// then only see data when their wait times out.
@@ -561,14 +579,20 @@ impl<T: Payload> Subscriber<T> {
         }))
     }
 
-    /// The next sample, waiting up to `timeout` for one ([`Wait::Blocking`]: asleep on the
-    /// event service; [`Wait::BusyPoll`]: spinning). `None` on timeout. A signal may end the
-    /// wait early.
+    /// The next sample, waiting up to `timeout` for one ([`Wait::Adaptive`]: spinning, then
+    /// asleep; [`Wait::Blocking`]: asleep on the event service; [`Wait::BusyPoll`]: spinning).
+    /// `None` on timeout. A signal may end the wait early.
     ///
     /// # Errors
     /// [`IpcError::Receive`], [`IpcError::Wait`].
     pub fn recv_timeout(&self, timeout: Duration) -> Result<Option<Received<T>>, IpcError> {
-        let deadline = Instant::now() + timeout;
+        let start = Instant::now();
+        let deadline = start + timeout;
+        let spin_until = match self.wait {
+            Wait::Adaptive => start + ADAPTIVE_SPIN.min(timeout),
+            Wait::Blocking => start,
+            Wait::BusyPoll => deadline,
+        };
         loop {
             if let Some(r) = self.try_recv()? {
                 return Ok(Some(r));
@@ -577,19 +601,18 @@ impl<T: Payload> Subscriber<T> {
             if now >= deadline {
                 return Ok(None);
             }
-            match self.wait {
-                Wait::BusyPoll => core::hint::spin_loop(),
-                Wait::Blocking => {
-                    // Any wake-up (a notification, a stale one for data already taken, a
-                    // signal) only means "look again"; the deadline alone ends the wait.
-                    match self.listener.timed_wait(|_| {}, deadline - now) {
-                        Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                        Err(source) => {
-                            return Err(IpcError::Wait {
-                                service: self.service.clone(),
-                                source,
-                            });
-                        }
+            if now < spin_until {
+                core::hint::spin_loop();
+            } else {
+                // Any wake-up (a notification, a stale one for data taken while spinning, a
+                // signal) only means "look again"; the deadline alone ends the wait.
+                match self.listener.timed_wait(|_| {}, deadline - now) {
+                    Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                    Err(source) => {
+                        return Err(IpcError::Wait {
+                            service: self.service.clone(),
+                            source,
+                        });
                     }
                 }
             }

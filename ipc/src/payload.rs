@@ -66,9 +66,23 @@ pub mod flags {
     /// This monitor instance started after a previous one for the task died without
     /// shutting down; its state started over from `k = 0`.
     pub const RESTARTED: u16 = 1 << 3;
+    /// Set by the Zenoh bridge (`tp2p bridge`) on the progress it forwards when it started
+    /// after a previous bridge for the task died without shutting down (progress published
+    /// meanwhile did not reach Zenoh). Never set on the iceoryx2 service itself.
+    pub const BRIDGE_RESTARTED: u16 = 1 << 4;
+}
+
+/// `N` bytes of `b` from `at` (the offsets below are constants inside the checked sizes).
+fn take<const N: usize>(b: &[u8], at: usize) -> [u8; N] {
+    let mut a = [0; N];
+    a.copy_from_slice(&b[at..at + N]);
+    a
 }
 
 impl Event {
+    /// The wire size, `size_of::<Event>()`.
+    pub const SIZE: usize = size_of::<Self>();
+
     /// An event with `reserved` zeroed.
     pub const fn new(seq: u64, stamp_ns: u64, event: u16) -> Self {
         Self {
@@ -78,9 +92,65 @@ impl Event {
             reserved: [0; 3],
         }
     }
+
+    /// The contract's bytes (what iceoryx2 carries; the Zenoh bridge sends them as they are).
+    pub fn to_bytes(&self) -> [u8; Self::SIZE] {
+        let mut b = [0; Self::SIZE];
+        b[0..8].copy_from_slice(&self.seq.to_ne_bytes());
+        b[8..16].copy_from_slice(&self.stamp_ns.to_ne_bytes());
+        b[16..18].copy_from_slice(&self.event.to_ne_bytes());
+        for (i, r) in self.reserved.iter().enumerate() {
+            b[18 + 2 * i..20 + 2 * i].copy_from_slice(&r.to_ne_bytes());
+        }
+        b
+    }
+
+    /// Reads [`Event::to_bytes`]' layout; `None` unless `b` is exactly [`Event::SIZE`] long.
+    pub fn from_bytes(b: &[u8]) -> Option<Self> {
+        (b.len() == Self::SIZE).then(|| Self {
+            seq: u64::from_ne_bytes(take(b, 0)),
+            stamp_ns: u64::from_ne_bytes(take(b, 8)),
+            event: u16::from_ne_bytes(take(b, 16)),
+            reserved: [18, 20, 22].map(|i| u16::from_ne_bytes(take(b, i))),
+        })
+    }
 }
 
 impl Progress {
+    /// The wire size, `size_of::<Progress>()`.
+    pub const SIZE: usize = size_of::<Self>();
+
+    /// The contract's bytes (what iceoryx2 carries; the Zenoh bridge sends them as they are).
+    pub fn to_bytes(&self) -> [u8; Self::SIZE] {
+        let mut b = [0; Self::SIZE];
+        b[0..8].copy_from_slice(&self.seq.to_ne_bytes());
+        b[8..16].copy_from_slice(&self.event_seq.to_ne_bytes());
+        b[16..24].copy_from_slice(&self.stamp_ns.to_ne_bytes());
+        b[24..32].copy_from_slice(&self.log_score.to_ne_bytes());
+        b[32..40].copy_from_slice(&self.reward.to_ne_bytes());
+        b[40..42].copy_from_slice(&self.event.to_ne_bytes());
+        b[42..44].copy_from_slice(&self.progress.to_ne_bytes());
+        b[44..46].copy_from_slice(&self.length.to_ne_bytes());
+        b[46..48].copy_from_slice(&self.flags.to_ne_bytes());
+        b
+    }
+
+    /// Reads [`Progress::to_bytes`]' layout; `None` unless `b` is exactly [`Progress::SIZE`]
+    /// long.
+    pub fn from_bytes(b: &[u8]) -> Option<Self> {
+        (b.len() == Self::SIZE).then(|| Self {
+            seq: u64::from_ne_bytes(take(b, 0)),
+            event_seq: u64::from_ne_bytes(take(b, 8)),
+            stamp_ns: u64::from_ne_bytes(take(b, 16)),
+            log_score: f64::from_ne_bytes(take(b, 24)),
+            reward: f64::from_ne_bytes(take(b, 32)),
+            event: u16::from_ne_bytes(take(b, 40)),
+            progress: u16::from_ne_bytes(take(b, 42)),
+            length: u16::from_ne_bytes(take(b, 44)),
+            flags: u16::from_ne_bytes(take(b, 46)),
+        })
+    }
+
     /// `exp(log_score)`, the score `f(w)`.
     pub fn score(&self) -> f64 {
         self.log_score.exp()
@@ -104,6 +174,11 @@ impl Progress {
     /// Whether the monitor restarted after a crash.
     pub const fn restarted(&self) -> bool {
         self.flags & flags::RESTARTED != 0
+    }
+
+    /// Whether the Zenoh bridge that forwarded this progress restarted after a crash.
+    pub const fn bridge_restarted(&self) -> bool {
+        self.flags & flags::BRIDGE_RESTARTED != 0
     }
 }
 
@@ -142,6 +217,38 @@ mod tests {
         };
         assert_eq!(e, "tp2p.Event");
         assert_eq!(p, "tp2p.Progress");
+    }
+
+    #[test]
+    fn bytes_follow_the_offsets_and_round_trip() {
+        let e = Event {
+            seq: 0x0102_0304_0506_0708,
+            stamp_ns: 42,
+            event: 0xABCD,
+            reserved: [1, 2, 3],
+        };
+        let b = e.to_bytes();
+        assert_eq!(b[offset_of!(Event, event)..][..2], 0xABCDu16.to_ne_bytes());
+        assert_eq!(b[offset_of!(Event, reserved) + 4..][..2], 3u16.to_ne_bytes());
+        assert_eq!(Event::from_bytes(&b), Some(e));
+        assert_eq!(Event::from_bytes(&b[..23]), None);
+        let p = Progress {
+            seq: 9,
+            event_seq: 8,
+            stamp_ns: 7,
+            log_score: -0.5,
+            reward: 1.0,
+            event: 3,
+            progress: 2,
+            length: 5,
+            flags: flags::GAP | flags::BRIDGE_RESTARTED,
+        };
+        let b = p.to_bytes();
+        assert_eq!(b[offset_of!(Progress, log_score)..][..8], (-0.5f64).to_ne_bytes());
+        assert_eq!(b[offset_of!(Progress, flags)..][..2], 0x14u16.to_ne_bytes());
+        assert_eq!(Progress::from_bytes(&b), Some(p));
+        assert_eq!(Progress::from_bytes(&[0; 49]), None);
+        assert!(p.bridge_restarted() && !p.restarted());
     }
 
     #[test]

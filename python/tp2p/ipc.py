@@ -14,15 +14,28 @@ that asks for different settings than the creator's)::
 
 Requires `iceoryx2==0.10.0` (the same version as the Rust crate; `pip install ./python[ipc]`).
 This module was `python/tp2p_ipc.py` before it joined the `tp2p` package.
+
+Across hosts, :class:`ZenohProgressSubscriber` and :class:`ZenohEventPublisher` talk to a
+`tp2p bridge` over Zenoh with the official `eclipse-zenoh` wheel (`pip install ./python[zenoh]`;
+iceoryx2 is then not needed), with explicit endpoints and scouting off (docs/zenoh.md)::
+
+    from tp2p import ipc
+    sub = ipc.ZenohProgressSubscriber("kitchen", connect=["tcp/192.168.1.20:7447"])
+    p = sub.recv(timeout=1.0)                     # a tp2p.ipc.Progress or None
 """
 
 from __future__ import annotations
 
 import ctypes
+import json
+import queue
 import time
-from typing import Optional
+from typing import Iterable, Optional
 
-import iceoryx2 as iox2
+try:
+    import iceoryx2 as iox2
+except ImportError:  # the Zenoh classes below do not need it
+    iox2 = None
 
 DEFAULT_TASK = "default"
 
@@ -31,6 +44,8 @@ DONE = 1 << 0
 DEVIATED = 1 << 1
 GAP = 1 << 2
 RESTARTED = 1 << 3
+#: Set by `tp2p bridge` on the progress it forwards after a previous bridge died.
+BRIDGE_RESTARTED = 1 << 4
 
 
 class Event(ctypes.Structure):
@@ -86,6 +101,10 @@ class Progress(ctypes.Structure):
     def restarted(self) -> bool:
         return bool(self.flags & RESTARTED)
 
+    @property
+    def bridge_restarted(self) -> bool:
+        return bool(self.flags & BRIDGE_RESTARTED)
+
     def as_dict(self) -> dict:
         return {name: getattr(self, name) for name, _ in self._fields_}
 
@@ -117,6 +136,8 @@ def service_name(task: str, payload: type) -> str:
 def open_services(node, task: str, payload: type):
     """Opens (or creates) the publish-subscribe service of `payload` and its wake-up event
     service, with the contract's settings."""
+    if iox2 is None:
+        raise ImportError("tp2p.ipc's iceoryx2 classes need the iceoryx2 wheel: pip install 'tp2p[ipc]'")
     q = _QOS[payload]
     name = iox2.ServiceName.new(service_name(task, payload))
     pubsub = (
@@ -211,3 +232,104 @@ class ProgressSubscriber:
                 break
             last = p
         return last
+
+
+def zenoh_config(connect: Iterable[str] = (), listen: Iterable[str] = ()):
+    """A `zenoh.Config` that talks only to the endpoints given: multicast scouting and gossip
+    off (docs/zenoh.md). A peer that listens on `listen` (nothing by default) and connects to
+    `connect`, retrying until the bridge is up."""
+    try:
+        import zenoh
+    except ImportError as e:
+        raise ImportError("tp2p.ipc's Zenoh classes need eclipse-zenoh: pip install 'tp2p[zenoh]'") from e
+    connect, listen = list(connect), list(listen)
+    if not connect and not listen:
+        raise ValueError("no Zenoh endpoint: give connect=[...] or listen=[...], e.g. tcp/192.168.1.20:7447")
+    conf = zenoh.Config()
+    for key, value in [
+        ("mode", "peer"),
+        ("listen/endpoints", listen),
+        ("connect/endpoints", connect),
+        ("connect/exit_on_failure", False),
+        ("connect/timeout_ms", 0),
+        ("scouting/multicast/enabled", False),
+        ("scouting/gossip/enabled", False),
+    ]:
+        conf.insert_json5(key, json.dumps(value))
+    return conf
+
+
+class ZenohProgressSubscriber:
+    """Receives the `tp2p.Progress` bytes that `tp2p bridge` publishes on `tp2p/<task>/progress`.
+
+    Every sample is queued in order (nothing is dropped on this side; the transport is
+    reliable). A bridge that restarted after a crash flags its progress `bridge_restarted`; the
+    first sample after such a restart may repeat the last one seen before it."""
+
+    def __init__(self, task: str = DEFAULT_TASK, connect: Iterable[str] = (), listen: Iterable[str] = (),
+                 session=None):
+        import zenoh
+
+        self._own = session is None
+        self.session = zenoh.open(zenoh_config(connect, listen)) if session is None else session
+        self._queue: "queue.SimpleQueue[Progress]" = queue.SimpleQueue()
+        self.malformed = 0
+        self._sub = self.session.declare_subscriber(service_name(task, Progress), self._on_sample)
+
+    def _on_sample(self, sample) -> None:
+        b = sample.payload.to_bytes()
+        if len(b) == ctypes.sizeof(Progress):
+            self._queue.put(Progress.from_buffer_copy(b))
+        else:
+            self.malformed += 1
+
+    def try_recv(self) -> Optional[Progress]:
+        try:
+            return self._queue.get_nowait()
+        except queue.Empty:
+            return None
+
+    def recv(self, timeout: float = 1.0) -> Optional[Progress]:
+        """The next progress, waiting up to `timeout` seconds; None on timeout."""
+        try:
+            return self._queue.get(timeout=timeout)
+        except queue.Empty:
+            return None
+
+    def close(self) -> None:
+        self._sub.undeclare()
+        if self._own:
+            self.session.close()
+
+    def __enter__(self) -> "ZenohProgressSubscriber":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class ZenohEventPublisher:
+    """Publishes `tp2p.Event`s (seq 0, 1, 2, ...) on `tp2p/<task>/events`, which `tp2p bridge`
+    forwards to the monitor. Reliable, and blocking rather than dropping when the network is slow."""
+
+    def __init__(self, task: str = DEFAULT_TASK, connect: Iterable[str] = (), listen: Iterable[str] = (),
+                 session=None):
+        import zenoh
+
+        self._own = session is None
+        self.session = zenoh.open(zenoh_config(connect, listen)) if session is None else session
+        self._pub = self.session.declare_publisher(
+            service_name(task, Event), congestion_control=zenoh.CongestionControl.BLOCK
+        )
+        self.next_seq = 0
+
+    def emit(self, event: int, stamp_ns: Optional[int] = None) -> Event:
+        e = Event(seq=self.next_seq, stamp_ns=time.time_ns() if stamp_ns is None else stamp_ns, event=event)
+        self._pub.put(bytes(e))
+        self.next_seq += 1
+        return e
+
+    def close(self) -> None:
+        self._pub.undeclare()
+        if self._own:
+            self.session.close()

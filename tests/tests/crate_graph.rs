@@ -16,6 +16,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("tp2p-task", 1),
     ("tp2p-plan", 2),
     ("tp2p-ipc", 2),
+    ("tp2p-bridge", 3),
     ("tp2p-learn", 3),
     ("tp2p-label", 3),
     ("tp2p-pipeline", 4),

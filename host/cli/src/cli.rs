@@ -58,6 +58,9 @@ pub enum Command {
     Emit(ipc_cmd::EmitArgs),
     /// Show a running monitor's progress live.
     Watch(ipc_cmd::WatchArgs),
+    /// Bridge a task's events and progress to Zenoh (other hosts), with explicit endpoints.
+    #[cfg(feature = "zenoh")]
+    Bridge(crate::bridge_cmd::BridgeArgs),
     /// Judge pairs of rollouts in a browser, a terminal (--tty) or simulated (--simulate).
     ///
     /// Each answer is a line of the preference dataset --out, synced before the next pair;
@@ -403,6 +406,8 @@ impl Cli {
             Command::Monitor(a) => ipc_cmd::monitor(a, err),
             Command::Emit(a) => ipc_cmd::emit(a, out, err),
             Command::Watch(a) => ipc_cmd::watch(a, out, err),
+            #[cfg(feature = "zenoh")]
+            Command::Bridge(a) => crate::bridge_cmd::bridge(a, err),
             Command::Label(a) => label_cmd::label(a, out, err),
             Command::LabelStudy(a) => label_cmd::study(a, out, err),
             Command::Train(a) => learn_cmd::train(a, out),

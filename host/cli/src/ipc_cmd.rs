@@ -60,9 +60,12 @@ pub struct MonitorArgs {
     /// Φ at completion (potential shaping).
     #[arg(long, value_name = "S", default_value_t = 1.0)]
     pub scale: f64,
-    /// Spin on the events queue instead of sleeping on the event service (lowest latency,
-    /// one core at 100 %).
-    #[arg(long)]
+    /// How to wait for events: adaptive (spin 50 µs, then sleep on the event service),
+    /// blocking (sleep at once) or busy-poll (spin: lowest latency, one core at 100 %).
+    #[arg(long, value_enum, value_name = "MODE", default_value_t = Wait::Adaptive)]
+    pub wait: Wait,
+    /// Same as --wait busy-poll.
+    #[arg(long, conflicts_with = "wait")]
     pub busy_poll: bool,
     /// What an event id outside the task's vocabulary is: off-task (stepped as a deviation and
     /// published), ignore or error (counted and reported, not published).
@@ -126,7 +129,15 @@ fn handle_signals() {
     });
 }
 
-fn task_name(name: &str) -> anyhow::Result<Task> {
+/// The stop flag, set by SIGINT/SIGTERM/SIGHUP (for `tp2p bridge`, which runs the same way).
+#[cfg(feature = "zenoh")]
+pub(crate) fn stop_flag() -> &'static AtomicBool {
+    handle_signals();
+    &STOP
+}
+
+/// Validates the task name; starts iceoryx2's logging and the signal handler.
+pub(crate) fn task_name(name: &str) -> anyhow::Result<Task> {
     tp2p_ipc::init_logging();
     handle_signals();
     Ok(Task::new(name)?)
@@ -154,7 +165,7 @@ pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result
     let wait = if args.busy_poll {
         Wait::BusyPoll
     } else {
-        Wait::Blocking
+        args.wait
     };
     let events = node.event_subscriber(&task, wait)?;
     let mut progress = node.progress_publisher(&task)?;

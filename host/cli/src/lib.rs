@@ -4,7 +4,8 @@
 //! the library crates: `tp2p-prefs` → `tp2p-bt` → `tp2p-task` → `tp2p-monitor` →
 //! `tp2p-plan` / `tp2p-ipc`, `tp2p-label` (`tp2p label`, `tp2p label-study`, with the
 //! terminal UI of `--tty`), `tp2p-learn` (`tp2p train`, `tp2p study`, `tp2p demo --slip`) and
-//! `tp2p-pipeline` (Algorithm 1 end to end, which `tp2p demo` runs).
+//! `tp2p-pipeline` (Algorithm 1 end to end, which `tp2p demo` runs) and, with the default
+//! feature `zenoh`, `tp2p-bridge` (`tp2p bridge`: events and progress across hosts).
 //!
 //! ```
 //! use clap::Parser;
@@ -15,6 +16,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+#[cfg(feature = "zenoh")]
+pub mod bridge_cmd;
 pub mod cli;
 pub mod commands;
 pub mod demo;

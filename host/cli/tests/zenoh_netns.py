@@ -1,0 +1,409 @@
+"""`tp2p bridge` across two network namespaces, with the official eclipse-zenoh Python client.
+
+    sudo .venv-ipc/bin/python host/cli/tests/zenoh_netns.py target/release/tp2p [--events N] [--rounds N]
+
+Needs root (ip netns), and a Python with the `tp2p` package, `iceoryx2==0.10.0` and
+`eclipse-zenoh==1.10.2`. Traffic stays inside two namespaces this script creates, joined by a
+veth pair with 10.231.0.1/24 (namespace A) and 10.231.0.2/24 (namespace B), and removes on every
+exit. Zenoh's multicast scouting and gossip are off everywhere (tp2p.ipc.zenoh_config).
+
+1. A: `tp2p monitor` and `tp2p bridge --zenoh-listen tcp/10.231.0.1:7447`; B: a
+   ZenohProgressSubscriber connected to that endpoint.
+2. A: a Python iceoryx2 emitter sends N events (10,000); the bridge is killed with SIGKILL in the
+   middle of the stream and restarted. B must see every progress in order (seq, event_seq and
+   event id as sent), the restart flagged (BRIDGE_RESTARTED) from then on, and nothing lost
+   after it, through to the last event's progress.
+3. B drives the daemon: events published on Zenoh from B come back as their progress (the
+   bridge's forward path), and that round trip is timed against a plain TCP round trip between
+   the same namespaces (24 bytes there, 48 back). The ratio is printed, not asserted.
+Prints "N passed, N failed"; exit 1 if any failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import queue
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+HERE = os.path.abspath(__file__)
+ADDR_A, ADDR_B, PORT, TCP_PORT = "10.231.0.1", "10.231.0.2", 7447, 7448
+ENDPOINT = f"tcp/{ADDR_A}:{PORT}"
+TASK = "zenoh_netns"
+VOCAB = ["pickup_box", "open_door", "pickup_ball"]
+TIMEOUT = 30
+
+
+def event_id(seq: int) -> int:
+    """The event the emitter sends as `seq` (all three ids, so progress, deviations, done)."""
+    return (seq * 7 + seq // 5) % len(VOCAB)
+
+
+# ---- roles run inside a namespace (this script, re-executed) ---------------------------------
+
+
+def role_emitter(events: int, pause_at: int) -> None:
+    """A: sends `events` events over iceoryx2, paced (bursts of 20, 2 ms apart), and waits on
+    stdin ("go") after `pause_at` so the orchestrator can restart the bridge mid-stream."""
+    import iceoryx2 as iox2
+    from tp2p import ipc
+
+    node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+    pub = ipc.EventPublisher(node, TASK)
+    end = time.monotonic() + TIMEOUT
+    while pub.subscribers() < 2 and time.monotonic() < end:  # the daemon and the bridge
+        time.sleep(0.01)
+    print(f"subscribers {pub.subscribers()}", flush=True)
+    for seq in range(events):
+        if seq == pause_at:
+            print(f"paused {seq}", flush=True)
+            sys.stdin.readline()
+        pub.emit(event_id(seq))
+        if seq % 20 == 19:
+            time.sleep(0.002)
+        if seq == pause_at // 2:
+            print(f"midway {seq}", flush=True)
+    print(f"sent {events}", flush=True)
+
+
+def role_subscriber(events: int, rounds: int) -> None:
+    """B: records every progress from Zenoh, reports the peer coming and going, then (on
+    "latency" from stdin) drives the daemon from B and times the round trips."""
+    from tp2p import ipc
+
+    import zenoh
+
+    session = zenoh.open(ipc.zenoh_config(connect=[ENDPOINT]))
+    sub = ipc.ZenohProgressSubscriber(TASK, session=session)
+    got: list = []
+    up = False
+    commands: "queue.SimpleQueue[str]" = queue.SimpleQueue()
+    threading.Thread(target=lambda: [commands.put(l.strip()) for l in sys.stdin], daemon=True).start()
+    deadline = time.monotonic() + 4 * TIMEOUT
+    while time.monotonic() < deadline:
+        now_up = bool(list(session.info.peers_zid()))
+        if now_up != up:
+            up = now_up
+            if up:
+                time.sleep(0.3)  # the subscription reaches the bridge
+            print("peer up" if up else "peer down", flush=True)
+        p = sub.recv(timeout=0.01)
+        while p is not None:
+            got.append((p.seq, p.event_seq, p.event, p.flags))
+            p = sub.try_recv()
+        try:
+            cmd = commands.get_nowait()
+        except queue.Empty:
+            continue
+        if cmd == "report":
+            print("samples " + json.dumps(got), flush=True)
+        elif cmd == "latency":
+            print("latency " + json.dumps(zenoh_round_trips(session, sub, rounds)), flush=True)
+        elif cmd == "quit":
+            break
+    sub.close()
+    session.close()
+
+
+def zenoh_round_trips(session, sub, rounds: int) -> dict:
+    """Events from B over Zenoh -> bridge -> daemon -> bridge -> B: µs per round trip, and
+    whether every event came back as its progress."""
+    from tp2p import ipc
+
+    pub = ipc.ZenohEventPublisher(TASK, session=session)
+    time.sleep(0.3)  # the publisher's declaration reaches the bridge
+    while sub.try_recv() is not None:  # the stream's progress is not an answer
+        pass
+    times, missing = [], 0
+    for i in range(rounds):
+        t0 = time.perf_counter()
+        e = pub.emit(event_id(i))
+        while True:
+            p = sub.recv(timeout=2.0)
+            if p is None:
+                missing += 1
+                break
+            if p.event_seq == e.seq and p.event == e.event:
+                times.append((time.perf_counter() - t0) * 1e6)
+                break
+    pub.close()
+    return {"times": times, "missing": missing}
+
+
+def role_tcp_server() -> None:
+    """A: the plain TCP baseline's server: reads 24 bytes, answers 48."""
+    srv = socket.create_server((ADDR_A, TCP_PORT))
+    print("listening", flush=True)
+    conn, _ = srv.accept()
+    conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    reply = bytes(48)
+    while True:
+        buf = b""
+        while len(buf) < 24:
+            chunk = conn.recv(24 - len(buf))
+            if not chunk:
+                return
+            buf += chunk
+        conn.sendall(reply)
+
+
+def role_tcp_client(rounds: int) -> None:
+    """B: the plain TCP round trips to A."""
+    s = socket.create_connection((ADDR_A, TCP_PORT), timeout=TIMEOUT)
+    s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    msg, times = bytes(24), []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        s.sendall(msg)
+        buf = b""
+        while len(buf) < 48:
+            buf += s.recv(48 - len(buf))
+        times.append((time.perf_counter() - t0) * 1e6)
+    print("latency " + json.dumps({"times": times}), flush=True)
+
+
+# ---- the orchestrator (root namespace) --------------------------------------------------------
+
+passed, failed = 0, 0
+
+
+def check(name: str, cond: bool, detail: str = "") -> None:
+    global passed, failed
+    if cond:
+        passed += 1
+        print(f"ok   {name}")
+    else:
+        failed += 1
+        print(f"FAIL {name} {detail}")
+
+
+def sh(*cmd: str) -> None:
+    subprocess.run(cmd, check=True)
+
+
+class Proc:
+    """A child whose output lines are collected by a thread (so no pipe ever fills up)."""
+
+    def __init__(self, name: str, cmd: list, cwd: str, stdin: bool = False):
+        self.name = name
+        self.p = subprocess.Popen(
+            cmd,
+            cwd=cwd,
+            stdin=subprocess.PIPE if stdin else subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            # Its own process group: `ip netns exec` forks, and a kill must reach the child.
+            start_new_session=True,
+        )
+        self.lines: "queue.SimpleQueue[str]" = queue.SimpleQueue()
+        self.log: list = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.p.stdout:
+            self.log.append(line.rstrip("\n"))
+            self.lines.put(line.rstrip("\n"))
+
+    def expect(self, prefix: str, timeout: float = TIMEOUT) -> str:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                line = self.lines.get(timeout=max(0.0, end - time.monotonic()))
+            except queue.Empty:
+                break
+            if line.startswith(prefix):
+                return line
+        raise RuntimeError(f"{self.name}: no line starting {prefix!r} within {timeout} s; output:\n"
+                           + "\n".join(self.log[-20:]))
+
+    def send(self, line: str) -> None:
+        self.p.stdin.write(line + "\n")
+        self.p.stdin.flush()
+
+    def kill(self, sig: int = signal.SIGKILL) -> None:
+        if self.p.poll() is None:
+            try:
+                os.killpg(self.p.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def stop(self) -> None:
+        self.kill(signal.SIGTERM)
+        try:
+            self.p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self.kill()
+            self.p.wait()
+
+
+def percentile(v: list, q: int) -> float:
+    v = sorted(v)
+    return v[max(0, -(-q * len(v) // 100) - 1)]  # nearest rank
+
+
+def check_stream(samples: list, events: int) -> None:
+    """Every progress in order; before the restart consecutive from 0 and unflagged; from the
+    first BRIDGE_RESTARTED sample on, all flagged and consecutive to the last event's."""
+    from tp2p import ipc
+
+    check("progress arrived over Zenoh", bool(samples), "no sample")
+    if not samples:
+        return
+    ok_payload = all(e_seq == seq and ev == event_id(seq) for seq, e_seq, ev, _ in samples)
+    check("every progress is the daemon's answer to the event sent (event_seq, event id)", ok_payload)
+    first = next((i for i, s in enumerate(samples) if s[3] & ipc.BRIDGE_RESTARTED), None)
+    check("the bridge restart is reported (BRIDGE_RESTARTED)", first is not None)
+    if first is None:
+        return
+    before, after = samples[:first], samples[first:]
+    seqs_before = [s[0] for s in before]
+    check("before the restart: seq 0, 1, 2, ... with no gap and no restart flag",
+          seqs_before == list(range(len(before))) and not any(s[3] & ipc.BRIDGE_RESTARTED for s in before),
+          f"{len(before)} samples, first {seqs_before[:3]}, last {seqs_before[-3:]}")
+    seqs_after = [s[0] for s in after]
+    start = seqs_after[0]
+    # The first sample of a new bridge is the daemon's history: it may repeat the last one seen.
+    repeat_ok = not before or start >= seqs_before[-1]
+    check("after the restart: every progress to the last event's, in order, all flagged",
+          repeat_ok and seqs_after == list(range(start, events))
+          and all(s[3] & ipc.BRIDGE_RESTARTED for s in after),
+          f"{len(after)} samples from seq {start}, last {seqs_after[-3:]}")
+    lost = start - (seqs_before[-1] + 1 if before else 0)
+    print(f"     {len(before)} progress before the kill, {max(lost, 0)} published while the bridge was down "
+          f"(not on Zenoh), {len(after)} after the restart (from seq {start})")
+
+
+def run(tp2p: str, events: int, rounds: int) -> None:
+    tag = str(os.getpid())
+    ns_a, ns_b = f"tp2pz-a-{tag}", f"tp2pz-b-{tag}"
+    veth_a, veth_b = f"vza{tag}"[:15], f"vzb{tag}"[:15]
+    tmp = tempfile.mkdtemp(prefix="tp2p-zenoh-")
+    procs: list = []
+
+    def cleanup(*_):
+        for p in procs:
+            p.kill()
+        for ns in (ns_a, ns_b):
+            subprocess.run(["ip", "netns", "del", ns], stderr=subprocess.DEVNULL)
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, lambda *_: (cleanup(), sys.exit(1)))
+    try:
+        sh("ip", "netns", "add", ns_a)
+        sh("ip", "netns", "add", ns_b)
+        sh("ip", "link", "add", veth_a, "type", "veth", "peer", "name", veth_b)
+        sh("ip", "link", "set", veth_a, "netns", ns_a)
+        sh("ip", "link", "set", veth_b, "netns", ns_b)
+        for ns, dev, addr in ((ns_a, veth_a, ADDR_A), (ns_b, veth_b, ADDR_B)):
+            sh("ip", "-n", ns, "addr", "add", f"{addr}/24", "dev", dev)
+            sh("ip", "-n", ns, "link", "set", dev, "up")
+            sh("ip", "-n", ns, "link", "set", "lo", "up")
+        os.makedirs(os.path.join(tmp, "config"))
+        with open(os.path.join(tmp, "config", "iceoryx2.toml"), "w") as f:
+            f.write(f'[global]\nroot-path = "{tmp}/iox2/"\nprefix = "tp2p_zns{tag}_"\n')
+        sh(tp2p, "compile", "--sequence", ",".join(VOCAB[:2]), "--events", VOCAB[2], "-o", f"{tmp}/task.wfa")
+
+        def start(name, ns, args, stdin=False):
+            p = Proc(name, ["ip", "netns", "exec", ns, *args], tmp, stdin)
+            procs.append(p)
+            return p
+
+        me = [sys.executable, HERE, "--role"]
+        daemon = start("monitor", ns_a, [tp2p, "monitor", "--wfa", "task.wfa", "--task", TASK])
+        daemon.expect("tp2p monitor: task")
+        bridge_cmd = [tp2p, "bridge", "--task", TASK, "--zenoh-listen", ENDPOINT]
+        bridge = start("bridge", ns_a, bridge_cmd)
+        bridge.expect("tp2p bridge: task")
+        sub = start("subscriber", ns_b, [*me, "subscriber", "--events", str(events), "--rounds", str(rounds)], True)
+        sub.expect("peer up")
+        pause_at = events // 2
+        emitter = start("emitter", ns_a, [*me, "emitter", "--events", str(events), "--pause-at", str(pause_at)], True)
+        emitter.expect("subscribers 2")
+        # Mid-stream: SIGKILL while events flow (the emitter is at a quarter), then restart.
+        emitter.expect("midway")
+        bridge.kill(signal.SIGKILL)
+        bridge.p.wait()
+        emitter.expect("paused")
+        sub.expect("peer down")
+        bridge = start("bridge (restarted)", ns_a, bridge_cmd)
+        line = bridge.expect("tp2p bridge: task")
+        check("the restarted bridge says its predecessor died", "previous bridge of this task died" in line, line)
+        sub.expect("peer up")
+        emitter.send("go")
+        emitter.expect(f"sent {events}")
+        # The last event's progress, then the whole record.
+        end = time.monotonic() + TIMEOUT
+        samples: list = []
+        while time.monotonic() < end:
+            sub.send("report")
+            samples = json.loads(sub.expect("samples ")[len("samples "):])
+            if samples and samples[-1][0] >= events - 1:
+                break
+            time.sleep(0.2)
+        check_stream(samples, events)
+
+        # B drives the daemon over Zenoh, timed; then the plain TCP baseline.
+        sub.send("latency")
+        z = json.loads(sub.expect("latency ", timeout=4 * TIMEOUT)[len("latency "):])
+        check(f"{rounds} events from B over Zenoh each came back as their progress",
+              z["missing"] == 0 and len(z["times"]) == rounds, f"missing {z['missing']}")
+        sub.send("quit")
+        server = start("tcp server", ns_a, [*me, "tcp-server"])
+        server.expect("listening")
+        client = start("tcp client", ns_b, [*me, "tcp-client", "--rounds", str(rounds)])
+        t = json.loads(client.expect("latency ", timeout=4 * TIMEOUT)[len("latency "):])
+        if z["times"] and t["times"]:
+            zp, tp = percentile(z["times"], 50), percentile(t["times"], 50)
+            print(f"     event -> progress across the namespaces, {rounds} round trips (Python clients):")
+            print(f"     Zenoh via tp2p bridge + monitor: p50 {zp:.1f} µs, p99 {percentile(z['times'], 99):.1f} µs")
+            print(f"     plain TCP, 24 B -> 48 B:         p50 {tp:.1f} µs, p99 {percentile(t['times'], 99):.1f} µs")
+            print(f"     Zenoh p50 / TCP p50 = {zp / tp:.2f} (target <= 2.00)")
+        for p in (bridge, daemon):
+            p.stop()
+        check("the bridge stops cleanly on SIGTERM", bridge.p.returncode == 0,
+              f"exit {bridge.p.returncode}: {bridge.log[-3:]}")
+    finally:
+        cleanup()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("tp2p", nargs="?")
+    ap.add_argument("--role")
+    ap.add_argument("--events", type=int, default=10_000)
+    ap.add_argument("--rounds", type=int, default=2_000)
+    ap.add_argument("--pause-at", type=int, default=0)
+    a = ap.parse_args()
+    if a.role == "emitter":
+        role_emitter(a.events, a.pause_at)
+    elif a.role == "subscriber":
+        role_subscriber(a.events, a.rounds)
+    elif a.role == "tcp-server":
+        role_tcp_server()
+    elif a.role == "tcp-client":
+        role_tcp_client(a.rounds)
+    else:
+        if os.geteuid() != 0:
+            print("needs root (ip netns)")
+            return 1
+        try:
+            run(os.path.abspath(a.tp2p), a.events, a.rounds)
+        except (RuntimeError, subprocess.CalledProcessError, json.JSONDecodeError) as e:
+            check("the run completed", False, str(e))
+        print(f"{passed} passed, {failed} failed")
+        return 1 if failed else 0
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
