@@ -118,7 +118,10 @@ pub fn progress_key(task: &Task) -> String {
 ///
 /// # Errors
 /// [`BridgeError::NoEndpoint`] if both lists are empty; [`BridgeError::Config`].
-pub fn zenoh_config(listen: &[EndPoint], connect: &[EndPoint]) -> Result<zenoh::Config, BridgeError> {
+pub fn zenoh_config(
+    listen: &[EndPoint],
+    connect: &[EndPoint],
+) -> Result<zenoh::Config, BridgeError> {
     if listen.is_empty() && connect.is_empty() {
         return Err(BridgeError::NoEndpoint);
     }
@@ -272,7 +275,10 @@ pub fn run(
         bad_events: counters.bad_events.load(Ordering::Relaxed),
         restarted,
     };
-    let closed = session.close().wait().map_err(zerr("close the Zenoh session"));
+    let closed = session
+        .close()
+        .wait()
+        .map_err(zerr("close the Zenoh session"));
     result?;
     closed?;
     marker.release()?;
@@ -369,7 +375,11 @@ fn publish_progress(
     let sub = node.progress_subscriber(&config.task, Wait::Adaptive)?;
     let key = progress_key(&config.task);
     let out = publisher(session, &key)?;
-    let mark = if restarted { flags::BRIDGE_RESTARTED } else { 0 };
+    let mark = if restarted {
+        flags::BRIDGE_RESTARTED
+    } else {
+        0
+    };
     up();
     while !done() {
         let Some(r) = sub.recv_timeout(TICK)? else {
@@ -393,7 +403,10 @@ mod tests {
 
     #[test]
     fn endpoints_are_tcp_and_checked() {
-        assert_eq!(endpoint("tcp/10.0.0.1:7447").unwrap().as_str(), "tcp/10.0.0.1:7447");
+        assert_eq!(
+            endpoint("tcp/10.0.0.1:7447").unwrap().as_str(),
+            "tcp/10.0.0.1:7447"
+        );
         for bad in ["10.0.0.1:7447", "udp/10.0.0.1:7447", "tcp", ""] {
             assert!(
                 matches!(endpoint(bad), Err(BridgeError::Endpoint { .. })),
@@ -404,7 +417,10 @@ mod tests {
 
     #[test]
     fn the_config_names_every_endpoint_and_scouts_nothing() {
-        assert!(matches!(zenoh_config(&[], &[]), Err(BridgeError::NoEndpoint)));
+        assert!(matches!(
+            zenoh_config(&[], &[]),
+            Err(BridgeError::NoEndpoint)
+        ));
         let c = zenoh_config(&[endpoint("tcp/127.0.0.1:7447").unwrap()], &[]).unwrap();
         let get = |k: &str| c.get_json(k).unwrap();
         assert_eq!(get("scouting/multicast/enabled"), "false");

@@ -78,7 +78,9 @@ fn progress_and_events_cross_the_bridge_without_echo() {
         let mut progress_pub = node.progress_publisher(&task).unwrap();
         let events_sub = node.event_subscriber(&task, Wait::Blocking).unwrap();
         let mut local_events = node.event_publisher(&task).unwrap();
-        let far = zenoh::open(zenoh_config(&[], &[ep]).unwrap()).wait().unwrap();
+        let far = zenoh::open(zenoh_config(&[], &[ep]).unwrap())
+            .wait()
+            .unwrap();
         let far_progress = far
             .declare_subscriber(task.progress_service())
             .wait()
@@ -117,9 +119,16 @@ fn progress_and_events_cross_the_bridge_without_echo() {
             .unwrap()
         {
             expected += 1;
-            assert_eq!(Progress::from_bytes(&s.payload().to_bytes()), Some(progress(expected)));
+            assert_eq!(
+                Progress::from_bytes(&s.payload().to_bytes()),
+                Some(progress(expected))
+            );
         }
-        assert_eq!(expected + 1, seq, "a probe was lost after the first arrived");
+        assert_eq!(
+            expected + 1,
+            seq,
+            "a probe was lost after the first arrived"
+        );
         for i in 0..200 {
             progress_pub.send(progress(seq + i)).unwrap();
         }
@@ -134,7 +143,10 @@ fn progress_and_events_cross_the_bridge_without_echo() {
         // Zenoh -> daemon: the event arrives with its own seq and stamp, and is not echoed.
         let e = Event::new(0, 77, 2);
         far_pub.put(e.to_bytes().to_vec()).wait().unwrap();
-        let got = events_sub.recv_timeout(LONG).unwrap().expect("forwarded event");
+        let got = events_sub
+            .recv_timeout(LONG)
+            .unwrap()
+            .expect("forwarded event");
         assert_eq!(got.value, e);
         far_pub.put(vec![1, 2, 3]).wait().unwrap(); // not an event: dropped and counted
         // Local emitter -> Zenoh (the first thing on the far events key must be this one,

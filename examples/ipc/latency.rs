@@ -91,7 +91,15 @@ fn iceoryx(
     };
     let name = format!("bench_{mode}");
     let task = Task::new(&name)?;
-    let args = ["monitor", "--wfa", "bench.wfa", "--task", &name, "--wait", mode];
+    let args = [
+        "monitor",
+        "--wfa",
+        "bench.wfa",
+        "--task",
+        &name,
+        "--wait",
+        mode,
+    ];
     let _d = Kill(
         Command::new(tp2p)
             .args(&args)

@@ -229,7 +229,10 @@ mod tests {
         };
         let b = e.to_bytes();
         assert_eq!(b[offset_of!(Event, event)..][..2], 0xABCDu16.to_ne_bytes());
-        assert_eq!(b[offset_of!(Event, reserved) + 4..][..2], 3u16.to_ne_bytes());
+        assert_eq!(
+            b[offset_of!(Event, reserved) + 4..][..2],
+            3u16.to_ne_bytes()
+        );
         assert_eq!(Event::from_bytes(&b), Some(e));
         assert_eq!(Event::from_bytes(&b[..23]), None);
         let p = Progress {
@@ -244,7 +247,10 @@ mod tests {
             flags: flags::GAP | flags::BRIDGE_RESTARTED,
         };
         let b = p.to_bytes();
-        assert_eq!(b[offset_of!(Progress, log_score)..][..8], (-0.5f64).to_ne_bytes());
+        assert_eq!(
+            b[offset_of!(Progress, log_score)..][..8],
+            (-0.5f64).to_ne_bytes()
+        );
         assert_eq!(b[offset_of!(Progress, flags)..][..2], 0x14u16.to_ne_bytes());
         assert_eq!(Progress::from_bytes(&b), Some(p));
         assert_eq!(Progress::from_bytes(&[0; 49]), None);

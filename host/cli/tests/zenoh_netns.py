@@ -9,8 +9,9 @@ exit. Zenoh's multicast scouting and gossip are off everywhere (tp2p.ipc.zenoh_c
 
 1. A: `tp2p monitor` and `tp2p bridge --zenoh-listen tcp/10.231.0.1:7447`; B: a
    ZenohProgressSubscriber connected to that endpoint.
-2. A: a Python iceoryx2 emitter sends N events (10,000); the bridge is killed with SIGKILL in the
-   middle of the stream and restarted. B must see every progress in order (seq, event_seq and
+2. A: a Python iceoryx2 emitter sends N events (10,000) in windows of 200 (the next window when
+   B has the last one's progress, so no local buffer overflows on a loaded machine); the bridge
+   is killed with SIGKILL in the middle of the stream (while a window flows) and restarted. B must see every progress in order (seq, event_seq and
    event id as sent), the restart flagged (BRIDGE_RESTARTED) from then on, and nothing lost
    after it, through to the last event's progress.
 3. B drives the daemon: events published on Zenoh from B come back as their progress (the
@@ -50,9 +51,10 @@ def event_id(seq: int) -> int:
 # ---- roles run inside a namespace (this script, re-executed) ---------------------------------
 
 
-def role_emitter(events: int, pause_at: int) -> None:
-    """A: sends `events` events over iceoryx2, paced (bursts of 20, 2 ms apart), and waits on
-    stdin ("go") after `pause_at` so the orchestrator can restart the bridge mid-stream."""
+def role_emitter() -> None:
+    """A: sends events over iceoryx2 in windows the orchestrator asks for ("emit N" on stdin),
+    so no local buffer (the daemon's 1024 events, the bridge's 256 progress) can overflow on a
+    loaded machine: whatever is lost is lost on the way over Zenoh."""
     import iceoryx2 as iox2
     from tp2p import ipc
 
@@ -62,16 +64,10 @@ def role_emitter(events: int, pause_at: int) -> None:
     while pub.subscribers() < 2 and time.monotonic() < end:  # the daemon and the bridge
         time.sleep(0.01)
     print(f"subscribers {pub.subscribers()}", flush=True)
-    for seq in range(events):
-        if seq == pause_at:
-            print(f"paused {seq}", flush=True)
-            sys.stdin.readline()
-        pub.emit(event_id(seq))
-        if seq % 20 == 19:
-            time.sleep(0.002)
-        if seq == pause_at // 2:
-            print(f"midway {seq}", flush=True)
-    print(f"sent {events}", flush=True)
+    for line in sys.stdin:
+        for _ in range(int(line.split()[1])):
+            pub.emit(event_id(pub.next_seq))
+        print(f"emitted {pub.next_seq}", flush=True)
 
 
 def role_subscriber(events: int, rounds: int) -> None:
@@ -105,6 +101,8 @@ def role_subscriber(events: int, rounds: int) -> None:
             continue
         if cmd == "report":
             print("samples " + json.dumps(got), flush=True)
+        elif cmd == "last":
+            print(f"last {got[-1][0] if got else -1}", flush=True)
         elif cmd == "latency":
             print("latency " + json.dumps(zenoh_round_trips(session, sub, rounds)), flush=True)
         elif cmd == "quit":
@@ -326,30 +324,40 @@ def run(tp2p: str, events: int, rounds: int) -> None:
         bridge.expect("tp2p bridge: task")
         sub = start("subscriber", ns_b, [*me, "subscriber", "--events", str(events), "--rounds", str(rounds)], True)
         sub.expect("peer up")
-        pause_at = events // 2
-        emitter = start("emitter", ns_a, [*me, "emitter", "--events", str(events), "--pause-at", str(pause_at)], True)
+        emitter = start("emitter", ns_a, [*me, "emitter"], True)
         emitter.expect("subscribers 2")
-        # Mid-stream: SIGKILL while events flow (the emitter is at a quarter), then restart.
-        emitter.expect("midway")
-        bridge.kill(signal.SIGKILL)
-        bridge.p.wait()
-        emitter.expect("paused")
-        sub.expect("peer down")
-        bridge = start("bridge (restarted)", ns_a, bridge_cmd)
-        line = bridge.expect("tp2p bridge: task")
-        check("the restarted bridge says its predecessor died", "previous bridge of this task died" in line, line)
-        sub.expect("peer up")
-        emitter.send("go")
-        emitter.expect(f"sent {events}")
-        # The last event's progress, then the whole record.
-        end = time.monotonic() + TIMEOUT
-        samples: list = []
-        while time.monotonic() < end:
-            sub.send("report")
-            samples = json.loads(sub.expect("samples ")[len("samples "):])
-            if samples and samples[-1][0] >= events - 1:
-                break
-            time.sleep(0.2)
+        window, kill_at, sent = 200, events // 2, 0
+
+        def wait_last(seq: int) -> None:
+            end = time.monotonic() + TIMEOUT
+            while time.monotonic() < end:
+                sub.send("last")
+                if int(sub.expect("last ").split()[1]) >= seq:
+                    return
+                time.sleep(0.005)
+            raise RuntimeError(f"the subscriber did not get progress seq {seq}")
+
+        while sent < events:
+            n = min(window, events - sent)
+            emitter.send(f"emit {n}")
+            if sent <= kill_at < sent + n:
+                # Mid-stream: SIGKILL while this window's events flow, then restart.
+                bridge.kill(signal.SIGKILL)
+                bridge.p.wait()
+                sub.expect("peer down")
+                emitter.expect(f"emitted {sent + n}")
+                bridge = start("bridge (restarted)", ns_a, bridge_cmd)
+                line = bridge.expect("tp2p bridge: task")
+                check("the restarted bridge says its predecessor died",
+                      "previous bridge of this task died" in line, line)
+                sub.expect("peer up")
+            else:
+                emitter.expect(f"emitted {sent + n}")
+                wait_last(sent + n - 1)
+            sent += n
+        # The whole record.
+        sub.send("report")
+        samples = json.loads(sub.expect("samples ")[len("samples "):])
         check_stream(samples, events)
 
         # B drives the daemon over Zenoh, timed; then the plain TCP baseline.
@@ -382,10 +390,9 @@ def main() -> int:
     ap.add_argument("--role")
     ap.add_argument("--events", type=int, default=10_000)
     ap.add_argument("--rounds", type=int, default=2_000)
-    ap.add_argument("--pause-at", type=int, default=0)
     a = ap.parse_args()
     if a.role == "emitter":
-        role_emitter(a.events, a.pause_at)
+        role_emitter()
     elif a.role == "subscriber":
         role_subscriber(a.events, a.rounds)
     elif a.role == "tcp-server":
