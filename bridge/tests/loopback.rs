@@ -167,7 +167,7 @@ fn progress_and_events_cross_the_bridge_without_echo() {
         assert_eq!(stats.events_in, 1);
         assert_eq!(stats.bad_events, 1);
         assert_eq!(stats.events_out, 1);
-        assert!(stats.progress_out >= 200 + 1);
+        assert!(stats.progress_out > 200);
         far.close().wait().unwrap();
     });
 }

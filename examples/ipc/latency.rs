@@ -102,7 +102,7 @@ fn iceoryx(
     ];
     let _d = Kill(
         Command::new(tp2p)
-            .args(&args)
+            .args(args)
             .current_dir(dir)
             .stderr(Stdio::null())
             .spawn()?,

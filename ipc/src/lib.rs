@@ -167,9 +167,10 @@ impl Payload for Progress {
 }
 
 /// How long a [`Wait::Adaptive`] subscriber spins before it sleeps. A round trip through the
-/// daemon takes a few µs when neither side sleeps; 50 µs covers that with room for a
-/// preemption, and costs at most 50 µs of CPU per sample while a stream is idle.
-pub const ADAPTIVE_SPIN: Duration = Duration::from_micros(50);
+/// daemon takes about 4 µs when neither side sleeps; 10 µs covers that, and is short enough
+/// not to keep the partner process off a busy core (a 50 µs spin was 6× slower than blocking
+/// on a loaded 2-core machine). At most 10 µs of CPU per wait.
+pub const ADAPTIVE_SPIN: Duration = Duration::from_micros(10);
 
 /// How a [`Subscriber`] waits for data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

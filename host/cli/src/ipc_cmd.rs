@@ -60,7 +60,7 @@ pub struct MonitorArgs {
     /// Φ at completion (potential shaping).
     #[arg(long, value_name = "S", default_value_t = 1.0)]
     pub scale: f64,
-    /// How to wait for events: adaptive (spin 50 µs, then sleep on the event service),
+    /// How to wait for events: adaptive (spin 10 µs, then sleep on the event service),
     /// blocking (sleep at once) or busy-poll (spin: lowest latency, one core at 100 %).
     #[arg(long, value_enum, value_name = "MODE", default_value_t = Wait::Adaptive)]
     pub wait: Wait,
