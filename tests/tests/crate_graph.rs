@@ -17,6 +17,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("tp2p-task", 2),
     ("tp2p-plan", 3),
     ("tp2p-ipc", 3),
+    ("tp2p-bridge", 4),
     ("tp2p-learn", 4),
     ("tp2p-label", 4),
     ("tp2p-pipeline", 5),

@@ -73,10 +73,10 @@ impl From<Fault> for Exit {
 /// ([`Classify`]; a type here that does not implement it does not compile). The test
 /// `every_error_type_is_listed` checks that no error type of the workspace is missing.
 macro_rules! classified {
-    ($($ty:ty),+ $(,)?) => {
+    ($($(#[$m:meta])* $ty:ty),+ $(,)?) => {
         /// The class of `e`, if it is one of the listed error types.
         fn fault_of(e: &(dyn std::error::Error + 'static)) -> Option<Fault> {
-            $(if let Some(x) = e.downcast_ref::<$ty>() {
+            $($(#[$m])* if let Some(x) = e.downcast_ref::<$ty>() {
                 return Some(Classify::fault(x));
             })+
             None
@@ -122,6 +122,8 @@ classified![
     tp2p_plan::graph::ReadSystemError,
     tp2p_ipc::IpcError,
     tp2p_ipc::daemon::DaemonError,
+    #[cfg(feature = "zenoh")]
+    tp2p_bridge::BridgeError,
     tp2p_learn::LearnError,
     tp2p_learn::vector::VectorError,
     tp2p_learn::study::GatherError,
@@ -187,7 +189,7 @@ mod tests {
         match krate.strip_prefix("tp2p_") {
             // `Usage`, `crate::plan_cmd::NoPlan`: the CLI's own.
             None => PathBuf::from("host/cli"),
-            Some(name @ ("monitor" | "ipc")) => PathBuf::from(name),
+            Some(name @ ("monitor" | "ipc" | "bridge")) => PathBuf::from(name),
             Some(name) => Path::new("host").join(name),
         }
     }
