@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use tp2p_label::session::Answerer;
-use tp2p_label::store::{Opened, Store};
+use tp2p_label::store::Opened;
 use tp2p_label::study::Synthetic;
 use tp2p_label::{Session, SessionConfig, Strategy};
 
@@ -24,11 +24,7 @@ fn main() {
                 prefetch: 1,
                 ..SessionConfig::default()
             };
-            let opened = Opened {
-                store: Store::memory(),
-                records: Vec::new(),
-                torn: None,
-            };
+            let opened = Opened::memory();
             let Ok(mut session) = Session::new(&trial.behaviours, opened, config) else {
                 return;
             };

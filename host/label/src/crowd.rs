@@ -19,7 +19,7 @@ use tp2p_prefs::{Dataset, Format, ReadOptions};
 
 use crate::session::{Answerer, Session, SessionConfig, SessionError};
 use crate::simulated::{Preset, Simulated, SimulatedHuman, answer_rng};
-use crate::store::{Opened, Store};
+use crate::store::Opened;
 use crate::strategy::Strategy;
 use crate::study::{Trial, sigma_max};
 
@@ -137,11 +137,7 @@ pub fn run_crowd_trial(
         prefetch: 1,
         ..SessionConfig::default()
     };
-    let opened = Opened {
-        store: Store::memory(),
-        records: Vec::new(),
-        torn: None,
-    };
+    let opened = Opened::memory();
     let mut session = Session::new(&trial.behaviours, opened, config)?;
     let mut who: Vec<Simulated> = (0u64..)
         .zip(members)

@@ -719,11 +719,7 @@ mod tests {
     }
 
     fn session(n: usize, config: SessionConfig) -> Session {
-        let opened = Opened {
-            store: Store::memory(),
-            records: Vec::new(),
-            torn: None,
-        };
+        let opened = Opened::memory();
         Session::new(&behaviours(n), opened, config).unwrap()
     }
 

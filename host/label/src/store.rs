@@ -132,6 +132,17 @@ pub struct Opened {
     pub torn: Option<Torn>,
 }
 
+impl Opened {
+    /// An empty in-memory store, as simulated sessions and tests open.
+    pub fn memory() -> Self {
+        Self {
+            store: Store::memory(),
+            records: Vec::new(),
+            torn: None,
+        }
+    }
+}
+
 fn parse_record(line: &str) -> Result<Record, String> {
     Record::parse(line)
 }

@@ -20,7 +20,7 @@ use tp2p_prefs::{Dataset, Format, ReadOptions};
 
 use crate::rollouts::Behaviour;
 use crate::session::{Answerer, Session, SessionConfig, Verdict};
-use crate::store::{Opened, Store};
+use crate::store::Opened;
 use crate::strategy::Strategy;
 
 /// One simulated labelling problem: the candidates and the word that is truly best.
@@ -130,11 +130,7 @@ pub fn run_trial(
         prefetch: 1,
         ..SessionConfig::default()
     };
-    let opened = Opened {
-        store: Store::memory(),
-        records: Vec::new(),
-        torn: None,
-    };
+    let opened = Opened::memory();
     let mut session = Session::new(&trial.behaviours, opened, config)?;
     let name = answerer.annotator();
     let correct_now = |s: &Session| {

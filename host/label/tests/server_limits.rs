@@ -13,7 +13,7 @@ use std::time::Duration;
 
 use tp2p_label::rollouts::RolloutSet;
 use tp2p_label::server::{Limits, Server};
-use tp2p_label::store::{Opened, Store};
+use tp2p_label::store::Opened;
 use tp2p_label::{Session, SessionConfig};
 
 struct Running {
@@ -42,11 +42,7 @@ fn start(limits: Limits) -> Running {
 
 fn start_on(rollouts: &Path, limits: Limits) -> Running {
     let set = RolloutSet::read(rollouts).unwrap();
-    let opened = Opened {
-        store: Store::memory(),
-        records: Vec::new(),
-        torn: None,
-    };
+    let opened = Opened::memory();
     let session = Session::new(&set.behaviours, opened, SessionConfig::default()).unwrap();
     let token = "t0k3n".to_owned();
     let mut server = Server::bind_with(

@@ -378,11 +378,7 @@ pub fn run(
         prefetch: 1,
         ..SessionConfig::default()
     };
-    let opened = Opened {
-        store: Store::memory(),
-        records: Vec::new(),
-        torn: None,
-    };
+    let opened = Opened::memory();
     let session = Session::new(&behaviours(&rollouts), opened, session_config)
         .map_err(PipelineError::Session)?;
     let mut who = Simulated::new(
