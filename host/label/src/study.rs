@@ -5,7 +5,7 @@
 //! One session per trial and strategy is run to the largest budget; since no strategy looks
 //! at the budget, its state after `b` questions is what a session with budget `b` would end
 //! with (for `auto`, the stop rule may end it earlier: then the answers used are fewer).
-//! Every answer goes through [`Session`] and the in-memory [`Store`], and `sigma_max` is
+//! Every answer goes through [`Session`] and the in-memory [`Store`](crate::store::Store), and `sigma_max` is
 //! refitted from the written lines with `tp2p_prefs`' dataset reader and `tp2p_bt`'s fit.
 
 use std::fmt::Write as _;
