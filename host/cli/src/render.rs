@@ -37,53 +37,7 @@ impl fmt::Display for RankingTable<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let r = self.ranking;
         let s = &r.summary;
-        write!(
-            f,
-            "{}: {} judgments ({} ties) over {} distinct behaviours",
-            r.source,
-            r.n_judgments,
-            r.n_ties,
-            r.words.len()
-        )?;
-        if r.n_cannot_tell > 0 {
-            write!(f, "; {} can't-tell answer(s), not ranked", r.n_cannot_tell)?;
-        }
-        writeln!(f)?;
-        let id = &r.identifiability;
-        writeln!(
-            f,
-            "beat graph: {} strongly connected component(s), {} never lose, {} never win → {}",
-            id.n_strong_components,
-            id.never_lose.len(),
-            id.never_win.len(),
-            if id.has_mle() {
-                "the MLE exists"
-            } else {
-                "no finite MLE; the prior regularises"
-            }
-        )?;
-        writeln!(
-            f,
-            "fit: {}{} alpha = {}, {} after {} {}(s), log-likelihood {:.4}",
-            if r.model == Model::CrowdBt {
-                "crowd-bt, "
-            } else {
-                ""
-            },
-            r.fit.method,
-            r.fit.alpha,
-            match r.fit.termination {
-                Termination::Converged => "converged",
-                Termination::MaxIterations => "stopped at the iteration cap",
-            },
-            r.fit.iterations,
-            if r.model == Model::CrowdBt {
-                "EM iteration"
-            } else {
-                "iteration"
-            },
-            r.fit.log_likelihood
-        )?;
+        self.fmt_header(f)?;
         writeln!(f)?;
         writeln!(
             f,
@@ -123,6 +77,52 @@ impl fmt::Display for RankingTable<'_> {
 }
 
 impl RankingTable<'_> {
+    /// The dataset, its beat graph and the fit, one line each.
+    fn fmt_header(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let r = self.ranking;
+        write!(
+            f,
+            "{}: {} judgments ({} ties) over {} distinct behaviours",
+            r.source,
+            r.n_judgments,
+            r.n_ties,
+            r.words.len()
+        )?;
+        if r.n_cannot_tell > 0 {
+            write!(f, "; {} can't-tell answer(s), not ranked", r.n_cannot_tell)?;
+        }
+        writeln!(f)?;
+        let id = &r.identifiability;
+        writeln!(
+            f,
+            "beat graph: {} strongly connected component(s), {} never lose, {} never win → {}",
+            id.n_strong_components,
+            id.never_lose.len(),
+            id.never_win.len(),
+            if id.has_mle() {
+                "the MLE exists"
+            } else {
+                "no finite MLE; the prior regularises"
+            }
+        )?;
+        let (model, unit) = match r.model {
+            Model::Bt => ("", "iteration"),
+            Model::CrowdBt => ("crowd-bt, ", "EM iteration"),
+        };
+        writeln!(
+            f,
+            "fit: {model}{} alpha = {}, {} after {} {unit}(s), log-likelihood {:.4}",
+            r.fit.method,
+            r.fit.alpha,
+            match r.fit.termination {
+                Termination::Converged => "converged",
+                Termination::MaxIterations => "stopped at the iteration cap",
+            },
+            r.fit.iterations,
+            r.fit.log_likelihood
+        )
+    }
+
     /// The annotators' table: under crowd-bt, or when more than one annotator answered.
     fn fmt_annotators(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let r = self.ranking;
