@@ -123,13 +123,18 @@ proptest! {
     }
 
     /// `Monitor::step` is the textbook step on `(k, m)`: a reference written from Def. 4.3
-    /// (ε, then `sigma_max[k]`, then the alphabet, else an error that changes nothing; `m`
-    /// saturating), from any state, with unknown ids, and with `sigma_max` filling the capacity.
+    /// (ε, then `sigma_max[k]`, then the alphabet or [`Event::OTHER`], else an error that
+    /// changes nothing; `m` saturating), from any state, with unknown ids, and with
+    /// `sigma_max` filling the capacity.
     #[test]
     fn step_matches_the_reference(
         (sigma, word) in (1usize..=4).prop_flat_map(|n| (
             prop::collection::vec(event(), n),
-            prop::collection::vec(prop_oneof![6 => event_or_eps(), 1 => (K..=u16::MAX).prop_map(Event::new)], 0..40),
+            prop::collection::vec(prop_oneof![
+                6 => event_or_eps(),
+                1 => (K..=u16::MAX).prop_map(Event::new),
+                1 => Just(Event::OTHER),
+            ], 0..40),
         )),
         k0 in 0u16..=4,
         m0 in prop_oneof![Just(0u64), Just(u64::from(u32::MAX) - 2), Just((7u64 << 32) - 1), Just(u64::MAX - 1), Just(u64::MAX), any::<u64>()],
@@ -146,7 +151,8 @@ proptest! {
                 Ok(Step { kind: StepKind::Epsilon, from: k, to: k })
             } else if sigma.get(usize::from(k)) == Some(&e) {
                 Ok(Step { kind: StepKind::Advanced, from: k, to: k + 1 })
-            } else if e.id() < K {
+            } else if e.id() < K || e.is_other() {
+                // `Event::OTHER` is a name outside the vocabulary kept as off-task: it deviates.
                 Ok(Step { kind: StepKind::Deviated, from: k, to: k })
             } else {
                 Err(StepError::UnknownEvent)
