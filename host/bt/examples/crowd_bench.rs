@@ -79,7 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::remove_file(&path)?;
     println!(
         "{items} behaviours, {judgments} judgments, {annotators} annotators: bt {bt:.3} s ({bt_it} Newton steps), \
-         crowd-bt {crowd:.3} s ({crowd_it} EM iterations); ratio {:.2} (target <= 3)",
+         crowd-bt {crowd:.3} s ({crowd_it} Newton steps and EM maps); ratio {:.2} (target <= 3)",
         crowd / bt
     );
     Ok(())

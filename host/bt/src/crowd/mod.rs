@@ -20,20 +20,27 @@
 //!   `η = 0`. Because it is one factor per annotator, it sides with the majority of
 //!   *annotators*, not of answers: that is what lets one prolific backwards annotator be found.
 //!
-//! # Fit: EM for the MAP
-//! Treat "annotator `k` answered this comparison truthfully" as a latent variable (Chen et al.
-//! fit online by moment matching; we have the whole dataset, so we maximise the posterior).
-//! E-step: `r = η σ(d) / (η σ(d) + (1 − η) σ(−d))`, `d = θ_winner − θ_loser`. M-step for `η`:
-//! the Beta MAP above, in closed form. M-step for `θ`: the expected log-posterior is a
-//! Bradley–Terry log-posterior in which the observed outcome has weight `r` and the reverse
-//! outcome weight `1 − r`, so it is the crate's Newton MAP fit ([`crate::fit`]'s `Map`) on
-//! reweighted pairs, warm-started. EM rather than Newton on `(θ, η)` jointly: the mixture
-//! likelihood is not concave (joint Newton needs safeguards), while each EM step is a concave
-//! problem the crate already solves and never lowers the posterior. EM finds a local mode; it
-//! runs from two starts and keeps the higher posterior: the Bradley–Terry fit in which every
-//! annotator's answers weigh the same in total (the majority of annotators sets the starting
-//! ranking), and the plain one (the majority of answers); each with `η_k` the Beta MAP of
-//! annotator `k`'s agreement with that ranking.
+//! # Fit: joint Newton for the MAP, with EM as its safeguard
+//! The MAP maximises `Σ_c w_c ln(η_k σ(d) + (1 − η_k) σ(−d)) − α·Σθ² + Σ_k ln Beta(η_k; a, b)`,
+//! `d = θ_winner − θ_loser`, over `θ` and `η ∈ [0, 1]^K` (Chen et al. fit online by moment
+//! matching; we have the whole dataset, so we maximise the posterior). It is climbed by
+//! projected Newton on `(θ, η)` jointly (`newton.rs`: the Hessian is the Bradley–Terry one
+//! bordered by one row and column per annotator, solved by CG preconditioned through the
+//! `K × K` Schur complement; reliabilities on a bound are held there). The mixture is not
+//! concave, so wherever Newton finds no positive-definite system, no descent or no decrease, one
+//! EM cycle is taken instead, and Newton tried again from there. EM: treat "annotator `k`
+//! answered this comparison truthfully" as a latent variable. E-step:
+//! `r = η σ(d) / (η σ(d) + (1 − η) σ(−d))`. M-step for `η`: the Beta MAP above, in closed form.
+//! M-step for `θ`: the expected log-posterior is a Bradley–Terry log-posterior in which the
+//! observed outcome has weight `r` and the reverse outcome weight `1 − r`, so it is the crate's
+//! Newton MAP fit ([`crate::fit`]'s `Map`) on reweighted pairs, warm-started; accelerated by
+//! SQUAREM. Each EM cycle never lowers the posterior, nor does a Newton step (Armijo), but EM
+//! alone needs hundreds of cycles (it approaches a MAP on `η = 1` sublinearly) where Newton
+//! takes about ten steps. The climb finds a local mode; it runs from two starts and keeps the
+//! higher posterior: the Bradley–Terry fit in which every annotator's answers weigh the same in
+//! total (the majority of annotators sets the starting ranking), and the plain one (the
+//! majority of answers); each with `η_k` the Beta MAP of annotator `k`'s agreement with that
+//! ranking.
 //!
 //! # Uncertainty
 //! P(best), standard errors and the margin are those of [`crate::summarize`], under the Laplace
@@ -42,6 +49,8 @@
 //! `c = (b σ')² / u² − b σ'' / u`, `u = (1 − η) + b σ(d)`, `b = 2η − 1`; `c = σ(1 − σ)` at
 //! `η = 1`). It ignores the uncertainty of `η` (it understates the spread when an annotator's
 //! reliability is poorly determined). Each `η_k` gets its own Laplace standard error given `θ̂`.
+
+mod newton;
 
 use serde::{Deserialize, Serialize};
 
@@ -52,9 +61,9 @@ use super::{
     Termination, check_identifiability, fit_aggregated, map,
 };
 
-/// Mean absolute change of `θ` and of `η` between EM iterations at which EM stops.
+/// Mean absolute change of `θ` and of `η` in an EM cycle at which the climb stops.
 const EM_TOL: f64 = 1e-8;
-/// Cap on EM iterations.
+/// Cap on EM maps plus Newton steps.
 const EM_MAX_ITER: usize = 5000;
 /// Bound of the starting reliabilities, `[1 − ETA_START, ETA_START]`, and the MAP of an
 /// annotator without answers under an improper prior.
@@ -171,12 +180,12 @@ pub struct Reliability {
     pub n: f64,
 }
 
-/// A Crowd-BT fit: the strengths (as a [`Fit`]; `iterations` counts EM iterations and
-/// `log_likelihood` is the mixture likelihood at `(θ̂, η̂)`) and one [`Reliability`] per
-/// annotator.
+/// A Crowd-BT fit: the strengths (as a [`Fit`]; `iterations` counts EM maps plus joint Newton
+/// steps and `log_likelihood` is the mixture likelihood at `(θ̂, η̂)`) and one [`Reliability`]
+/// per annotator.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CrowdFit {
-    /// Strengths, EM iterations and termination.
+    /// Strengths, iterations and termination.
     pub fit: Fit,
     /// Per annotator, by index.
     pub reliability: Vec<Reliability>,
@@ -204,6 +213,8 @@ struct Problem<'a> {
     n_annotators: usize,
     /// Per comparison: its pair in `agg.pairs`, and whether its winner is the pair's `i`.
     slot: Vec<(usize, bool)>,
+    /// Where the Newton Hessian couples strengths and reliabilities.
+    border: newton::Border,
 }
 
 impl<'a> Problem<'a> {
@@ -243,6 +254,7 @@ impl<'a> Problem<'a> {
             })
             .collect();
         Ok(Self {
+            border: newton::Border::new(n_items, comparisons, annotators),
             agg,
             comparisons,
             annotators,
@@ -396,7 +408,7 @@ pub fn fit_crowd(
 ) -> Result<CrowdFit, CrowdError> {
     check(params, prior)?;
     let problem = Problem::new(n_items, comparisons, annotators, n_annotators)?;
-    Ok(fit_problem(&problem, params, prior, None)?)
+    Ok(fit_problem(&problem, params, prior, None, Solver::Newton)?)
 }
 
 fn check(params: &FitParams, prior: &ReliabilityPrior) -> Result<(), CrowdError> {
@@ -410,14 +422,24 @@ fn check(params: &FitParams, prior: &ReliabilityPrior) -> Result<(), CrowdError>
     Ok(())
 }
 
-/// EM on `problem` from `start` (a nearby fit), or from both [`Problem::start`] points,
-/// keeping the higher posterior (the likelihood cannot tell a crowd from its mirror image,
-/// `(θ, η) → (−θ, 1 − η)`; the prior can, and EM only climbs to the nearest mode).
+/// How [`climb`] goes up: EM throughout (the first version's fit, which the tests compare
+/// with), or joint Newton with an EM cycle wherever Newton declines a step (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Solver {
+    #[cfg_attr(not(test), expect(dead_code, reason = "the tests' reference"))]
+    Em,
+    Newton,
+}
+
+/// The fit from `start` (a nearby fit), or from both [`Problem::start`] points, keeping the
+/// higher posterior (the likelihood cannot tell a crowd from its mirror image,
+/// `(θ, η) → (−θ, 1 − η)`; the prior can, and each climb only reaches the nearest mode).
 fn fit_problem(
     problem: &Problem<'_>,
     params: &FitParams,
     prior: &ReliabilityPrior,
     start: Option<(&[f64], &[f64])>,
+    solver: Solver,
 ) -> Result<CrowdFit, FitError> {
     if let Some((theta, eta)) = start {
         let em = Em {
@@ -425,19 +447,26 @@ fn fit_problem(
             eta: eta.to_vec(),
             r: vec![0.0; problem.comparisons.len()],
         };
-        return run_em(problem, params, prior, em).map(|(fit, _)| fit);
+        return climb(problem, params, prior, em, solver).map(|(fit, _)| fit);
     }
-    let (a, pa) = run_em(problem, params, prior, problem.start(params, prior, true)?)?;
-    let (b, pb) = run_em(problem, params, prior, problem.start(params, prior, false)?)?;
+    let from = |equal_vote| -> Result<(CrowdFit, f64), FitError> {
+        let em = problem.start(params, prior, equal_vote)?;
+        climb(problem, params, prior, em, solver)
+    };
+    let (a, pa) = from(true)?;
+    let (b, pb) = from(false)?;
     Ok(if pb > pa { b } else { a })
 }
 
-/// EM from `em` to convergence; the fit and its log-posterior.
-fn run_em(
+/// Climbs from `em` to convergence; the fit and its log-posterior. It stops when a Newton step
+/// changes `θ` and `η` by at most `params.tol` on average, or an EM cycle by at most
+/// [`EM_TOL`].
+fn climb(
     problem: &Problem<'_>,
     params: &FitParams,
     prior: &ReliabilityPrior,
     mut em: Em,
+    solver: Solver,
 ) -> Result<(CrowdFit, f64), FitError> {
     if params.alpha == 0.0 && problem.agg.n_items > 1 {
         let ident = check_identifiability(problem.agg.n_items, problem.comparisons);
@@ -454,16 +483,30 @@ fn run_em(
         tol: EM_TOL * 0.1,
         ..*params
     };
+    let mut newton = (solver == Solver::Newton).then(|| newton::Newton::new(problem));
     let (mut iterations, mut delta, mut termination) = (0, f64::INFINITY, Termination::Converged);
-    while delta > EM_TOL {
+    loop {
         if iterations >= EM_MAX_ITER {
             termination = Termination::MaxIterations;
             break;
         }
+        if let Some(newton) = newton.as_mut()
+            && let newton::Step::Moved(change) = newton.step(problem, params.alpha, prior, &mut em)
+        {
+            iterations += 1;
+            delta = change;
+            if delta <= params.tol {
+                break;
+            }
+            continue;
+        }
         let (steps, change) = squarem_step(problem, &inner, prior, &n, &mut em)?;
-        iterations += steps;
-        delta = change;
+        (iterations, delta) = (iterations + steps, change);
+        if delta <= EM_TOL {
+            break;
+        }
     }
+    super::data::centre(&mut em.theta);
     let log_posterior = problem.log_posterior(&mut em, params.alpha, prior);
     let log_likelihood = problem.e_step(&em.theta, &em.eta, &mut em.r);
     let reliability = reliabilities(problem, prior, &em, &n);
@@ -676,7 +719,7 @@ pub fn infer_crowd(
     check(params, prior)?;
     let problem = Problem::new(n_items, comparisons, annotators, n_annotators)?;
     let identifiability = check_identifiability(n_items, comparisons);
-    let crowd = fit_problem(&problem, params, prior, None)?;
+    let crowd = fit_problem(&problem, params, prior, None, Solver::Newton)?;
     let eta: Vec<f64> = crowd.reliability.iter().map(|r| r.eta).collect();
     let curv = curvature(&problem, &crowd.fit.scores, &eta);
     let summary = std::thread::scope(|scope| {
@@ -689,7 +732,10 @@ pub fn infer_crowd(
                     .map(|alpha| {
                         let at = FitParams { alpha, ..*params };
                         let start = Some((crowd.fit.scores.as_slice(), eta.as_slice()));
-                        Ok((alpha, fit_problem(problem, &at, prior, start)?.fit))
+                        Ok((
+                            alpha,
+                            fit_problem(problem, &at, prior, start, Solver::Newton)?.fit,
+                        ))
                     })
                     .collect()
             })
@@ -704,3 +750,6 @@ pub fn infer_crowd(
         summary,
     })
 }
+
+#[cfg(test)]
+mod tests;
