@@ -5,7 +5,7 @@
 //! Writes the dataset (seeded `ChaCha8Rng`: strengths `N(0, 1)`, uniformly random pairs, 17
 //! annotators answering by Bradley–Terry, 2 at random, 1 backwards) to a temporary JSON Lines
 //! file, then times read + `rank_with` (fit, Laplace, P(best), α-sensitivity) for both models,
-//! one run each, and prints the ratio.
+//! the best of three runs each (the machine is shared), and prints the ratio.
 
 use std::time::Instant;
 
@@ -60,7 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let run = |model: Model| -> Result<(f64, usize), Box<dyn std::error::Error>> {
         let mut best = f64::INFINITY;
         let mut iterations = 0;
-        for _ in 0..1 {
+        for _ in 0..3 {
             let start = Instant::now();
             let dataset = Dataset::read_path(&path, &ReadOptions::default())?;
             let ranking = rank_with(

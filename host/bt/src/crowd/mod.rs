@@ -242,7 +242,7 @@ impl<'a> Problem<'a> {
             });
         }
         let agg = aggregate(n_items, comparisons)?;
-        let slot = comparisons
+        let slot: Vec<(usize, bool)> = comparisons
             .iter()
             .map(|c| {
                 let (i, j) = (c.winner.min(c.loser), c.winner.max(c.loser));
@@ -253,13 +253,14 @@ impl<'a> Problem<'a> {
                 (k, c.winner == i)
             })
             .collect();
+        let border = newton::Border::new(n_items, comparisons, annotators, |c| slot[c].0);
         Ok(Self {
-            border: newton::Border::new(n_items, comparisons, annotators),
             agg,
             comparisons,
             annotators,
             n_annotators,
             slot,
+            border,
         })
     }
 

@@ -38,19 +38,38 @@ const DENSE_BORDER: usize = 512;
 /// Largest `ε` of the active set.
 const ACTIVE_EPS: f64 = 1e-3;
 
+/// One comparison as [`Local::evaluate`] reads it: the sweep runs over these in pair order, so
+/// that the pair curvatures are written in sequence (in input order they are scattered over the
+/// pairs and the sweep waits on memory).
+struct Term {
+    winner: usize,
+    loser: usize,
+    who: usize,
+    pair: usize,
+    /// The border entries of (winner, who) and (loser, who).
+    at_winner: usize,
+    at_loser: usize,
+    weight: f64,
+}
+
 /// Where the border `B` has entries: one per (item, annotator) that meet in a comparison,
-/// grouped by item.
+/// grouped by item; and the comparisons as [`Term`]s.
 pub(super) struct Border {
     /// Entries of item `i`: `start[i]..start[i + 1]`.
     start: Vec<usize>,
     /// The annotator of each entry.
     annotator: Vec<usize>,
-    /// Per comparison: the entries of (winner, its annotator) and (loser, its annotator).
-    of: Vec<(usize, usize)>,
+    terms: Vec<Term>,
 }
 
 impl Border {
-    pub(super) fn new(n_items: usize, comparisons: &[Comparison], annotators: &[usize]) -> Self {
+    /// `pair_of[c]`: the pair of comparison `c` in the problem's aggregate.
+    pub(super) fn new(
+        n_items: usize,
+        comparisons: &[Comparison],
+        annotators: &[usize],
+        pair_of: impl Fn(usize) -> usize,
+    ) -> Self {
         let mut keys: Vec<(usize, usize)> = comparisons
             .iter()
             .zip(annotators)
@@ -67,15 +86,25 @@ impl Border {
         }
         // Every key was inserted above: the search always finds it.
         let entry = |key: (usize, usize)| keys.binary_search(&key).unwrap_or(0);
-        let of = comparisons
+        let mut terms: Vec<Term> = comparisons
             .iter()
             .zip(annotators)
-            .map(|(c, &k)| (entry((c.winner, k)), entry((c.loser, k))))
+            .enumerate()
+            .map(|(c, (cmp, &who))| Term {
+                winner: cmp.winner,
+                loser: cmp.loser,
+                who,
+                pair: pair_of(c),
+                at_winner: entry((cmp.winner, who)),
+                at_loser: entry((cmp.loser, who)),
+                weight: cmp.weight,
+            })
             .collect();
+        terms.sort_by_key(|t| t.pair);
         Self {
             start,
             annotator: keys.into_iter().map(|(_, k)| k).collect(),
-            of,
+            terms,
         }
     }
 
@@ -132,31 +161,29 @@ impl Local {
         let (theta, eta) = self.x.split_at(n_items);
         let (g_theta, g_eta) = self.grad.split_at_mut(n_items);
         let mut log_lik = 0.0;
-        for (c, cmp) in problem.comparisons.iter().enumerate() {
-            let who = problem.annotators[c];
-            let (rel, weight) = (eta[who], cmp.weight);
-            let diff = theta[cmp.winner] - theta[cmp.loser];
+        for t in &problem.border.terms {
+            let rel = eta[t.who];
+            let diff = theta[t.winner] - theta[t.loser];
             // σ(d) and σ(−d) from one exp.
             let tail = (-diff.abs()).exp();
             let (hi, lo) = (1.0 / (1.0 + tail), tail / (1.0 + tail));
             let (fwd, rev) = if diff >= 0.0 { (hi, lo) } else { (lo, hi) };
             let total = rel * fwd + (1.0 - rel) * rev;
-            log_lik += weight * total.max(f64::MIN_POSITIVE).ln();
+            log_lik += t.weight * total.max(f64::MIN_POSITIVE).ln();
             if total <= 0.0 {
                 continue;
             }
+            let inv = total.recip();
             let (slope, dq, spread) = (2.0 * rel - 1.0, fwd * rev, fwd - rev);
-            let g_diff = weight * slope * dq / total;
-            g_theta[cmp.winner] -= g_diff;
-            g_theta[cmp.loser] += g_diff;
-            g_eta[who] -= weight * spread / total;
-            self.curv[problem.slot[c].0] +=
-                weight * ((slope * dq / total).powi(2) + slope * dq * spread / total);
-            let cross = weight * dq / (total * total);
-            let (at_winner, at_loser) = problem.border.of[c];
-            self.border[at_winner] -= cross;
-            self.border[at_loser] += cross;
-            self.diag_eta[who] += weight * (spread / total).powi(2);
+            let g_diff = t.weight * slope * dq * inv;
+            g_theta[t.winner] -= g_diff;
+            g_theta[t.loser] += g_diff;
+            g_eta[t.who] -= t.weight * spread * inv;
+            self.curv[t.pair] += t.weight * slope * dq * inv * (slope * dq * inv + spread);
+            let cross = t.weight * dq * inv * inv;
+            self.border[t.at_winner] -= cross;
+            self.border[t.at_loser] += cross;
+            self.diag_eta[t.who] += t.weight * (spread * inv).powi(2);
         }
         add_prior(prior, eta, g_eta, &mut self.diag_eta);
         for (g, &t) in g_theta.iter_mut().zip(theta) {
@@ -231,6 +258,8 @@ struct Preconditioner {
     /// diagonal is used).
     free: Vec<usize>,
     schur: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>,
+    /// Scratch vectors of [`Preconditioner::apply`].
+    work: [Vec<f64>; 2],
 }
 
 impl Preconditioner {
@@ -252,15 +281,24 @@ impl Preconditioner {
         let schur = (free.len() <= DENSE_BORDER)
             .then(|| schur(problem, at, &inv_diag, &free).cholesky())
             .flatten();
+        let m = at.x.len();
         Some(Self {
             inv_diag,
             free,
             schur,
+            work: [vec![0.0; m], vec![0.0; m]],
         })
     }
 
     /// `z = M⁻¹ r` (`z`'s non-free reliabilities are 0).
-    fn apply(&self, problem: &Problem<'_>, at: &Local, r: &[f64], z: &mut [f64], project: bool) {
+    fn apply(
+        &mut self,
+        problem: &Problem<'_>,
+        at: &Local,
+        r: &[f64],
+        z: &mut [f64],
+        project: bool,
+    ) {
         let n = self.inv_diag.len();
         z.fill(0.0);
         let Some(chol) = &self.schur else {
@@ -276,28 +314,27 @@ impl Preconditioner {
             return;
         };
         // z_η = S⁻¹ (r_η − Bᵀ diag(A)⁻¹ r_θ), z_θ = diag(A)⁻¹ (r_θ − B z_η).
-        let mut t = vec![0.0; z.len()];
-        for i in 0..n {
-            t[i] = r[i] * self.inv_diag[i];
+        let [t, product] = &mut self.work;
+        t.fill(0.0);
+        product.fill(0.0);
+        for ((ti, ri), d) in t.iter_mut().zip(&r[..n]).zip(&self.inv_diag) {
+            *ti = ri * d;
         }
-        let mut bt = vec![0.0; z.len()];
-        problem.border.apply(&at.border, &t, &mut bt);
+        problem.border.apply(&at.border, t, product);
         let rhs = DVector::from_iterator(
             self.free.len(),
-            self.free.iter().map(|&k| r[n + k] - bt[n + k]),
+            self.free.iter().map(|&k| r[n + k] - product[n + k]),
         );
         let z_eta = chol.solve(&rhs);
+        t.fill(0.0);
         for (&k, &v) in self.free.iter().zip(z_eta.iter()) {
             t[n + k] = v;
+            z[n + k] = v;
         }
-        t[..n].fill(0.0);
-        let mut b_eta = vec![0.0; z.len()];
-        problem.border.apply(&at.border, &t, &mut b_eta);
-        for i in 0..n {
-            z[i] = (r[i] - b_eta[i]) * self.inv_diag[i];
-        }
-        for &k in &self.free {
-            z[n + k] = t[n + k];
+        product.fill(0.0);
+        problem.border.apply(&at.border, t, product);
+        for (i, zi) in z[..n].iter_mut().enumerate() {
+            *zi = (r[i] - product[i]) * self.inv_diag[i];
         }
         if project {
             centre(&mut z[..n]);
@@ -388,10 +425,10 @@ impl Newton {
             centre(&mut self.at.grad[..n]);
         }
         let roles = roles(&self.at, n);
-        let Some(pre) = Preconditioner::new(problem, alpha, &self.at, &roles) else {
+        let Some(mut pre) = Preconditioner::new(problem, alpha, &self.at, &roles) else {
             return Step::Declined;
         };
-        if !(self.at.f.is_finite() && self.solve(problem, alpha, &pre, &roles, project)) {
+        if !(self.at.f.is_finite() && self.solve(problem, alpha, &mut pre, &roles, project)) {
             return Step::Declined;
         }
         if project {
@@ -431,7 +468,7 @@ impl Newton {
         &mut self,
         problem: &Problem<'_>,
         alpha: f64,
-        pre: &Preconditioner,
+        pre: &mut Preconditioner,
         roles: &[Role],
         project: bool,
     ) -> bool {
