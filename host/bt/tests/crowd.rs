@@ -205,8 +205,8 @@ fn crowd_bt_refuses_mm_and_bad_priors() {
     );
 }
 
-/// Small random crowd problems: EM never lowers the log-posterior (checked by comparing the
-/// returned fit with nearby points) — the fit is a local maximum of the objective.
+/// Small random crowd problems: no nearby point has a higher log-posterior than the returned
+/// fit — it is a local maximum of the objective.
 #[test]
 fn the_fit_is_a_local_maximum_of_the_log_posterior() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -256,8 +256,7 @@ fn the_fit_is_a_local_maximum_of_the_log_posterior() {
                 let mut e = eta.clone();
                 e[k] = (e[k] + h).clamp(1e-9, 1.0);
                 let at = objective(&f.fit.scores, &e);
-                // EM approaches a MAP on the boundary η = 1 sublinearly: 1e-6 of slack.
-                assert!(at <= best + 1e-6, "{k} {eta:?} {at} {best}");
+                assert!(at <= best + 1e-9, "{k} {eta:?} {at} {best}");
             }
         }
     }

@@ -105,13 +105,13 @@ impl RankingTable<'_> {
                 "no finite MLE; the prior regularises"
             }
         )?;
-        let (model, unit) = match r.model {
-            Model::Bt => ("", "iteration"),
-            Model::CrowdBt => ("crowd-bt, ", "EM iteration"),
+        let model = match r.model {
+            Model::Bt => "",
+            Model::CrowdBt => "crowd-bt, ",
         };
         writeln!(
             f,
-            "fit: {model}{} alpha = {}, {} after {} {unit}(s), log-likelihood {:.4}",
+            "fit: {model}{} alpha = {}, {} after {} iteration(s), log-likelihood {:.4}",
             r.fit.method,
             r.fit.alpha,
             match r.fit.termination {
