@@ -66,7 +66,6 @@ mod report;
 mod summary;
 
 use std::fmt;
-use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
@@ -97,10 +96,29 @@ pub struct Comparison {
     pub weight: f64,
 }
 
-/// Which estimator [`fit`] runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+/// Which estimator [`fit`] runs. Its names (`mm`, `map`; `opt` is `map`'s alias, any case)
+/// are derived (strum) for `FromStr` and [`Method::as_str`], as serde's and clap's are.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantArray,
+)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
+#[strum(
+    serialize_all = "snake_case",
+    ascii_case_insensitive,
+    parse_err_ty = ParamError,
+    parse_err_fn = unknown_method
+)]
 pub enum Method {
     /// `choix.mm_pairwise`: MM fixed point, α = pseudo-count added to wins and denominators.
     #[cfg_attr(
@@ -119,16 +137,17 @@ pub enum Method {
             help = "Maximum a posteriori, penalty alpha·Σθ² as in choix.opt_pairwise (Newton)"
         )
     )]
+    #[strum(to_string = "map", serialize = "opt")]
     Map,
 }
 
 impl Method {
+    /// Both estimators.
+    pub const ALL: &[Self] = <Self as strum::VariantArray>::VARIANTS;
+
     /// Stable lowercase name (`"mm"` / `"map"`), as used in JSON and on the command line.
     pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Mm => "mm",
-            Self::Map => "map",
-        }
+        self.into()
     }
 }
 
@@ -138,23 +157,37 @@ impl fmt::Display for Method {
     }
 }
 
-impl FromStr for Method {
-    type Err = ParamError;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().as_str() {
-            "mm" => Ok(Self::Mm),
-            "map" | "opt" => Ok(Self::Map),
-            _ => Err(ParamError::UnknownMethod { name: s.to_owned() }),
-        }
+/// `FromStr`'s error for [`Method`] (strum's `parse_err_fn`).
+fn unknown_method(name: &str) -> ParamError {
+    ParamError::UnknownMethod {
+        name: name.to_owned(),
     }
 }
 
 /// Which model [`rank_with`] fits: one reliable judge, or a crowd of annotators of unequal
-/// reliability.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+/// reliability. Names `bt`, `crowd-bt` (also `crowd_bt`, `crowdbt`; any case), derived (strum).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantArray,
+)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
+#[strum(
+    serialize_all = "kebab-case",
+    ascii_case_insensitive,
+    parse_err_ty = ParamError,
+    parse_err_fn = unknown_model
+)]
 pub enum Model {
     /// Bradley–Terry: every answer counts the same (paper Sec. 4.1).
     #[default]
@@ -168,16 +201,17 @@ pub enum Model {
         feature = "clap",
         value(help = "Crowd-BT (Chen et al. 2013): one reliability per annotator, fitted jointly")
     )]
+    #[strum(to_string = "crowd-bt", serialize = "crowd_bt", serialize = "crowdbt")]
     CrowdBt,
 }
 
 impl Model {
+    /// Both models.
+    pub const ALL: &[Self] = <Self as strum::VariantArray>::VARIANTS;
+
     /// Stable name (`"bt"` / `"crowd-bt"`), as used in JSON and on the command line.
     pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Bt => "bt",
-            Self::CrowdBt => "crowd-bt",
-        }
+        self.into()
     }
 }
 
@@ -187,15 +221,10 @@ impl fmt::Display for Model {
     }
 }
 
-impl FromStr for Model {
-    type Err = ParamError;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().replace('_', "-").as_str() {
-            "bt" => Ok(Self::Bt),
-            "crowd-bt" | "crowdbt" => Ok(Self::CrowdBt),
-            _ => Err(ParamError::UnknownModel { name: s.to_owned() }),
-        }
+/// `FromStr`'s error for [`Model`] (strum's `parse_err_fn`).
+fn unknown_model(name: &str) -> ParamError {
+    ParamError::UnknownModel {
+        name: name.to_owned(),
     }
 }
 

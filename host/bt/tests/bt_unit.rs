@@ -1,7 +1,7 @@
 //! Hand-checked Bradley–Terry cases: closed forms, identifiability, ties, weights, termination.
 
 use tp2p_bt::{
-    Comparison, FitError, FitParams, Method, ParamError, SummaryOptions, Termination,
+    Comparison, FitError, FitParams, Method, Model, ParamError, SummaryOptions, Termination,
     check_identifiability, fit, infer, summarize,
 };
 
@@ -29,7 +29,7 @@ fn params(method: Method, alpha: f64) -> FitParams {
     FitParams::new(method, alpha, 1e-12, 100_000).unwrap()
 }
 
-const METHODS: [Method; 2] = [Method::Mm, Method::Map];
+const METHODS: &[Method] = Method::ALL;
 
 fn sigmoid(x: f64) -> f64 {
     1.0 / (1.0 + (-x).exp())
@@ -54,7 +54,7 @@ fn normal_cdf(x: f64) -> f64 {
 #[test]
 fn three_cycle_mle_is_all_equal() {
     let data = [c(0, 1), c(1, 2), c(2, 0)];
-    for m in METHODS {
+    for &m in METHODS {
         let f = fit(3, &data, &params(m, 0.0)).unwrap();
         assert_eq!(f.termination, Termination::Converged);
         for s in &f.scores {
@@ -73,7 +73,7 @@ fn two_items_closed_form_log_odds() {
         (vec![cw(0, 1, 2.5), cw(1, 0, 0.5)], 5f64.ln()),
         (vec![c(1, 0), c(1, 0), c(0, 1)], -(2f64.ln())),
     ] {
-        for m in METHODS {
+        for &m in METHODS {
             let f = fit(2, &data, &params(m, 0.0)).unwrap();
             let d = f.scores[0] - f.scores[1];
             assert!((d - want).abs() < 1e-9, "{m}: {d} vs {want}");
@@ -101,7 +101,7 @@ fn two_items_map_solves_penalised_stationarity() {
 #[test]
 fn undefeated_item_without_prior_is_no_mle() {
     let data = [c(0, 1), c(0, 2), c(1, 2), c(2, 1)];
-    for m in METHODS {
+    for &m in METHODS {
         let err = fit(3, &data, &params(m, 0.0)).unwrap_err();
         let FitError::NoMle {
             reason,
@@ -157,7 +157,7 @@ fn identifiability_components() {
 #[test]
 fn ties_are_half_wins() {
     // A tie alone: equal scores. One win plus one tie: W0 = 1.5, W1 = 0.5 ⇒ d = ln 3.
-    for m in METHODS {
+    for &m in METHODS {
         let f = fit(2, &tie(0, 1), &params(m, 0.0)).unwrap();
         assert!((f.scores[0] - f.scores[1]).abs() < 1e-12);
         let mut data = tie(0, 1).to_vec();
@@ -189,7 +189,7 @@ fn weights_equal_repetition() {
             doubled.push(x);
         }
     }
-    for m in METHODS {
+    for &m in METHODS {
         for alpha in [0.0, 0.3] {
             let a = fit(4, &doubled, &params(m, alpha)).unwrap();
             let b = fit(4, &weighted, &params(m, alpha)).unwrap();
@@ -211,7 +211,7 @@ fn weights_equal_repetition() {
 #[test]
 fn max_iterations_is_data_not_error() {
     let data = [c(0, 1), c(0, 1), c(1, 2), c(2, 0), c(2, 1)];
-    for m in METHODS {
+    for &m in METHODS {
         let p = FitParams::new(m, 0.1, 1e-12, 1).unwrap();
         let f = fit(3, &data, &p).unwrap();
         assert_eq!(f.termination, Termination::MaxIterations, "{m}");
@@ -289,11 +289,54 @@ fn invalid_inputs_are_typed_errors() {
     assert!("newton".parse::<Method>().is_err());
 }
 
+/// The names of `Method` and `Model`: each variant's name parses back in any case and is its
+/// serde name; the aliases and the errors are as they were when `FromStr` was written by hand.
+#[test]
+fn method_and_model_names() {
+    assert_eq!(Method::ALL, [Method::Mm, Method::Map]);
+    assert_eq!(Model::ALL, [Model::Bt, Model::CrowdBt]);
+    for &m in Method::ALL {
+        assert_eq!(m.as_str().parse::<Method>(), Ok(m));
+        assert_eq!(m.as_str().to_uppercase().parse::<Method>(), Ok(m));
+        assert_eq!(serde_json::to_value(m).unwrap(), m.as_str());
+    }
+    for &m in Model::ALL {
+        assert_eq!(m.as_str().parse::<Model>(), Ok(m));
+        assert_eq!(m.to_string().to_uppercase().parse::<Model>(), Ok(m));
+        assert_eq!(serde_json::to_value(m).unwrap(), m.as_str());
+    }
+    assert_eq!([Method::Mm.as_str(), Method::Map.as_str()], ["mm", "map"]);
+    assert_eq!(
+        [Model::Bt.as_str(), Model::CrowdBt.as_str()],
+        ["bt", "crowd-bt"]
+    );
+    for alias in ["opt", "Opt", "OPT"] {
+        assert_eq!(alias.parse::<Method>(), Ok(Method::Map));
+    }
+    for alias in ["crowd_bt", "CROWD_BT", "crowdbt", "CrowdBT"] {
+        assert_eq!(alias.parse::<Model>(), Ok(Model::CrowdBt));
+    }
+    assert_eq!(
+        "newton".parse::<Method>().unwrap_err().to_string(),
+        "unknown method \"newton\" (expected \"mm\" or \"map\")"
+    );
+    assert_eq!(
+        "crowd bt".parse::<Model>().unwrap_err().to_string(),
+        "unknown model \"crowd bt\" (expected \"bt\" or \"crowd-bt\")"
+    );
+    assert_eq!(
+        "".parse::<Model>(),
+        Err(ParamError::UnknownModel {
+            name: String::new()
+        })
+    );
+}
+
 #[test]
 fn degenerate_sizes() {
     let f = fit(1, &[], &params(Method::Map, 0.0)).unwrap();
     assert_eq!(f.scores, vec![0.0]);
-    for m in METHODS {
+    for &m in METHODS {
         let f = fit(3, &[], &params(m, 0.5)).unwrap();
         assert_eq!(f.termination, Termination::Converged);
         assert!(f.scores.iter().all(|s| s.abs() < 1e-15));

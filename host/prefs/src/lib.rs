@@ -70,7 +70,6 @@ pub mod record;
 use std::fmt;
 use std::io::{self, BufRead, BufReader, Write};
 use std::path::Path;
-use std::str::FromStr;
 
 use serde::Serialize;
 
@@ -115,12 +114,22 @@ impl Field {
 }
 use intern::Interner;
 
-/// The file format of a dataset.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+/// The file format of a dataset. Names `jsonl` (also `ndjson`, `json`) and `csv`, any case,
+/// derived (strum) for `FromStr`, `Display` and the file extensions [`Format::from_path`] knows.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, strum::IntoStaticStr, strum::EnumString,
+)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
+#[strum(
+    serialize_all = "lowercase",
+    ascii_case_insensitive,
+    parse_err_ty = UnknownFormatName,
+    parse_err_fn = unknown_format
+)]
 pub enum Format {
     /// JSON Lines: one JSON object per line.
+    #[strum(to_string = "jsonl", serialize = "ndjson", serialize = "json")]
     Jsonl,
     /// Comma-separated values with a header.
     Csv,
@@ -128,23 +137,15 @@ pub enum Format {
 
 impl Format {
     /// The format a file name's extension implies (case-insensitive): `.jsonl`, `.ndjson` and
-    /// `.json` are JSON Lines, `.csv` is CSV.
+    /// `.json` are JSON Lines, `.csv` is CSV (the names `FromStr` reads).
     pub fn from_path(path: &Path) -> Option<Self> {
-        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
-        match ext.as_str() {
-            "jsonl" | "ndjson" | "json" => Some(Self::Jsonl),
-            "csv" => Some(Self::Csv),
-            _ => None,
-        }
+        path.extension()?.to_str()?.parse().ok()
     }
 }
 
 impl fmt::Display for Format {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Self::Jsonl => "jsonl",
-            Self::Csv => "csv",
-        })
+        f.write_str(self.into())
     }
 }
 
@@ -153,17 +154,9 @@ impl fmt::Display for Format {
 #[error("unknown dataset format {0:?}; expected \"jsonl\" or \"csv\"")]
 pub struct UnknownFormatName(pub String);
 
-impl FromStr for Format {
-    type Err = UnknownFormatName;
-
-    /// `jsonl` (also `ndjson`, `json`) or `csv`, case-insensitive.
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().as_str() {
-            "jsonl" | "ndjson" | "json" => Ok(Self::Jsonl),
-            "csv" => Ok(Self::Csv),
-            _ => Err(UnknownFormatName(s.to_string())),
-        }
-    }
+/// `FromStr`'s error for [`Format`] (strum's `parse_err_fn`).
+fn unknown_format(name: &str) -> UnknownFormatName {
+    UnknownFormatName(name.to_owned())
 }
 
 /// How to read a dataset.

@@ -121,6 +121,12 @@ fn format_from_extension_and_override() {
     assert_eq!(p("jsonl"), None);
     assert_eq!("csv".parse::<Format>(), Ok(Format::Csv));
     assert_eq!("JSONL".parse::<Format>(), Ok(Format::Jsonl));
+    assert_eq!("NdJson".parse::<Format>(), Ok(Format::Jsonl));
+    assert_eq!("json".parse::<Format>(), Ok(Format::Jsonl));
+    assert_eq!(
+        [Format::Jsonl, Format::Csv].map(|f| f.to_string()),
+        ["jsonl", "csv"]
+    );
     assert_eq!(
         "xml".parse::<Format>().unwrap_err().to_string(),
         "unknown dataset format \"xml\"; expected \"jsonl\" or \"csv\""
