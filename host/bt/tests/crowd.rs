@@ -13,7 +13,8 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tp2p_bt::{
-    Comparison, FitParams, Model, ReliabilityPrior, SummaryOptions, fit_crowd, rank_with,
+    Comparison, CrowdError, FitParams, Model, ReliabilityPrior, SummaryOptions, fit_crowd,
+    rank_with,
 };
 use tp2p_prefs::{Dataset, DatasetBuilder, NewJudgment, ReadOptions};
 
@@ -173,7 +174,7 @@ fn one_consistent_annotator_is_plain_bt() {
 }
 
 #[test]
-fn crowd_bt_refuses_mm_and_bad_priors() {
+fn crowd_bt_refuses_mm_alpha_0_and_bad_priors() {
     let data = [Comparison {
         winner: 0,
         loser: 1,
@@ -188,6 +189,20 @@ fn crowd_bt_refuses_mm_and_bad_priors() {
         e.to_string(),
         "crowd-bt fits by maximum a posteriori (map), not mm"
     );
+    let mle = FitParams {
+        alpha: 0.0,
+        ..FitParams::default()
+    };
+    let two_ways = [
+        data[0],
+        Comparison {
+            winner: 1,
+            loser: 0,
+            weight: 1.0,
+        },
+    ];
+    let e = fit_crowd(2, &two_ways, &[0, 0], 1, &mle, &ReliabilityPrior::default()).unwrap_err();
+    assert_eq!(e, CrowdError::NoPrior);
     let bad = ReliabilityPrior { a: 0.5, b: 1.0 };
     assert!(fit_crowd(2, &data, &[0], 1, &FitParams::default(), &bad).is_err());
     let e = fit_crowd(

@@ -10,7 +10,8 @@
 //!
 //! # Priors
 //! - Strengths: the Bradley–Terry prior of [`FitParams`] (`Map`, `α·Σθ²`, default
-//!   `θ_i ~ N(0, 1)`), so a crowd fit and a `bt` fit of the same data differ only by `η`.
+//!   `θ_i ~ N(0, 1)`), so a crowd fit and a `bt` fit of the same data differ only by `η`; `α > 0`
+//!   ([`CrowdError::NoPrior`]: without it the posterior need not have a mode).
 //! - Reliabilities: `η_k ~ Beta(a, b)`, default [`ReliabilityPrior::default`] `Beta(2, 1)`
 //!   (density `2η`). Why: the likelihood is unchanged by `(θ, η) → (−θ, 1 − η)`, so *some*
 //!   prior must say that annotators are more often right than wrong; `Beta(2, 1)` says it with
@@ -103,6 +104,15 @@ pub enum CrowdError {
         /// The method asked for.
         method: Method,
     },
+    /// `α = 0`: without a prior on the strengths the posterior need not have a mode. A strength
+    /// can run off to `±∞` while the reliabilities absorb the answers it then contradicts (the
+    /// likelihood of each comparison stays above `min(η, 1 − η)`), even where the beat graph
+    /// would give Bradley–Terry its MLE.
+    #[error(
+        "crowd-bt needs a prior on the strengths (alpha > 0): at alpha = 0 a strength can run off \
+         to infinity while the reliabilities absorb the answers it contradicts"
+    )]
+    NoPrior,
     /// One annotator index per comparison is needed.
     #[error("{comparisons} comparisons but {annotators} annotator indices")]
     Lengths {
@@ -393,12 +403,12 @@ struct Em {
     r: Vec<f64>,
 }
 
-/// Fits Crowd-BT by EM (module docs): `annotators[c]` is the annotator (in
-/// `0..n_annotators`) of `comparisons[c]`.
+/// Fits Crowd-BT by joint Newton with EM as its safeguard (module docs): `annotators[c]` is
+/// the annotator (in `0..n_annotators`) of `comparisons[c]`.
 ///
 /// # Errors
-/// [`CrowdError`] for invalid input, a non-`Map` method or prior, and the errors of
-/// [`crate::fit`].
+/// [`CrowdError`] for invalid input, a non-`Map` method, `α = 0` or an invalid prior, and the
+/// errors of [`crate::fit`].
 pub fn fit_crowd(
     n_items: usize,
     comparisons: &[Comparison],
@@ -419,6 +429,9 @@ fn check(params: &FitParams, prior: &ReliabilityPrior) -> Result<(), CrowdError>
         return Err(CrowdError::Method {
             method: params.method,
         });
+    }
+    if params.alpha == 0.0 {
+        return Err(CrowdError::NoPrior);
     }
     Ok(())
 }
@@ -469,15 +482,6 @@ fn climb(
     mut em: Em,
     solver: Solver,
 ) -> Result<(CrowdFit, f64), FitError> {
-    if params.alpha == 0.0 && problem.agg.n_items > 1 {
-        let ident = check_identifiability(problem.agg.n_items, problem.comparisons);
-        if !ident.has_mle() {
-            return Err(FitError::NoMle {
-                reason: ident.explain(),
-                identifiability: Box::new(ident),
-            });
-        }
-    }
     let n = problem.annotator_weights();
     // Each M-step's Newton fit is warm-started and needs no more precision than EM itself.
     let inner = FitParams {

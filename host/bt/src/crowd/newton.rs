@@ -29,7 +29,6 @@ use nalgebra::{DMatrix, DVector};
 
 use super::{Em, Problem, ReliabilityPrior};
 use crate::Comparison;
-use crate::data::centre;
 use crate::map::hess_vec;
 
 /// Largest number of free reliabilities for which the preconditioner factors the dense Schur
@@ -291,14 +290,7 @@ impl Preconditioner {
     }
 
     /// `z = M⁻¹ r` (`z`'s non-free reliabilities are 0).
-    fn apply(
-        &mut self,
-        problem: &Problem<'_>,
-        at: &Local,
-        r: &[f64],
-        z: &mut [f64],
-        project: bool,
-    ) {
+    fn apply(&mut self, problem: &Problem<'_>, at: &Local, r: &[f64], z: &mut [f64]) {
         let n = self.inv_diag.len();
         z.fill(0.0);
         let Some(chol) = &self.schur else {
@@ -307,9 +299,6 @@ impl Preconditioner {
             }
             for &k in &self.free {
                 z[n + k] = r[n + k] / at.diag_eta[k];
-            }
-            if project {
-                centre(&mut z[..n]);
             }
             return;
         };
@@ -335,9 +324,6 @@ impl Preconditioner {
         problem.border.apply(&at.border, t, product);
         for (i, zi) in z[..n].iter_mut().enumerate() {
             *zi = (r[i] - product[i]) * self.inv_diag[i];
-        }
-        if project {
-            centre(&mut z[..n]);
         }
     }
 }
@@ -419,20 +405,12 @@ impl Newton {
             self.at.x[n..].copy_from_slice(&em.eta);
             self.at.evaluate(problem, alpha, prior);
         }
-        let project = alpha == 0.0;
-        if project {
-            // Σ g_θ = 0 in theory; remove round-off so that the system stays consistent.
-            centre(&mut self.at.grad[..n]);
-        }
         let roles = roles(&self.at, n);
         let Some(mut pre) = Preconditioner::new(problem, alpha, &self.at, &roles) else {
             return Step::Declined;
         };
-        if !(self.at.f.is_finite() && self.solve(problem, alpha, &mut pre, &roles, project)) {
+        if !(self.at.f.is_finite() && self.solve(problem, alpha, &mut pre, &roles)) {
             return Step::Declined;
-        }
-        if project {
-            centre(&mut self.dir[..n]);
         }
         let slope: f64 = self.at.grad.iter().zip(&self.dir).map(|(g, d)| g * d).sum();
         if slope.is_nan() || slope >= 0.0 || !self.line_search(problem, alpha, prior, &roles) {
@@ -470,7 +448,6 @@ impl Newton {
         alpha: f64,
         pre: &mut Preconditioner,
         roles: &[Role],
-        project: bool,
     ) -> bool {
         let n = problem.agg.n_items;
         let [mut r, mut z, mut p, mut hp] = std::mem::take(&mut self.cg);
@@ -487,7 +464,7 @@ impl Newton {
         self.dir.fill(0.0);
         let mut ok = r0 > 0.0;
         if ok {
-            pre.apply(problem, &self.at, &r, &mut z, project);
+            pre.apply(problem, &self.at, &r, &mut z);
             p.copy_from_slice(&z);
             let mut rz = dot(&r, &z);
             for it in 0..2 * r.len() + 10 {
@@ -505,7 +482,7 @@ impl Newton {
                 if dot(&r, &r).sqrt() <= forcing * r0 {
                     break;
                 }
-                pre.apply(problem, &self.at, &r, &mut z, project);
+                pre.apply(problem, &self.at, &r, &mut z);
                 let rz_new = dot(&r, &z);
                 let beta = rz_new / rz;
                 rz = rz_new;

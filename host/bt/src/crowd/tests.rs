@@ -116,7 +116,7 @@ fn newton_matches_em_on_the_crowd_case() {
 #[test]
 fn newton_matches_em_on_random_crowds() {
     let mut rng = ChaCha8Rng::seed_from_u64(21);
-    for case in 0..16 {
+    for case in 0..20 {
         let n_items = [5, 12, 30][case % 3];
         let strength: Vec<f64> = (0..n_items).map(|_| rng.random_range(-2.0..2.0)).collect();
         let (mut data, mut who) = (Vec::new(), Vec::new());
@@ -152,9 +152,17 @@ fn newton_matches_em_on_random_crowds() {
                 who.push(k);
             }
         }
-        // The default priors; a flatter strength prior; a reliability prior with b > 1.
-        let model = match case % 4 {
+        // The default priors; a flatter and a tighter strength prior; a reliability prior with
+        // b > 1.
+        let model = match case % 5 {
             0 | 1 => (FitParams::default(), ReliabilityPrior::default()),
+            4 => (
+                FitParams {
+                    alpha: 2.0,
+                    ..FitParams::default()
+                },
+                ReliabilityPrior::default(),
+            ),
             2 => (
                 FitParams {
                     alpha: 0.05,
