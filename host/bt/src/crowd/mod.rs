@@ -64,6 +64,8 @@ use super::{
 
 /// Mean absolute change of `θ` and of `η` in an EM cycle at which the climb stops.
 const EM_TOL: f64 = 1e-8;
+/// Comparisons from which the two starts climb on two threads.
+const PARALLEL_COMPARISONS: usize = 2000;
 /// Cap on EM maps plus Newton steps.
 const EM_MAX_ITER: usize = 5000;
 /// Bound of the starting reliabilities, `[1 − ETA_START, ETA_START]`, and the MAP of an
@@ -467,8 +469,10 @@ fn fit_problem(
         let em = problem.start(params, prior, equal_vote)?;
         climb(problem, params, prior, em, solver)
     };
-    let (a, pa) = from(true)?;
-    let (b, pb) = from(false)?;
+    // The two climbs are independent: on two threads once a thread costs less than the climb.
+    let parallel = problem.comparisons.len() >= PARALLEL_COMPARISONS;
+    let (a, b) = super::par::both(parallel, || from(true), || from(false));
+    let ((a, pa), (b, pb)) = (a?, b?);
     Ok(if pb > pa { b } else { a })
 }
 
