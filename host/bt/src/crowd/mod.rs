@@ -64,6 +64,8 @@ use super::{
 
 /// Mean absolute change of `θ` and of `η` in an EM cycle at which the climb stops.
 const EM_TOL: f64 = 1e-8;
+/// Tolerance of the Bradley–Terry fits that give the starting points.
+const START_TOL: f64 = 1e-4;
 /// Comparisons from which the two starts climb on two threads.
 const PARALLEL_COMPARISONS: usize = 2000;
 /// Cap on EM maps plus Newton steps.
@@ -349,7 +351,12 @@ impl<'a> Problem<'a> {
                 0.0,
             )
         });
-        let theta = fit_aggregated(&agg, self.comparisons, params, None)?.scores;
+        // A starting point needs no more than the ranking and rough strengths.
+        let rough = FitParams {
+            tol: START_TOL.max(params.tol),
+            ..*params
+        };
+        let theta = fit_aggregated(&agg, self.comparisons, &rough, None)?.scores;
         let mut agree = vec![0.0; self.n_annotators];
         for (c, &k) in self.comparisons.iter().zip(self.annotators) {
             let d = theta[c.winner] - theta[c.loser];
