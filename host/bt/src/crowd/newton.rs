@@ -1,5 +1,5 @@
-//! Projected Newton on `(θ, η)` jointly for the Crowd-BT MAP (module docs of [`super`]), used
-//! once a few EM cycles have found the basin.
+//! Projected Newton on `(θ, η)` jointly for the Crowd-BT MAP (module docs of [`super`]), from
+//! each starting point, with an EM cycle wherever it declines a step.
 //!
 //! Minimises `F(θ, η) = −log posterior = α·Σθ² − Σ_c w_c ln u_c − Σ_k ln Beta(η_k; a, b)`,
 //! `u_c = η σ(d) + (1 − η) σ(−d)`, `d = θ_winner − θ_loser`, over `η ∈ [0, 1]^K`. With
