@@ -66,7 +66,8 @@ use super::{
 const EM_TOL: f64 = 1e-8;
 /// Tolerance of the Bradley–Terry fits that give the starting points.
 const START_TOL: f64 = 1e-4;
-/// Comparisons from which the two starts climb on two threads.
+/// Comparisons from which the two starts climb on two threads (and the beat graph is checked
+/// beside the set-up).
 const PARALLEL_COMPARISONS: usize = 2000;
 /// Cap on EM maps plus Newton steps.
 const EM_MAX_ITER: usize = 5000;
@@ -733,8 +734,13 @@ pub fn infer_crowd(
     options: &SummaryOptions,
 ) -> Result<CrowdInference, CrowdError> {
     check(params, prior)?;
-    let problem = Problem::new(n_items, comparisons, annotators, n_annotators)?;
-    let identifiability = check_identifiability(n_items, comparisons);
+    // Independent, as in `crate::infer`: the beat graph on a second thread.
+    let (identifiability, problem) = super::par::both(
+        comparisons.len() >= PARALLEL_COMPARISONS,
+        || check_identifiability(n_items, comparisons),
+        || Problem::new(n_items, comparisons, annotators, n_annotators),
+    );
+    let problem = problem?;
     let crowd = fit_problem(&problem, params, prior, None, Solver::Newton)?;
     let eta: Vec<f64> = crowd.reliability.iter().map(|r| r.eta).collect();
     let curv = curvature(&problem, &crowd.fit.scores, &eta);
