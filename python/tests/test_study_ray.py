@@ -4,6 +4,7 @@ environment. The CI's Ray block runs this file in .venv-ray (`pip install "./pyt
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import os
 import signal
@@ -11,6 +12,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -19,19 +21,21 @@ import tp2p.study
 from conftest import need
 from study_common import ARMS, EVAL, FRAMES, SEEDS, THREADS, assert_same_study, cli_study, table_of
 
+# What tp2p.study.start_local sets before it imports Ray (loopback only, no usage statistics); this
+# module imports Ray first, so it sets them itself.
+os.environ.update(tp2p.study._LOOPBACK_ENV)
 try:
     import ray
 except ImportError:
     ray = None
 
-# Ray's usage statistics would go online: off, for this process and the instances it starts.
-os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
-
 
 @pytest.fixture(scope="module")
 def local_ray():
     need(ray is not None, 'ray is not installed (pip install "./python[ray]")')
-    ray.init(num_cpus=THREADS, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the warning that the instance is not on loopback
+        tp2p.study.start_local(THREADS)
     yield ray
     ray.shutdown()
 
@@ -50,6 +54,58 @@ def test_a_study_on_ray_equals_tp2p_study(local_ray, reference, tmp_path):
     res = _study(tmp_path)
     assert_same_study(reference[0], tmp_path)
     assert res.table == table_of(reference[1])
+
+
+def _descendants(root: int) -> set:
+    """``root`` and every process below it (Ray's GCS, raylet, agents and workers are)."""
+    children: dict = {}
+    for p in Path("/proc").iterdir():
+        try:
+            if p.name.isdigit():
+                ppid = int((p / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                children.setdefault(ppid, []).append(int(p.name))
+        except OSError:
+            pass
+    found, todo = set(), [root]
+    while todo:
+        pid = todo.pop()
+        found.add(pid)
+        todo.extend(children.get(pid, []))
+    return found
+
+
+def _listening(pids: set) -> list:
+    """(address, port) of every TCP socket in LISTEN state that one of ``pids`` holds, read from
+    the kernel's tables (/proc/net/tcp, tcp6), not from Ray."""
+    inodes = set()
+    for pid in pids:
+        try:
+            for fd in Path(f"/proc/{pid}/fd").iterdir():
+                link = os.readlink(fd)
+                if link.startswith("socket:["):
+                    inodes.add(link[8:-1])
+        except OSError:
+            pass
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            f = line.split()
+            if f[3] != "0A" or f[9] not in inodes:  # 0A: LISTEN
+                continue
+            addr, port = f[1].split(":")
+            # Each 32-bit word of the address is in host (little-endian) order.
+            raw = b"".join(bytes.fromhex(addr[i : i + 8])[::-1] for i in range(0, len(addr), 8))
+            found.append((ipaddress.ip_address(raw), int(port, 16)))
+    return found
+
+
+def test_a_local_instance_listens_on_loopback_only(local_ray):
+    sockets = _listening(_descendants(os.getpid()))
+    # At least the GCS, the raylet's two servers, this driver and one worker.
+    assert len(sockets) >= 5, sockets
+    off = [(a, p) for a, p in sockets if not (a.is_loopback or (a.version == 6 and a.ipv4_mapped and a.ipv4_mapped.is_loopback))]
+    assert not off, f"listening beyond loopback: {off}"
+    assert ray.util.get_node_ip_address() == "127.0.0.1"
 
 
 def _training_workers() -> list:

@@ -27,11 +27,12 @@ import argparse
 import os
 import sys
 import time
+import warnings
 from typing import Any, Callable, List, Optional, Sequence, Union
 
 from tp2p._tp2p import RunResult, StudyPlan, StudyResult, TaskFile, learning_task, write_study
 
-__all__ = ["DEFAULT_ARMS", "TASK_NAME", "RayMissing", "plan", "run"]
+__all__ = ["DEFAULT_ARMS", "TASK_NAME", "RayMissing", "plan", "run", "start_local"]
 
 #: ``tp2p study``'s default arms.
 DEFAULT_ARMS = ("plain", "wfa-paper", "wfa-potential")
@@ -45,7 +46,19 @@ class RayMissing(ImportError):
     """Ray is not installed; the message says which extra to install."""
 
 
-def _ray():
+#: Read by Ray when it is imported (its ``ray_constants``): ``0`` is the single-node mode Ray uses on
+#: macOS and Windows, where the GCS, the raylet and the workers listen on and advertise 127.0.0.1
+#: (without it, Linux Ray 2.61 turns ``_node_ip_address="127.0.0.1"`` into the host's address and
+#: listens on all interfaces). Such an instance refuses other nodes, which a local one has none of.
+#: Ray's usage statistics would go online: off.
+_LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
+
+
+def _ray(local: bool = False):
+    """Imports Ray; for a local instance, first sets :data:`_LOOPBACK_ENV` (unless the caller set them)."""
+    if local:
+        for k, v in _LOOPBACK_ENV.items():
+            os.environ.setdefault(k, v)
     try:
         import ray
     except ImportError as e:
@@ -122,17 +135,36 @@ def _job(
         batch.close()
 
 
-def _connect(ray_mod, address: str, num_cpus: Optional[int]) -> None:
-    """Joins the cluster at ``address``, or starts a local instance for ``"local"``; an
-    instance this process already joined is used as it is."""
+def start_local(num_cpus: Optional[int] = None):
+    """Starts the local Ray instance ``--ray local`` starts (``num_cpus`` CPUs, default all) and
+    returns the ``ray`` module; an instance this process already joined is used as it is.
+
+    The instance listens on 127.0.0.1 only, has no dashboard, sends no usage statistics and
+    forwards no worker output. Loopback needs :data:`_LOOPBACK_ENV` set before Ray is imported:
+    this function sets it, so a process that imports ``ray`` before must set it itself (otherwise
+    this warns)."""
+    ray_mod = _ray(local=True)
     if ray_mod.is_initialized():
-        return
+        return ray_mod
+    ray_mod.init(num_cpus=num_cpus, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    if ray_mod.util.get_node_ip_address() != "127.0.0.1":
+        warnings.warn(
+            "the local Ray instance listens on all interfaces: ray was imported before "
+            "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 was set (set it before importing ray)",
+            stacklevel=2,
+        )
+    return ray_mod
+
+
+def _connect(address: str, num_cpus: Optional[int]):
+    """Joins the cluster at ``address``, or starts a local instance for ``"local"``
+    (:func:`start_local`); an instance this process already joined is used as it is."""
     if address == "local":
-        # Loopback only, and no usage statistics sent online.
-        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-        ray_mod.init(num_cpus=num_cpus, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
-    else:
+        return start_local(num_cpus)
+    ray_mod = _ray()
+    if not ray_mod.is_initialized():
         ray_mod.init(address=address, log_to_driver=False)
+    return ray_mod
 
 
 def _gather_ray(
@@ -191,11 +223,11 @@ def run(
             results.append(_job(study, arm, seed, *env))
             on_done(results[-1])
     else:
-        ray_mod = _ray()
+        _ray(local=ray == "local")
         # Bad settings are refused before any Ray instance starts; the plan is then made again
         # (its task kept) with the cluster's CPUs as `threads`.
         study = plan(arms=arms, seeds=seeds, frames=frames, task=task, **settings)
-        _connect(ray_mod, ray, num_cpus)
+        ray_mod = _connect(ray, num_cpus)
         if "threads" not in settings:
             cpus = max(1, int(ray_mod.cluster_resources().get("CPU", 1)))
             study = plan(arms=arms, seeds=seeds, frames=frames, task=study.task(), threads=cpus, **settings)
@@ -232,7 +264,7 @@ def _args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     a = _args(argv)
     try:
-        _ray()
+        _ray(local=a.ray == "local")
     except RayMissing as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
