@@ -146,7 +146,14 @@ def start_local(num_cpus: Optional[int] = None):
     ray_mod = _ray(local=True)
     if ray_mod.is_initialized():
         return ray_mod
-    ray_mod.init(num_cpus=num_cpus, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    # "local": a new instance even when RAY_ADDRESS or a `ray start` on this host names another.
+    ray_mod.init(
+        address="local",
+        num_cpus=num_cpus,
+        include_dashboard=False,
+        _node_ip_address="127.0.0.1",
+        log_to_driver=False,
+    )
     if ray_mod.util.get_node_ip_address() != "127.0.0.1":
         warnings.warn(
             "the local Ray instance listens on all interfaces: ray was imported before "
