@@ -35,6 +35,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Sequence
 
 import tp2p.study
 
@@ -68,7 +69,8 @@ def _worker_cpu() -> float:
     mine = {os.getpid()}
     for _ in range(6):  # driver -> raylet -> worker is two levels; a few more do no harm
         mine |= {pid for pid, (ppid, _, _) in procs.items() if ppid in mine}
-    return sum(cpu for pid, (_, cpu, t) in procs.items() if pid in mine and t.startswith(b"ray::") and b"Agent" not in t)
+    workers = (pid for pid, (_, _, t) in procs.items() if t.startswith(b"ray::") and b"Agent" not in t)
+    return sum(procs[pid][1] for pid in workers if pid in mine)
 
 
 def _child_overhead(task) -> dict:
@@ -166,42 +168,49 @@ def _load() -> str:
     return ", ".join(f"{x:.1f}" for x in os.getloadavg())
 
 
+def _report_throughput(rounds: list) -> None:
+    rows = [("in process (ray=None)", "1", "here_wall", "here_cpu"), ("Ray, 1 worker", "1", "wall", "cpu"),
+            ("Ray, 2 workers", "2", "wall", "cpu")]
+    print("| configuration | study wall s (each round) | frames/s (best) | CPU s (best) | CPU / wall (best) "
+          "| frames per CPU s (all) |")
+    print("|---|---|---|---|---|---|")
+    best = []
+    for name, kind, wall, cpu in rows:
+        ms = [r[kind] for r in rounds]
+        b = min(ms, key=lambda m: m[wall])
+        # Frames per CPU second over all rounds: the CPU a run needs varies less than what it gets.
+        best.append((b["frames"] / b[wall], sum(m["frames"] for m in ms) / sum(m[cpu] for m in ms)))
+        walls = ", ".join(f"{m[wall]:.1f}" for m in ms)
+        print(f"| {name} | {walls} | {best[-1][0]:,.0f} | {b[cpu]:.1f} | {b[cpu] / b[wall]:.2f} | {best[-1][1]:,.0f} |")
+    (h, eh), (f1, e1), (f2, e2) = best
+    per = ", ".join(f"{r['2']['frames'] / r['2']['wall'] / (r['1']['frames'] / r['1']['wall']):.2f}" for r in rounds)
+    print(f"\n1 worker / in process: {f1 / h:.2f}x (target >= 0.8x); frames per CPU s {e1 / eh:.2f}x")
+    print(f"2 workers / 1 worker: {f2 / f1:.2f}x wall clock, best rounds (each round: {per}; target >= 1.6x); "
+          f"with a core per worker (CPU-time accounting): {2 * e2 / e1:.2f}x")
+
+
+def _report_phases(title: str, ms: list, total: Sequence[str], phases: Sequence[tuple]) -> None:
+    """The overhead's total over the ``total`` phases (best and each), then every phase."""
+    sums = [sum(m[k] for k in total) for m in ms]
+    print(f"{title}: {min(sums):.1f} s best (each: {', '.join(f'{t:.1f}' for t in sums)}; target <= 5 s), of which")
+    for key, what in phases:
+        print(f"  {what}: {', '.join(f'{m[key]:.2f}' for m in ms)} s")
+
+
 def _report(a, rounds: list, attached: list, started: str, t_total: float) -> None:
     import ray
 
     print(f"Ray {ray.__version__}, Python {sys.version.split()[0]}, {os.cpu_count()} cores; "
           f"load average (1, 5, 15 min) {started} at the start, {_load()} at the end; {t_total:.0f} s")
     print(f"study: {a.jobs} jobs x {a.frames:,} frames (wfa-paper, warehouse), {a.rounds} rounds, best round shown\n")
-    rows = [("in process (ray=None)", "1", "here_wall", "here_cpu"), ("Ray, 1 worker", "1", "wall", "cpu"),
-            ("Ray, 2 workers", "2", "wall", "cpu")]
-    print("| configuration | study wall s (each round) | frames/s (best) | CPU s (best) | CPU / wall (best) | frames per CPU s (all) |")
-    print("|---|---|---|---|---|---|")
-    best = {}
-    for name, kind, wall, cpu in rows:
-        ms = [r[kind] for r in rounds]
-        b = min(ms, key=lambda m: m[wall])
-        # Frames per CPU second over all rounds: the CPU a run needs varies less than what it gets.
-        best[name] = (b["frames"] / b[wall], sum(m["frames"] for m in ms) / sum(m[cpu] for m in ms))
-        walls = ", ".join(f"{m[wall]:.1f}" for m in ms)
-        print(f"| {name} | {walls} | {best[name][0]:,.0f} | {b[cpu]:.1f} | {b[cpu] / b[wall]:.2f} | {best[name][1]:,.0f} |")
-    (h, eh), (f1, e1), (f2, e2) = best.values()
-    fps = lambda m: m["frames"] / m["wall"]  # noqa: E731
-    per = ", ".join(f"{fps(r['2']) / fps(r['1']):.2f}" for r in rounds)
-    print(f"\n1 worker / in process: {f1 / h:.2f}x (target >= 0.8x); frames per CPU s {e1 / eh:.2f}x")
-    print(f"2 workers / 1 worker: {f2 / f1:.2f}x wall clock, best rounds (each round: {per}; target >= 1.6x); "
-          f"with a core per worker (CPU-time accounting): {2 * e2 / e1:.2f}x")
-    o = [r["overhead"] for r in rounds]
-    total = [m["import"] + m["init"] + m["first"] + m["shutdown"] for m in o]
-    print(f"fixed overhead of --ray local (best round): {min(total):.1f} s (each round: "
-          f"{', '.join(f'{t:.1f}' for t in total)}; target <= 5 s), of which")
-    for key, what in (("import", "import ray"), ("init", "ray.init"), ("first", "first tiny study - in process"),
-                      ("shutdown", "ray.shutdown"), ("second", "(a second tiny study on the running instance - in process)")):
-        print(f"  {what}: {', '.join(f'{m[key]:.2f}' for m in o)} s")
-    total = [m["import"] + m["first"] + m["shutdown"] for m in attached]
-    print(f"fixed overhead on a running instance (ray start --head, then --ray ADDRESS; best): {min(total):.1f} s "
-          f"(each: {', '.join(f'{t:.1f}' for t in total)}), of which")
-    for key, what in (("import", "import ray"), ("first", "joining + tiny study - in process"), ("shutdown", "leaving")):
-        print(f"  {what}: {', '.join(f'{m[key]:.2f}' for m in attached)} s")
+    _report_throughput(rounds)
+    local = ("import", "init", "first", "shutdown")
+    _report_phases("fixed overhead of --ray local", [r["overhead"] for r in rounds], local, (
+        ("import", "import ray"), ("init", "ray.init"), ("first", "first tiny study - in process"),
+        ("shutdown", "ray.shutdown"), ("second", "(a second tiny study on the running instance - in process)")))
+    _report_phases("fixed overhead on a running instance (ray start --head, then --ray ADDRESS)", attached,
+                   ("import", "first", "shutdown"),
+                   (("import", "import ray"), ("first", "joining + tiny study - in process"), ("shutdown", "leaving")))
 
 
 def main() -> None:

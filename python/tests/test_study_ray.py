@@ -103,7 +103,8 @@ def test_a_local_instance_listens_on_loopback_only(local_ray):
     sockets = _listening(_descendants(os.getpid()))
     # At least the GCS, the raylet's two servers, this driver and one worker.
     assert len(sockets) >= 5, sockets
-    off = [(a, p) for a, p in sockets if not (a.is_loopback or (a.version == 6 and a.ipv4_mapped and a.ipv4_mapped.is_loopback))]
+    mapped = lambda a: a.version == 6 and a.ipv4_mapped is not None and a.ipv4_mapped.is_loopback  # noqa: E731
+    off = [(a, p) for a, p in sockets if not (a.is_loopback or mapped(a))]
     assert not off, f"listening beyond loopback: {off}"
     assert ray.util.get_node_ip_address() == "127.0.0.1"
 
