@@ -76,7 +76,7 @@ def _worker_cpu() -> float:
 def _child_overhead(task) -> dict:
     here = min(_study(None, TINY, 1, task)[0] for _ in range(2))
     t0 = time.perf_counter()
-    ray = tp2p.study._ray(local=True)
+    ray = tp2p.study._ray(loopback=True)
     t1 = time.perf_counter()
     tp2p.study.start_local(1)
     t2 = time.perf_counter()

@@ -32,6 +32,24 @@ def test_without_ray_the_module_names_the_extra(tmp_path):
     assert not any(tmp_path.iterdir())  # nothing written
 
 
+@pytest.mark.parametrize(
+    "address, loopback",
+    [
+        ("local", True),
+        ("127.0.0.1:6379", True),
+        ("localhost:6379", True),
+        ("ray://127.0.0.2:10001", True),
+        ("[::1]:6379", True),
+        ("auto", False),
+        ("192.0.2.2:6379", False),
+        ("ray://head:10001", False),
+        ("[2001:db8::1]:6379", False),
+    ],
+)
+def test_a_driver_joins_in_loopback_mode_exactly_for_loopback_addresses(address, loopback):
+    assert tp2p.study._loopback(address) is loopback
+
+
 def test_jobs_in_this_process_equal_tp2p_study(tp2p_bin, tmp_path):
     stdout = cli_study(tp2p_bin, tmp_path / "cli")
     res = tp2p.study.run(

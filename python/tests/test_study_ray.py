@@ -7,9 +7,12 @@ from __future__ import annotations
 import ipaddress
 import json
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import warnings
@@ -165,6 +168,38 @@ def test_the_module_on_its_own_local_instance_equals_tp2p_study(reference, tmp_p
     cmd = [sys.executable, "-m", "tp2p.study", "--ray", "local", "--num-cpus", str(THREADS)]
     cmd += ["--arms", ",".join(ARMS), "--seeds", str(SEEDS), "--frames", str(FRAMES), "--eval-layouts", str(EVAL)]
     r = subprocess.run([*cmd, "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert_same_study(reference[0], tmp_path)
+    assert table_of(r.stdout) == table_of(reference[1])
+
+
+def test_a_study_joining_a_running_loopback_instance_equals_tp2p_study(reference, tmp_path):
+    # docs/ray.md's "paying the start-up once": `ray start` on loopback, then --ray 127.0.0.1:PORT
+    # from a shell without the variable (tp2p.study sets it for a loopback address).
+    need(ray is not None, 'ray is not installed (pip install "./python[ray]")')
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ray_bin = str(Path(sys.executable).parent / "ray")
+    bare = {k: v for k, v in os.environ.items() if k != "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"}
+    temp = tempfile.mkdtemp(prefix="ray-")  # short: Ray's socket paths live in it
+    cmd = [ray_bin, "start", "--head", "--block", f"--port={port}", f"--num-cpus={THREADS}", f"--temp-dir={temp}",
+           "--node-ip-address=127.0.0.1", "--include-dashboard=false", "--disable-usage-stats"]
+    log = Path(temp) / "start.log"
+    with open(log, "w") as out:
+        head = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env={**bare, **tp2p.study._LOOPBACK_ENV})
+    try:
+        deadline = time.monotonic() + 120
+        while "block forever" not in log.read_text():
+            assert head.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(0.2)
+        cmd = [sys.executable, "-m", "tp2p.study", "--ray", f"127.0.0.1:{port}", "--arms", ",".join(ARMS)]
+        cmd += ["--seeds", str(SEEDS), "--frames", str(FRAMES), "--eval-layouts", str(EVAL), "--out", str(tmp_path)]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=bare)  # without the mode: a hang
+    finally:
+        head.terminate()  # ray start --block stops the instance's processes on SIGTERM
+        head.wait(60)
+        shutil.rmtree(temp, ignore_errors=True)
     assert r.returncode == 0, r.stderr
     assert_same_study(reference[0], tmp_path)
     assert table_of(r.stdout) == table_of(reference[1])

@@ -24,6 +24,7 @@ From the shell (``pip install "./python[ray]"``)::
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import os
 import sys
 import time
@@ -54,9 +55,23 @@ class RayMissing(ImportError):
 _LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
 
 
-def _ray(local: bool = False):
-    """Imports Ray; for a local instance, first sets :data:`_LOOPBACK_ENV` (unless the caller set them)."""
-    if local:
+def _loopback(address: str) -> bool:
+    """Whether ``address`` is ``"local"`` or names this host's loopback (``127.0.0.1:6379``): a
+    driver joining an instance on loopback must be in the same mode, or it looks for the instance
+    at the host's address and waits for it."""
+    if address == "local":
+        return True
+    host = address.split("://")[-1].rsplit(":", 1)[0].strip("[]")
+    try:
+        return host == "localhost" or ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _ray(loopback: bool = False):
+    """Imports Ray; for an instance on loopback, first sets :data:`_LOOPBACK_ENV` (unless the
+    caller set them)."""
+    if loopback:
         for k, v in _LOOPBACK_ENV.items():
             os.environ.setdefault(k, v)
     try:
@@ -143,7 +158,7 @@ def start_local(num_cpus: Optional[int] = None):
     forwards no worker output. Loopback needs :data:`_LOOPBACK_ENV` set before Ray is imported:
     this function sets it, so a process that imports ``ray`` before must set it itself (otherwise
     this warns)."""
-    ray_mod = _ray(local=True)
+    ray_mod = _ray(loopback=True)
     if ray_mod.is_initialized():
         return ray_mod
     # "local": a new instance even when RAY_ADDRESS or a `ray start` on this host names another.
@@ -168,7 +183,7 @@ def _connect(address: str, num_cpus: Optional[int]):
     (:func:`start_local`); an instance this process already joined is used as it is."""
     if address == "local":
         return start_local(num_cpus)
-    ray_mod = _ray()
+    ray_mod = _ray(loopback=_loopback(address))
     if not ray_mod.is_initialized():
         ray_mod.init(address=address, log_to_driver=False)
     return ray_mod
@@ -230,7 +245,7 @@ def run(
             results.append(_job(study, arm, seed, *env))
             on_done(results[-1])
     else:
-        _ray(local=ray == "local")
+        _ray(loopback=_loopback(ray))
         # Bad settings are refused before any Ray instance starts; the plan is then made again
         # (its task kept) with the cluster's CPUs as `threads`.
         study = plan(arms=arms, seeds=seeds, frames=frames, task=task, **settings)
@@ -271,7 +286,7 @@ def _args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     a = _args(argv)
     try:
-        _ray(local=a.ray == "local")
+        _ray(loopback=_loopback(a.ray))
     except RayMissing as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
