@@ -1,6 +1,8 @@
-"""tp2p.study on a local Ray instance (2 CPUs, no dashboard, loopback only): the study equals
-`tp2p study` with the same flags, also when a worker is killed -9 mid-study, and on a Python
-environment. The CI's Ray block runs this file in .venv-ray (`pip install "./python[ray]"`)."""
+"""tp2p.study on Ray (2 CPUs, no dashboard, loopback only): a study on a local instance equals
+`tp2p study` with the same flags, also when a worker is killed -9 mid-study, on a Python
+environment, and on an instance started once with `ray start` and joined by address; the local
+instance listens on loopback only. The CI's Ray block runs this file in .venv-ray
+(`pip install "./python[ray]"`)."""
 
 from __future__ import annotations
 
