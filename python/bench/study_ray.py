@@ -53,8 +53,9 @@ def _study(ray, frames: int, jobs: int, task) -> tuple:
     return wall, sum(r["frames"] for r in runs)
 
 
-def _worker_cpu() -> float:
-    """CPU seconds of this process's Ray workers (descendants titled ``ray::``, not the agents)."""
+def _ray_cpu(workers_only: bool = True) -> float:
+    """CPU seconds of this process's Ray workers (descendants titled ``ray::``, not the agents),
+    or of all its descendants (Ray's GCS, raylet, dashboard, agents, monitors and workers)."""
     tick = os.sysconf("SC_CLK_TCK")
     procs = {}
     for p in filter(str.isdigit, os.listdir("/proc")):
@@ -69,8 +70,10 @@ def _worker_cpu() -> float:
     mine = {os.getpid()}
     for _ in range(6):  # driver -> raylet -> worker is two levels; a few more do no harm
         mine |= {pid for pid, (ppid, _, _) in procs.items() if ppid in mine}
-    workers = (pid for pid, (_, _, t) in procs.items() if t.startswith(b"ray::") and b"Agent" not in t)
-    return sum(procs[pid][1] for pid in workers if pid in mine)
+    mine.discard(os.getpid())
+    if workers_only:
+        mine = {pid for pid in mine if procs[pid][2].startswith(b"ray::") and b"Agent" not in procs[pid][2]}
+    return sum(procs[pid][1] for pid in mine)
 
 
 def _child_overhead(task) -> dict:
@@ -78,14 +81,17 @@ def _child_overhead(task) -> dict:
     t0 = time.perf_counter()
     ray = tp2p.study._ray(loopback=True)
     t1 = time.perf_counter()
+    c1 = time.process_time()
     tp2p.study.start_local(1)
     t2 = time.perf_counter()
+    init_cpu = time.process_time() - c1 + _ray_cpu(workers_only=False)  # every process Ray started
     first = _study("local", TINY, 1, task)[0]
     second = _study("local", TINY, 1, task)[0]
     t3 = time.perf_counter()
     ray.shutdown()
     t4 = time.perf_counter()
-    return {"import": t1 - t0, "init": t2 - t1, "first": first - here, "second": second - here, "shutdown": t4 - t3}
+    return {"import": t1 - t0, "init": t2 - t1, "init_cpu": init_cpu, "first": first - here, "second": second - here,
+            "shutdown": t4 - t3}
 
 
 def _child_attached(task, address: str) -> dict:
@@ -107,9 +113,9 @@ def _child_throughput(workers: int, frames: int, jobs: int, task) -> dict:
         m["here_cpu"] = time.process_time() - c0
     ray = tp2p.study.start_local(workers)
     _study("local", TINY, workers, task)  # warm-up: the workers import tp2p
-    c0 = _worker_cpu()
+    c0 = _ray_cpu()
     m["wall"], m["frames"] = _study("local", frames, jobs, task)
-    m["cpu"] = _worker_cpu() - c0
+    m["cpu"] = _ray_cpu() - c0
     ray.shutdown()
     return m
 
@@ -206,7 +212,8 @@ def _report(a, rounds: list, attached: list, started: str, t_total: float) -> No
     _report_throughput(rounds)
     local = ("import", "init", "first", "shutdown")
     _report_phases("fixed overhead of --ray local", [r["overhead"] for r in rounds], local, (
-        ("import", "import ray"), ("init", "ray.init"), ("first", "first tiny study - in process"),
+        ("import", "import ray"), ("init", "ray.init"), ("init_cpu", "(ray.init's CPU s, all of Ray's processes)"),
+        ("first", "first tiny study - in process"),
         ("shutdown", "ray.shutdown"), ("second", "(a second tiny study on the running instance - in process)")))
     _report_phases("fixed overhead on a running instance (ray start --head, then --ray ADDRESS)", attached,
                    ("import", "first", "shutdown"),
