@@ -223,9 +223,10 @@ def run(
     """Runs the study on Ray and writes its files into ``out``; returns its table, summary and
     paths.
 
-    ``ray``: ``"local"`` (a local instance with ``num_cpus`` CPUs, or the one this process
-    already joined), a cluster address (``"ray://host:10001"``, ``"auto"``), or ``None`` to run
-    the jobs one after another in this process (no Ray needed). ``settings`` are :func:`plan`'s
+    ``ray``: ``"local"`` (a new local instance with ``num_cpus`` CPUs on 127.0.0.1 only, see
+    :func:`start_local`, or the one this process already joined), a cluster address
+    (``"ray://host:10001"``, ``"127.0.0.1:6379"``, ``"auto"``), or ``None`` to run the jobs one
+    after another in this process (no Ray needed). ``settings`` are :func:`plan`'s
     (``pipeline_seed``, ``vocab``, ``slip``, ``learner``, ``r_p``, ``r_c``,
     ``potential_scale``, ``eval_layouts``, ``unknown``, ``threads``). With ``make_env`` (and
     ``make_labeler``, as for :func:`tp2p.learn.train`) the runs train on those environments
