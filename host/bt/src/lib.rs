@@ -75,8 +75,8 @@ pub use crowd::{
 };
 pub use identifiability::{Identifiability, check_identifiability};
 pub use report::{
-    AnnotatorSummary, CONFIDENT_P_BEST, RankError, Ranking, Warning, annotated_comparisons,
-    comparisons, rank, rank_with,
+    AnnotatorGold, AnnotatorSummary, CONFIDENT_P_BEST, GoldCheck, GoldUsed, RankError, Ranking,
+    Warning, annotated_comparisons, comparisons, rank, rank_checked, rank_with,
 };
 pub use summary::{
     Inference, ItemSummary, Sensitivity, SensitivityPoint, Summary, SummaryOptions, TopSummary,

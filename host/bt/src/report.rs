@@ -10,7 +10,8 @@
 use std::fmt;
 
 use serde::{Serialize, Serializer};
-use tp2p_prefs::{Dataset, Format, Skipped, word_text};
+use tp2p_prefs::gold::{GoldAction, GoldScore};
+use tp2p_prefs::{Dataset, Format, Gold, Screen, Skipped, word_text};
 
 use crate::{
     Comparison, CrowdError, Fit, FitError, FitParams, Identifiability, Method, Model,
@@ -77,6 +78,99 @@ pub struct AnnotatorSummary {
     /// Fraction of the annotator's non-tie judgments that the fitted ranking agrees with
     /// (a judgment between equal scores counts ½); `None` without non-tie judgments.
     pub agreement: Option<f64>,
+    /// Their gold questions and what was done to them (`tp2p infer --gold` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gold: Option<AnnotatorGold>,
+}
+
+/// One annotator's answers to gold questions ([`tp2p_prefs::gold`]) and the screen's verdict.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AnnotatorGold {
+    /// Judgments on gold pairs.
+    pub n: usize,
+    /// Their gold accuracy; `None` without any.
+    pub accuracy: Option<f64>,
+    /// What the screen did (always `kept` without one).
+    pub action: GoldAction,
+    /// The weight each of their judgments had in the fit.
+    pub weight: f64,
+}
+
+/// Gold questions to score the annotators by, and optionally a screen acting on the scores.
+#[derive(Debug, Clone, Copy)]
+pub struct GoldCheck<'a> {
+    /// The gold questions.
+    pub gold: &'a Gold,
+    /// Drop or down-weight annotators below a minimum accuracy (`None`: only report).
+    pub screen: Option<Screen>,
+}
+
+/// The gold questions a [`Ranking`] was checked against (`--json`'s `gold`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GoldUsed {
+    /// The gold file.
+    pub source: String,
+    /// Its pairs.
+    pub pairs: usize,
+    /// The screen, if any.
+    pub screen: Option<Screen>,
+}
+
+impl GoldCheck<'_> {
+    /// Each annotator's gold score and verdict, by name.
+    fn verdicts(&self, dataset: &Dataset) -> Vec<(GoldScore, AnnotatorGold)> {
+        self.gold
+            .score(dataset)
+            .into_iter()
+            .map(|s| {
+                let accuracy = s.accuracy();
+                let (action, weight) = self
+                    .screen
+                    .map_or((GoldAction::Kept, 1.0), |sc| sc.action(accuracy));
+                let g = AnnotatorGold {
+                    n: s.n,
+                    accuracy,
+                    action,
+                    weight,
+                };
+                (s, g)
+            })
+            .collect()
+    }
+}
+
+/// The weight of each comparison of `dataset` (in [`comparisons`]' order: a tie's two
+/// comparisons share its judgment's), by its annotator's verdict.
+fn comparison_weights(dataset: &Dataset, verdicts: &[(GoldScore, AnnotatorGold)]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(dataset.judgments().len());
+    for j in dataset.judgments() {
+        let w = verdicts
+            .iter()
+            .find(|(s, _)| s.annotator == j.annotator)
+            .map_or(1.0, |(_, g)| g.weight);
+        out.push(w);
+        if j.tie {
+            out.push(w);
+        }
+    }
+    out
+}
+
+/// Scales each comparison by its weight and leaves out those of weight 0 (with their entry in
+/// `of`, the annotator index per comparison, when given).
+fn apply_weights(cmp: &mut Vec<Comparison>, of: Option<&mut Vec<usize>>, weights: &[f64]) {
+    let keep: Vec<bool> = weights.iter().map(|&w| w > 0.0).collect();
+    if let Some(of) = of {
+        let mut k = keep.iter();
+        of.retain(|_| k.next().copied().unwrap_or(true));
+    }
+    let mut i = 0;
+    cmp.retain_mut(|c| {
+        let w = weights.get(i).copied().unwrap_or(1.0);
+        i += 1;
+        c.weight *= w;
+        w > 0.0
+    });
 }
 
 /// The annotators of `dataset` (names as from [`annotated_comparisons`]) with their agreement
@@ -98,6 +192,7 @@ fn annotator_summaries(
                 reliability: r.map(|r| r.eta),
                 reliability_se: r.and_then(|r| r.se),
                 agreement: None,
+                gold: None,
             }
         })
         .collect();
@@ -320,6 +415,9 @@ pub struct Ranking {
     pub sigma_max: Vec<String>,
     /// What a user should know before trusting `sigma_max`.
     pub warnings: Vec<Warning>,
+    /// The gold questions the annotators were scored on (`tp2p infer --gold` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gold: Option<GoldUsed>,
 }
 
 /// Why a dataset could not be ranked.
@@ -373,11 +471,16 @@ fn fit_model(
     params: &FitParams,
     options: &SummaryOptions,
     names: &mut Vec<Option<String>>,
+    weights: Option<&[f64]>,
 ) -> Result<Fitted, CrowdError> {
     let n = dataset.items().len();
     match model {
         Model::Bt => {
-            let inf = infer(n, &comparisons(dataset), params, options)?;
+            let mut cmp = comparisons(dataset);
+            if let Some(w) = weights {
+                apply_weights(&mut cmp, None, w);
+            }
+            let inf = infer(n, &cmp, params, options)?;
             Ok(Fitted {
                 identifiability: inf.identifiability,
                 fit: inf.fit,
@@ -386,7 +489,10 @@ fn fit_model(
             })
         }
         Model::CrowdBt => {
-            let (cmp, of, who) = annotated_comparisons(dataset);
+            let (mut cmp, mut of, who) = annotated_comparisons(dataset);
+            if let Some(w) = weights {
+                apply_weights(&mut cmp, Some(&mut of), w);
+            }
             *names = who;
             let prior = ReliabilityPrior::default();
             let inf = infer_crowd(n, &cmp, &of, names.len(), params, &prior, options)?;
@@ -412,6 +518,22 @@ pub fn rank_with(
     params: &FitParams,
     options: &SummaryOptions,
 ) -> Result<Ranking, RankError> {
+    rank_checked(dataset, model, params, options, None)
+}
+
+/// [`rank_with`], with the annotators scored on gold questions and, under a [`Screen`],
+/// dropped or down-weighted by it before the fit (each annotator's [`AnnotatorGold`] says
+/// which).
+///
+/// # Errors
+/// As [`rank_with`].
+pub fn rank_checked(
+    dataset: &Dataset,
+    model: Model,
+    params: &FitParams,
+    options: &SummaryOptions,
+    gold: Option<&GoldCheck<'_>>,
+) -> Result<Ranking, RankError> {
     if model == Model::CrowdBt && params.method != Method::Map {
         return Err(RankError::Crowd(CrowdError::Method {
             method: params.method,
@@ -423,7 +545,20 @@ pub fn rank_with(
         word: words.get(item).cloned().unwrap_or_default(),
     };
     let mut names = Vec::new();
-    let inference = match fit_model(dataset, model, params, options, &mut names) {
+    let verdicts = gold.map(|g| g.verdicts(dataset));
+    let weights = verdicts
+        .as_deref()
+        .filter(|_| gold.is_some_and(|g| g.screen.is_some()))
+        .map(|v| comparison_weights(dataset, v));
+    let fitted = fit_model(
+        dataset,
+        model,
+        params,
+        options,
+        &mut names,
+        weights.as_deref(),
+    );
+    let inference = match fitted {
         Ok(inf) => inf,
         Err(CrowdError::Fit(FitError::NoMle {
             identifiability, ..
@@ -439,12 +574,21 @@ pub fn rank_with(
     if names.is_empty() {
         names = annotated_comparisons(dataset).2;
     }
-    let annotators = annotator_summaries(
+    let mut annotators = annotator_summaries(
         dataset,
         &names,
         &inference.fit.scores,
         inference.reliability.as_deref(),
     );
+    for (s, g) in verdicts.into_iter().flatten() {
+        if let Some(a) = annotators.iter_mut().find(|a| a.annotator == s.annotator) {
+            if g.weight == 0.0 {
+                // Left out of the fit: Crowd-BT's η for them would be its prior alone.
+                (a.reliability, a.reliability_se) = (None, None);
+            }
+            a.gold = Some(g);
+        }
+    }
     let warnings = warnings(dataset, model, params, &inference, &annotators, &label);
     let summary = inference.summary;
     let sigma_max = words.get(summary.top.item).cloned().unwrap_or_default();
@@ -463,6 +607,11 @@ pub fn rank_with(
         annotators,
         sigma_max,
         warnings,
+        gold: gold.map(|g| GoldUsed {
+            source: g.gold.source.clone(),
+            pairs: g.gold.pairs.len(),
+            screen: g.screen,
+        }),
     })
 }
 
@@ -490,9 +639,11 @@ fn warnings(
     }
     warnings.extend(top_warnings(&inference.summary, label));
     for a in annotators {
+        let left_out = a.gold.as_ref().is_some_and(|g| g.weight == 0.0);
         if let Some(agreement) = a.agreement
             && agreement < 0.5
             && a.n >= CONTRARY_MIN_JUDGMENTS
+            && !left_out
         {
             warnings.push(Warning::Contrary {
                 annotator: a.annotator.clone(),

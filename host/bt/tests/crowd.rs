@@ -42,8 +42,13 @@ fn fixture() -> PathBuf {
 /// The dataset: uniformly random pairs of distinct words shown in random order, annotators in
 /// a shuffled order, each answer the better word except with the annotator's flip rate.
 fn generate() -> Dataset {
-    let mut rng = ChaCha8Rng::seed_from_u64(21);
-    let mut who: Vec<usize> = CROWD
+    generate_from(&CROWD, 21, "crowd_prefs.jsonl")
+}
+
+/// [`generate`] for another crowd and seed.
+fn generate_from(crowd: &[(&str, usize, f64)], seed: u64, source: &str) -> Dataset {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut who: Vec<usize> = crowd
         .iter()
         .enumerate()
         .flat_map(|(k, &(_, n, _))| std::iter::repeat_n(k, n))
@@ -53,13 +58,13 @@ fn generate() -> Dataset {
         .iter()
         .map(|w| w.split(' ').map(str::to_owned).collect())
         .collect();
-    let mut builder = DatasetBuilder::new("crowd_prefs.jsonl");
+    let mut builder = DatasetBuilder::new(source);
     for (q, &k) in who.iter().enumerate() {
         let a = rng.random_range(0..WORDS.len());
         let b = (a + rng.random_range(1..WORDS.len())) % WORDS.len();
         // The lower index is the better word.
         let (better, worse) = (a.min(b), a.max(b));
-        let (name, _, flip) = CROWD[k];
+        let (name, _, flip) = crowd[k];
         let (preferred, rejected) = if rng.random_bool(flip) {
             (worse, better)
         } else {
@@ -261,4 +266,74 @@ fn the_fit_is_a_local_maximum_of_the_log_posterior() {
             }
         }
     }
+}
+
+/// The gold case: as the crowd case with more honest answers (the backwards annotator still
+/// gives more than half), and an expert's gold file (`examples/data/crowd_gold.jsonl`: the
+/// eight neighbours of the true order and three pairs with the task).
+const GOLD_CROWD: [(&str, usize, f64); 3] =
+    [("ann", 40, 0.05), ("bob", 40, 0.05), ("cy", 100, 0.95)];
+
+fn gold_fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/data/gold_prefs.jsonl")
+}
+
+#[test]
+fn the_gold_fixture_is_the_generator_output() {
+    let mut bytes = Vec::new();
+    generate_from(&GOLD_CROWD, 21, "gold_prefs.jsonl")
+        .write_jsonl(&mut bytes)
+        .unwrap();
+    if std::env::var_os("TP2P_REGENERATE").is_some() {
+        std::fs::write(gold_fixture(), &bytes).unwrap();
+    }
+    let on_disk = std::fs::read(gold_fixture()).unwrap();
+    assert!(
+        on_disk == bytes,
+        "examples/data/gold_prefs.jsonl differs from the generator (TP2P_REGENERATE=1 rewrites it)"
+    );
+}
+
+/// Bradley–Terry misses the task; the gold questions find cy (accuracy far below the others)
+/// and, dropped, Bradley–Terry on the rest finds it.
+#[test]
+fn gold_questions_drop_the_backwards_annotator() {
+    use tp2p_bt::{GoldCheck, rank_checked};
+    use tp2p_prefs::gold::{GoldAction, GoldPolicy};
+    use tp2p_prefs::{Gold, Screen};
+    let d = Dataset::read_path(&gold_fixture(), &ReadOptions::default()).unwrap();
+    let gold = Gold::read_path(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/data/crowd_gold.jsonl"),
+    )
+    .unwrap();
+    let (params, options) = (FitParams::default(), SummaryOptions::default());
+    let bt = rank_with(&d, Model::Bt, &params, &options).unwrap();
+    assert_ne!(bt.sigma_max.join(" "), TASK);
+    let screen = Screen::new(0.6, GoldPolicy::Drop).unwrap();
+    let check = GoldCheck {
+        gold: &gold,
+        screen: Some(screen),
+    };
+    let r = rank_checked(&d, Model::Bt, &params, &options, Some(&check)).unwrap();
+    let g = |name: &str| {
+        let a = r
+            .annotators
+            .iter()
+            .find(|a| a.annotator.as_deref() == Some(name));
+        a.unwrap().gold.clone().unwrap()
+    };
+    assert!(g("cy").accuracy.unwrap() < 0.2, "{:?}", r.annotators);
+    assert_eq!(g("cy").action, GoldAction::Dropped);
+    for honest in ["ann", "bob"] {
+        assert!(g(honest).accuracy.unwrap() > 0.8, "{:?}", r.annotators);
+        assert_eq!(g(honest).action, GoldAction::Kept);
+    }
+    assert_eq!(r.sigma_max.join(" "), TASK, "{:?}", r.summary.top);
+    // Scored only: the same fit as without gold.
+    let only = GoldCheck {
+        gold: &gold,
+        screen: None,
+    };
+    let scored = rank_checked(&d, Model::Bt, &params, &options, Some(&only)).unwrap();
+    assert_eq!(scored.fit, bt.fit);
 }

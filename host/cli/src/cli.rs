@@ -15,7 +15,7 @@ use tp2p_bt::{FitParams, Method, Model};
 use tp2p_label::Strategy;
 use tp2p_monitor::{Params, UnknownEvent};
 use tp2p_plan::{Objective, PlanConfig};
-use tp2p_prefs::Format;
+use tp2p_prefs::{Format, GoldPolicy};
 use tp2p_warehouse::LayoutChoice;
 
 use crate::{commands, demo, ipc_cmd, label_cmd, learn_cmd, plan_cmd};
@@ -125,12 +125,37 @@ pub struct InferArgs {
     #[command(flatten)]
     #[allow(missing_docs)]
     pub fit: FitArgs,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub gold: GoldArgs,
     /// Rows of the ranking table [default: all].
     #[arg(long, value_name = "N")]
     pub top: Option<usize>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Gold questions for `tp2p infer`: score the annotators, and screen them.
+#[derive(Debug, Clone, Args)]
+pub struct GoldArgs {
+    /// Gold questions (a preference dataset of known answers, e.g. an expert's own
+    /// judgments): each annotator's accuracy on them is reported.
+    #[arg(long, value_name = "FILE")]
+    pub gold: Option<PathBuf>,
+    /// Drop or down-weight (--gold-policy) annotators whose gold accuracy is below ACC
+    /// (0 to 1); annotators without gold answers are kept.
+    #[arg(
+        long,
+        value_name = "ACC",
+        requires = "gold",
+        allow_negative_numbers = true
+    )]
+    pub gold_min: Option<f64>,
+    /// What happens below --gold-min: drop their judgments, or weight them by
+    /// max(0, 2·accuracy − 1).
+    #[arg(long, value_enum, ignore_case = true, default_value_t = GoldPolicy::Drop, requires = "gold_min")]
+    pub gold_policy: GoldPolicy,
 }
 
 /// `tp2p compile (PREFS | --sequence A,B,C) -o TASK.wfa`.

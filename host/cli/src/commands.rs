@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use serde::Serialize;
-use tp2p_bt::{FitError, FitParams, RankError, Ranking, SummaryOptions};
+use tp2p_bt::{FitError, FitParams, GoldCheck, RankError, Ranking, SummaryOptions};
 use tp2p_monitor::{ParamError, Params};
-use tp2p_prefs::{Dataset, ReadOptions, word_text};
+use tp2p_prefs::{Dataset, Gold, ReadOptions, Screen, word_text};
 use tp2p_task::{Compiled, compile as compile_task, read_task, task_from_ranking, write_atomic};
 
 use crate::cli::{
@@ -101,8 +101,24 @@ fn rank(dataset: &Dataset, fit: &FitArgs) -> anyhow::Result<Ranking> {
 /// `tp2p infer PREFS`: the ranking with its uncertainty.
 pub(crate) fn infer(a: &InferArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     fit_params(&a.fit)?;
+    let screen = a
+        .gold
+        .gold_min
+        .map(|m| Screen::new(m, a.gold.gold_policy))
+        .transpose()
+        .map_err(|e| anyhow::Error::new(e).context("invalid --gold-min"))?;
     let dataset = read_dataset(&a.dataset, &a.prefs, err)?;
-    let ranking = rank(&dataset, &a.fit)?;
+    let gold = a.gold.gold.as_deref().map(Gold::read_path).transpose()?;
+    let ranking = match &gold {
+        Some(gold) => tp2p_bt::rank_checked(
+            &dataset,
+            a.fit.model,
+            &fit_params(&a.fit)?,
+            &SummaryOptions::default(),
+            Some(&GoldCheck { gold, screen }),
+        )?,
+        None => rank(&dataset, &a.fit)?,
+    };
     if a.json {
         return print_json(out, &ranking);
     }

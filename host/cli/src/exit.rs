@@ -102,6 +102,7 @@ classified![
     tp2p_prefs::DatasetError,
     tp2p_prefs::Problem,
     tp2p_prefs::UnknownFormatName,
+    tp2p_prefs::GoldError,
     tp2p_rollout::RolloutError,
     tp2p_rollout::WriteError,
     tp2p_warehouse::WarehouseError,

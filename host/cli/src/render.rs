@@ -3,7 +3,8 @@
 
 use std::fmt;
 
-use tp2p_bt::{AnnotatorSummary, Model, Ranking, Termination, Warning};
+use tp2p_bt::{AnnotatorGold, AnnotatorSummary, Model, Ranking, Termination, Warning};
+use tp2p_prefs::gold::{GoldAction, GoldPolicy};
 use tp2p_prefs::word_text;
 use tp2p_task::Example2;
 
@@ -141,11 +142,16 @@ impl RankingTable<'_> {
             .chain([9])
             .max()
             .unwrap_or(9);
-        writeln!(
+        write!(
             f,
             "{:<w$}  {:>7}  {:>11}  {:>9}",
             "annotator", "answers", "reliability", "agreement"
         )?;
+        let gold = r.gold.is_some();
+        if gold {
+            write!(f, "  {:>13}  {}", "gold accuracy", "action")?;
+        }
+        writeln!(f)?;
         for a in &r.annotators {
             let eta = match (a.reliability, a.reliability_se) {
                 (Some(e), Some(se)) => format!("{e:.2} ± {se:.2}"),
@@ -155,7 +161,26 @@ impl RankingTable<'_> {
             let agree = a
                 .agreement
                 .map_or_else(|| "-".to_owned(), |x| format!("{:.0}%", 100.0 * x));
-            writeln!(f, "{:<w$}  {:>7}  {eta:>11}  {agree:>9}", name(a), a.n)?;
+            write!(f, "{:<w$}  {:>7}  {eta:>11}  {agree:>9}", name(a), a.n)?;
+            if gold {
+                fmt_gold(f, a.gold.as_ref())?;
+            }
+            writeln!(f)?;
+        }
+        if let Some(g) = &r.gold {
+            write!(f, "gold questions: {} ({} pairs)", g.source, g.pairs)?;
+            if let Some(s) = g.screen {
+                let policy = match s.policy {
+                    GoldPolicy::Drop => "dropped",
+                    GoldPolicy::Weight => "down-weighted",
+                };
+                write!(
+                    f,
+                    "; annotators below {:.0}% accuracy are {policy}",
+                    100.0 * s.min_accuracy
+                )?;
+            }
+            writeln!(f)?;
         }
         writeln!(f)
     }
@@ -257,4 +282,21 @@ impl fmt::Display for Example2Table<'_> {
         }
         Ok(())
     }
+}
+
+/// An annotator's gold columns: accuracy with its count, and what the screen did.
+fn fmt_gold(f: &mut fmt::Formatter<'_>, g: Option<&AnnotatorGold>) -> fmt::Result {
+    let Some(g) = g else {
+        return write!(f, "  {:>13}  -", "-");
+    };
+    let acc = g.accuracy.map_or_else(
+        || "-".to_owned(),
+        |a| format!("{:.0}% of {}", 100.0 * a, g.n),
+    );
+    let action = match g.action {
+        GoldAction::Kept => "kept".to_owned(),
+        GoldAction::Dropped => "dropped".to_owned(),
+        GoldAction::Weighted => format!("weight {:.2}", g.weight),
+    };
+    write!(f, "  {acc:>13}  {action}")
 }

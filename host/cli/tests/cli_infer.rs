@@ -346,3 +346,113 @@ fn infer_crowd_bt_table_and_json() {
         "{err}"
     );
 }
+
+/// `--gold`: the annotators' accuracy on an expert's gold questions; with `--gold-min` the
+/// backwards annotator is dropped and Bradley–Terry finds the task it missed
+/// (`host/bt/tests/crowd.rs` generates `gold_prefs.jsonl`).
+#[test]
+fn infer_gold_drops_the_backwards_annotator() {
+    let dir = TempDir::new().unwrap();
+    let (prefs, gold) = (data("gold_prefs.jsonl"), data("crowd_gold.jsonl"));
+    let (path, gold) = (prefs.to_str().unwrap(), gold.to_str().unwrap());
+    let sigma = |v: &serde_json::Value| {
+        let w: Vec<&str> = v["sigma_max"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e.as_str().unwrap())
+            .collect();
+        w.join(" ")
+    };
+    let plain = json(&["infer", "--json", path]);
+    assert_ne!(sigma(&plain), WAREHOUSE_TOP);
+    assert!(plain.get("gold").is_none() && plain["annotators"][0].get("gold").is_none());
+    let args = [
+        "infer",
+        path,
+        "--gold",
+        gold,
+        "--gold-min",
+        "0.6",
+        "--top",
+        "3",
+    ];
+    let (code, out, err) = tp2p(&args, dir.path());
+    assert_eq!(code, 0, "{err}");
+    let out = out
+        .replace(path, "gold_prefs.jsonl")
+        .replace(gold, "crowd_gold.jsonl");
+    insta::assert_snapshot!("infer_gold", out);
+    let v = json(&[&args[..], &["--json"]].concat());
+    assert_eq!(sigma(&v), WAREHOUSE_TOP);
+    assert_eq!(v["gold"]["pairs"], 11);
+    assert_eq!(v["gold"]["screen"]["policy"], "drop");
+    let annotators = v["annotators"].as_array().unwrap();
+    let cy = annotators.iter().find(|a| a["annotator"] == "cy").unwrap();
+    assert_eq!(cy["gold"]["action"], "dropped");
+    assert!(cy["gold"]["accuracy"].as_f64().unwrap() < 0.2, "{cy}");
+    // Scored without a screen: every annotator kept, the fit as without --gold.
+    let scored = json(&["infer", "--json", path, "--gold", gold]);
+    assert_eq!(scored["fit"], plain["fit"]);
+    assert!(
+        scored["annotators"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|a| a["gold"]["action"] == "kept")
+    );
+}
+
+/// A bad gold file, or a bad `--gold-min`: exit 2 and a message naming the line.
+#[test]
+fn infer_gold_bad_input() {
+    let dir = TempDir::new().unwrap();
+    let prefs = data("gold_prefs.jsonl");
+    let path = prefs.to_str().unwrap();
+    let bad = dir.path().join("g.jsonl");
+    fs::write(
+        &bad,
+        "{\"preferred\":[\"a\"],\"rejected\":[\"b\"]}\n{\"preferred\":[\"a\"]}\n",
+    )
+    .unwrap();
+    let (code, out, err) = tp2p(
+        &["infer", path, "--gold", bad.to_str().unwrap()],
+        dir.path(),
+    );
+    assert_eq!((code, out.as_str()), (2, ""), "{err}");
+    assert_eq!(
+        err.replace(bad.to_str().unwrap(), "g.jsonl"),
+        "error: cannot read the gold questions: g.jsonl:2:19: missing field \"rejected\"; a \
+         judgment needs \"preferred\" and \"rejected\"\n"
+    );
+    fs::write(
+        &bad,
+        "{\"preferred\":[\"a\"],\"rejected\":[\"b\"]}\n{\"preferred\":[\"b\"],\"rejected\":[\"a\"]}\n",
+    )
+    .unwrap();
+    let (code, _, err) = tp2p(
+        &["infer", path, "--gold", bad.to_str().unwrap()],
+        dir.path(),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("g.jsonl:2: the gold pair (a) vs (b) was given another answer at line 1"),
+        "{err}"
+    );
+    let (code, _, err) = tp2p(
+        &[
+            "infer",
+            path,
+            "--gold",
+            bad.to_str().unwrap(),
+            "--gold-min",
+            "1.5",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(
+        err,
+        "error: invalid --gold-min: the minimum gold accuracy must be in [0, 1], found 1.5\n"
+    );
+}

@@ -63,6 +63,7 @@
 
 mod csv_format;
 mod error;
+pub mod gold;
 mod intern;
 mod jsonl;
 pub mod record;
@@ -75,6 +76,7 @@ use std::str::FromStr;
 use serde::Serialize;
 
 pub use error::{DatasetError, FIELDS, Location, Problem};
+pub use gold::{Gold, GoldError, GoldPolicy, Screen};
 pub use record::{CannotTellRecord, JudgmentRecord, Record, Retraction};
 
 /// The fields of a judgment, shared by the JSON Lines keys and the CSV columns ([`FIELDS`]).
