@@ -149,7 +149,7 @@ impl RankingTable<'_> {
         )?;
         let gold = r.gold.is_some();
         if gold {
-            write!(f, "  {:>13}  {}", "gold accuracy", "action")?;
+            write!(f, "  {:>13}  action", "gold accuracy")?;
         }
         writeln!(f)?;
         for a in &r.annotators {

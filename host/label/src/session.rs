@@ -15,7 +15,8 @@ use rand::seq::IndexedRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use tp2p_prefs::{Dataset, DatasetBuilder, DatasetError, NewJudgment};
+use tp2p_bt::{AnnotatorSummary, FitParams, GoldCheck, Model, RankError, SummaryOptions};
+use tp2p_prefs::{Dataset, DatasetBuilder, DatasetError, Gold, NewJudgment};
 
 use crate::posterior::{Outcome, Posterior};
 use crate::rollouts::Behaviour;
@@ -135,6 +136,20 @@ pub enum SessionError {
     /// The budget is spent: no more answers are written.
     #[error("the budget of {0} questions is spent; no more answers are written")]
     BudgetSpent(usize),
+    /// A gold-question rate outside (0, 1].
+    #[error("the rate of gold questions must be in (0, 1], found {0}")]
+    GoldRate(f64),
+    /// No gold pair compares two words of these rollouts.
+    #[error(
+        "{source_name}: none of its {pairs} gold pair(s) compares two words of these rollouts \
+         (gold questions are asked about the session's own behaviours)"
+    )]
+    NoGoldPairs {
+        /// The gold file.
+        source_name: String,
+        /// Its pairs.
+        pairs: usize,
+    },
     /// The answer file does not fit these rollouts.
     #[error("{path}:{line}: {message}")]
     Resume {
@@ -183,6 +198,19 @@ pub struct Session {
     next_lease: u64,
     leases: Vec<Lease>,
     shown: HashMap<usize, usize>,
+    gold: Option<GoldQuestions>,
+}
+
+/// Gold questions mixed into every client's questions ([`Session::with_gold`]).
+#[derive(Debug)]
+struct GoldQuestions {
+    gold: Gold,
+    /// The gold pairs both of whose words are candidates (word indices).
+    pairs: Vec<(usize, usize)>,
+    /// Probability that a new question is a gold one.
+    rate: f64,
+    /// Gold questions handed to each client, per pair.
+    given: HashMap<String, Vec<usize>>,
 }
 
 /// `q<k>:r<a>-r<b>` → `(k, a, b)`.
@@ -236,6 +264,7 @@ impl Session {
             next_lease: 1,
             leases: Vec::new(),
             shown: HashMap::new(),
+            gold: None,
         };
         for (line, record) in opened.records {
             s.replay(line, record)?;
@@ -327,6 +356,67 @@ impl Session {
         (!data.is_empty()).then(|| data.build()).transpose()
     }
 
+    /// Mixes the questions of `gold` whose two words are candidates into every client's
+    /// questions: each new question is a gold one with probability `rate` (drawn from the
+    /// session's seeded stream), the gold pair that client was given least often. Gold
+    /// questions are asked, answered, written and counted against the budget like any other,
+    /// and their answers are ordinary evidence: they are real answers about real pairs.
+    /// Returns how many gold pairs are asked.
+    ///
+    /// # Errors
+    /// [`SessionError::GoldRate`] for a rate outside (0, 1], [`SessionError::NoGoldPairs`]
+    /// when no gold pair compares two candidate words.
+    pub fn with_gold(&mut self, gold: Gold, rate: f64) -> Result<usize, SessionError> {
+        if !(rate > 0.0 && rate <= 1.0) {
+            return Err(SessionError::GoldRate(rate));
+        }
+        let find = |w: &[String]| self.words.iter().position(|x| x.as_slice() == w);
+        let pairs: Vec<(usize, usize)> = gold
+            .pairs
+            .iter()
+            .filter_map(|p| Some((find(&p.better)?, find(&p.worse)?)))
+            .collect();
+        if pairs.is_empty() {
+            return Err(SessionError::NoGoldPairs {
+                source_name: gold.source,
+                pairs: gold.pairs.len(),
+            });
+        }
+        let n = pairs.len();
+        self.gold = Some(GoldQuestions {
+            gold,
+            pairs,
+            rate,
+            given: HashMap::new(),
+        });
+        Ok(n)
+    }
+
+    /// The annotators so far, as `tp2p infer --model crowd-bt --gold` reports them on the
+    /// answer file: judgments, Crowd-BT's reliability `η`, agreement with the consensus, and
+    /// the gold accuracy when the session has gold questions. Empty without judgments.
+    ///
+    /// # Errors
+    /// [`RankError`] if the fit fails (on a bug: the session's data always has a MAP fit).
+    pub fn annotators(&self) -> Result<Vec<AnnotatorSummary>, RankError> {
+        let Ok(Some(d)) = self.dataset("answers") else {
+            return Ok(Vec::new());
+        };
+        let check = self.gold.as_ref().map(|g| GoldCheck {
+            gold: &g.gold,
+            screen: None,
+        });
+        // Only the η are wanted: few draws, no prior sweep.
+        let options = SummaryOptions {
+            draws: 1000,
+            sensitivity: false,
+            ..SummaryOptions::default()
+        };
+        let params = FitParams::default();
+        let r = tp2p_bt::rank_checked(&d, Model::CrowdBt, &params, &options, check.as_ref())?;
+        Ok(r.annotators)
+    }
+
     /// The candidate words, by word index.
     pub fn words(&self) -> &[Vec<String>] {
         &self.words
@@ -416,7 +506,9 @@ impl Session {
         let want = self.config.prefetch.saturating_sub(mine).min(room);
         if self.stop().is_none() {
             for _ in 0..want {
-                let Some(q) = self.ask(now) else { break };
+                let Some(q) = self.ask(client, now) else {
+                    break;
+                };
                 let order = i64::try_from(q.lease).unwrap_or(i64::MAX);
                 self.leases.push(Lease {
                     question: q,
@@ -431,8 +523,36 @@ impl Session {
         mine.into_iter().map(|l| l.question.clone()).collect()
     }
 
-    /// Chooses a new question.
-    fn ask(&mut self, now: f64) -> Option<Question> {
+    /// Chooses a new question for `client`: a gold one at the gold rate, else the strategy's.
+    fn ask(&mut self, client: &str, now: f64) -> Option<Question> {
+        let (a, b) = match self.gold_pair(client) {
+            Some(pair) => pair,
+            None => self.choose(now)?,
+        };
+        self.question(a, b)
+    }
+
+    /// A gold pair for `client` with probability the gold rate: the one given to it least
+    /// often (the first of those in file order).
+    fn gold_pair(&mut self, client: &str) -> Option<(usize, usize)> {
+        let g = self.gold.as_mut()?;
+        if !self.rng.random_bool(g.rate) {
+            return None;
+        }
+        let given = g
+            .given
+            .entry(client.to_owned())
+            .or_insert_with(|| vec![0; g.pairs.len()]);
+        let least = given.iter().copied().min()?;
+        let k = given.iter().position(|&n| n == least)?;
+        if let Some(n) = given.get_mut(k) {
+            *n += 1;
+        }
+        g.pairs.get(k).copied()
+    }
+
+    /// The strategy's pair of words.
+    fn choose(&mut self, now: f64) -> Option<(usize, usize)> {
         let n = self.words.len();
         let mut compared = vec![0usize; n];
         let mut asked: HashMap<(usize, usize), usize> = HashMap::new();
@@ -465,7 +585,11 @@ impl Session {
             asked: &asked,
             busy: &busy,
         };
-        let (a, b) = self.config.strategy.choose(&ctx, &mut self.rng)?;
+        self.config.strategy.choose(&ctx, &mut self.rng)
+    }
+
+    /// A question about words `a` and `b`: a rollout of each, sides at random.
+    fn question(&mut self, a: usize, b: usize) -> Option<Question> {
         let (ra, rb) = (self.pick_rollout(a)?, self.pick_rollout(b)?);
         let (left, right) = if self.rng.random_bool(0.5) {
             (ra, rb)
@@ -695,7 +819,9 @@ impl tp2p_fault::Classify for SessionError {
     fn fault(&self) -> tp2p_fault::Fault {
         match self {
             Self::Store(s) => s.fault(),
-            Self::Resume { .. } => tp2p_fault::Fault::Input,
+            Self::Resume { .. } | Self::GoldRate(_) | Self::NoGoldPairs { .. } => {
+                tp2p_fault::Fault::Input
+            }
             Self::UnknownLease(_)
             | Self::NotYours(_)
             | Self::Expired { .. }
@@ -922,6 +1048,115 @@ mod tests {
             }
             assert_eq!(st.leader, ["e0"], "{strategy:?}");
         }
+    }
+
+    /// Gold questions: e0 < e1 < … by hidden return, the gold file gives three neighbours.
+    fn gold_session(config: SessionConfig) -> Session {
+        let mut builder = DatasetBuilder::new("gold.jsonl");
+        let w = |i: usize| vec![format!("e{i}")];
+        for (better, worse) in [(5, 4), (3, 2), (1, 0), (9, 8)] {
+            builder
+                .push(&NewJudgment {
+                    preferred: &w(better),
+                    rejected: &w(worse),
+                    ..NewJudgment::default()
+                })
+                .unwrap();
+        }
+        let gold = Gold::from_dataset(&builder.build().unwrap()).unwrap();
+        let mut s = session(6, config);
+        // e9 and e8 are not candidates: three of the four pairs are asked.
+        assert_eq!(s.with_gold(gold, 0.5).unwrap(), 3);
+        s
+    }
+
+    /// An oracle and a backwards annotator share a session with gold questions mixed in: the
+    /// oracle's gold accuracy is 100 %, the backwards one's low, and the gold questions are
+    /// a share of each one's questions near the rate.
+    #[test]
+    fn gold_questions_score_an_oracle_and_a_backwards_annotator() {
+        use crate::simulated::{Preset, Simulated, SimulatedHuman, answer_rng};
+        let config = SessionConfig {
+            strategy: Strategy::Random,
+            budget: 200,
+            prefetch: 1,
+            ..SessionConfig::default()
+        };
+        let mut s = gold_session(config);
+        let returns: Vec<(usize, f64)> = (0..6).map(|i| (10 + i, i as f64)).collect();
+        let mut who: Vec<Simulated> = [Preset::Oracle, Preset::Backwards]
+            .into_iter()
+            .zip(0..)
+            .map(|(p, k)| Simulated::new(SimulatedHuman::preset(p), returns.clone(), answer_rng(k)))
+            .collect();
+        let gold_pairs = [(4, 5), (2, 3), (0, 1)];
+        let mut asked_gold = [0usize; 2];
+        for t in 0..200u32 {
+            let k = (t % 2) as usize;
+            let name = who[k].annotator();
+            let q = s.questions(&name, f64::from(t)).remove(0);
+            if gold_pairs.contains(&pair(&s, &q)) {
+                asked_gold[k] += 1;
+            }
+            let v = who[k].answer(q.left, q.right);
+            s.answer(&name, q.lease, v, Some(&name), None, f64::from(t))
+                .unwrap();
+        }
+        let view = s.annotators().unwrap();
+        let gold = |name: &str| {
+            let a = view
+                .iter()
+                .find(|a| a.annotator.as_deref() == Some(name))
+                .unwrap();
+            a.gold.clone().unwrap()
+        };
+        let (oracle, backwards) = (gold("simulated-oracle"), gold("simulated-backwards"));
+        assert_eq!(oracle.accuracy, Some(1.0), "{view:?}");
+        assert!(backwards.accuracy.unwrap() < 0.2, "{view:?}");
+        // Half of each one's 100 questions are mixed-in gold ones (50 ± 5), and the random
+        // strategy hits a gold pair now and then; every answer on a gold pair is scored.
+        for (k, g) in [oracle, backwards].iter().enumerate() {
+            assert_eq!(g.n, asked_gold[k]);
+            assert!((35..=80).contains(&g.n), "{asked_gold:?}");
+        }
+        // Crowd-BT's η tells the two apart too.
+        let eta = |name: &str| {
+            let a = view
+                .iter()
+                .find(|a| a.annotator.as_deref() == Some(name))
+                .unwrap();
+            a.reliability.unwrap()
+        };
+        assert!(
+            eta("simulated-backwards") < 0.2 && eta("simulated-oracle") > 0.8,
+            "{view:?}"
+        );
+    }
+
+    #[test]
+    fn gold_needs_a_rate_in_range_and_a_pair_of_candidates() {
+        let mut s = session(3, SessionConfig::default());
+        let only_strangers = {
+            let mut b = DatasetBuilder::new("g.jsonl");
+            let (x, y) = (vec!["x".to_owned()], vec!["y".to_owned()]);
+            b.push(&NewJudgment {
+                preferred: &x,
+                rejected: &y,
+                ..NewJudgment::default()
+            })
+            .unwrap();
+            Gold::from_dataset(&b.build().unwrap()).unwrap()
+        };
+        assert!(matches!(
+            s.with_gold(only_strangers.clone(), 0.0),
+            Err(SessionError::GoldRate(_))
+        ));
+        let e = s.with_gold(only_strangers, 0.1).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "g.jsonl: none of its 1 gold pair(s) compares two words of these rollouts (gold \
+             questions are asked about the session's own behaviours)"
+        );
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Gold questions (issue 21): pairs of behaviours whose answer is known, mixed into an
 //! annotator's questions to measure how often that annotator agrees with it (the "expert
-//! validation set" with which Uni-RLHF filters crowds; CrowdFlower's "test questions").
+//! validation set" with which Uni-RLHF filters crowds; the "test questions" of crowd-labelling platforms).
 //!
 //! A gold file is a preference dataset like any other, read by the same reader under the same
 //! rules ([`Dataset::read_path`]), so any expert's own judgments serve as gold. Each judgment
