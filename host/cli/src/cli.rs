@@ -342,6 +342,19 @@ pub struct LabelArgs {
     /// Answer with a simulated human (the demo's presets) through the same session code.
     #[arg(long, value_enum, value_name = "PRESET")]
     pub simulate: Option<Preset>,
+    /// Gold questions (a preference dataset of known answers): mixed into every annotator's
+    /// questions, and each annotator's accuracy on them reported (summary, operator page).
+    #[arg(long, value_name = "FILE")]
+    pub gold: Option<PathBuf>,
+    /// Share of the questions that are gold ones, in (0, 1].
+    #[arg(
+        long,
+        value_name = "R",
+        default_value_t = 0.1,
+        requires = "gold",
+        allow_negative_numbers = true
+    )]
+    pub gold_rate: f64,
 }
 
 /// `tp2p label-study`.

@@ -16,11 +16,12 @@ use tp2p_label::session::run as run_session;
 use tp2p_label::simulated::{Simulated, SimulatedHuman, answer_rng};
 use tp2p_label::store::Store;
 use tp2p_label::{Session, SessionConfig, Status, Stop};
+use tp2p_prefs::Gold;
 
 use crate::cli::{LabelArgs, LabelStudyArgs};
 use crate::commands::line;
 use crate::exit::{Output, Usage};
-use crate::{label_study, label_tty};
+use crate::{label_study, label_tty, render};
 
 /// One line saying where the session stands.
 fn summary(s: &Status) -> String {
@@ -51,6 +52,8 @@ fn live(w: &mut dyn Write, text: &str) -> anyhow::Result<()> {
 
 fn open_session(a: &LabelArgs, err: &mut dyn Write) -> anyhow::Result<(RolloutSet, Session)> {
     let set = RolloutSet::read(&a.rollouts)?;
+    // Read before the answer file is opened (and made), so a bad gold file leaves no trace.
+    let gold = a.gold.as_deref().map(Gold::read_path).transpose()?;
     let opened = Store::open(&a.out)?;
     let torn = opened.torn;
     let resumed = opened.records.len();
@@ -68,7 +71,18 @@ fn open_session(a: &LabelArgs, err: &mut dyn Write) -> anyhow::Result<(RolloutSe
         // The page prefetches one pair beyond the shown one; a single answerer needs none.
         prefetch: if a.simulate.is_some() || a.tty { 1 } else { 2 },
     };
-    let session = Session::new(&set.behaviours, opened, config)?;
+    let mut session = Session::new(&set.behaviours, opened, config)?;
+    if let Some(gold) = gold {
+        let source = gold.source.clone();
+        let pairs = session.with_gold(gold, a.gold_rate)?;
+        line(
+            err,
+            &format_args!(
+                "gold questions: {pairs} pair(s) of {source} asked, at a rate of {}",
+                a.gold_rate
+            ),
+        )?;
+    }
     if let Some(t) = torn {
         line(
             err,
@@ -87,6 +101,18 @@ fn open_session(a: &LabelArgs, err: &mut dyn Write) -> anyhow::Result<(RolloutSe
     Ok((set, session))
 }
 
+/// The annotators' table (Crowd-BT's η on the answers, and gold accuracy) when there are gold
+/// questions or several annotators.
+fn annotators(session: &Session, a: &LabelArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let rows = session.annotators()?;
+    if a.gold.is_none() && rows.len() < 2 {
+        return Ok(());
+    }
+    let table = render::AnnotatorTable::new(&rows, a.gold.is_some(), false);
+    write!(out, "{table}").map_err(Output)?;
+    Ok(())
+}
+
 /// `tp2p label ROLLOUTS --out PREFS`.
 pub(crate) fn label(a: &LabelArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     if !(a.stop_at > 0.0 && a.stop_at <= 1.0) {
@@ -101,11 +127,13 @@ pub(crate) fn label(a: &LabelArgs, out: &mut dyn Write, err: &mut dyn Write) -> 
         );
         let status = run_session(&mut session, &mut who)?;
         line(out, &summary(&status))?;
+        annotators(&session, a, out)?;
         return line(out, &format_args!("answers in {}", a.out.display()));
     }
     if a.tty {
         let status = label_tty::run(&mut session, &set, &a.annotator)?;
-        return line(out, &summary(&status));
+        line(out, &summary(&status))?;
+        return annotators(&session, a, out);
     }
     serve(a, set, session, out, err)
 }
@@ -130,6 +158,7 @@ fn serve(
     }
     let mut server = Server::bind(addr, new_token()?, a.annotator.clone(), session, set)?;
     live(out, &format!("label at {}", server.url()))?;
+    live(out, &format!("operator view at {}", server.operator_url()))?;
     live(
         out,
         &format!(
@@ -181,7 +210,8 @@ fn serve(
             &format!("refused {} request(s) in all", server.refused()),
         );
     }
-    live(out, &summary(&server.status()))
+    live(out, &summary(&server.status()))?;
+    server.with_session(|s| annotators(s, a, out))
 }
 
 /// `tp2p label-study`.

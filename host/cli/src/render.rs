@@ -130,43 +130,9 @@ impl RankingTable<'_> {
         if r.model == Model::Bt && r.annotators.len() < 2 {
             return Ok(());
         }
-        let name = |a: &AnnotatorSummary| {
-            a.annotator
-                .clone()
-                .unwrap_or_else(|| "(no annotator)".to_owned())
-        };
-        let w = r
-            .annotators
-            .iter()
-            .map(|a| name(a).chars().count())
-            .chain([9])
-            .max()
-            .unwrap_or(9);
-        write!(
-            f,
-            "{:<w$}  {:>7}  {:>11}  {:>9}",
-            "annotator", "answers", "reliability", "agreement"
-        )?;
-        let gold = r.gold.is_some();
-        if gold {
-            write!(f, "  {:>13}  action", "gold accuracy")?;
-        }
-        writeln!(f)?;
-        for a in &r.annotators {
-            let eta = match (a.reliability, a.reliability_se) {
-                (Some(e), Some(se)) => format!("{e:.2} ± {se:.2}"),
-                (Some(e), None) => format!("{e:.2}"),
-                _ => "-".to_owned(),
-            };
-            let agree = a
-                .agreement
-                .map_or_else(|| "-".to_owned(), |x| format!("{:.0}%", 100.0 * x));
-            write!(f, "{:<w$}  {:>7}  {eta:>11}  {agree:>9}", name(a), a.n)?;
-            if gold {
-                fmt_gold(f, a.gold.as_ref())?;
-            }
-            writeln!(f)?;
-        }
+        let screened = r.gold.as_ref().is_some_and(|g| g.screen.is_some());
+        let table = AnnotatorTable::new(&r.annotators, r.gold.is_some(), screened);
+        write!(f, "{table}")?;
         if let Some(g) = &r.gold {
             write!(f, "gold questions: {} ({} pairs)", g.source, g.pairs)?;
             if let Some(s) = g.screen {
@@ -284,19 +250,93 @@ impl fmt::Display for Example2Table<'_> {
     }
 }
 
+/// The annotators' table of `tp2p infer` and `tp2p label`: answers, reliability, agreement,
+/// and with `gold` the gold accuracy and what was done to them.
+pub(crate) struct AnnotatorTable<'a> {
+    annotators: &'a [AnnotatorSummary],
+    gold: bool,
+    screened: bool,
+}
+
+impl<'a> AnnotatorTable<'a> {
+    /// The table of `annotators`, with the gold accuracy if `gold` and what the screen did if
+    /// `screened`.
+    pub(crate) fn new(annotators: &'a [AnnotatorSummary], gold: bool, screened: bool) -> Self {
+        Self {
+            annotators,
+            gold,
+            screened,
+        }
+    }
+}
+
+impl fmt::Display for AnnotatorTable<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = |a: &AnnotatorSummary| {
+            a.annotator
+                .clone()
+                .unwrap_or_else(|| "(no annotator)".to_owned())
+        };
+        let w = self
+            .annotators
+            .iter()
+            .map(|a| name(a).chars().count())
+            .chain([9])
+            .max()
+            .unwrap_or(9);
+        write!(
+            f,
+            "{:<w$}  {:>7}  {:>11}  {:>9}",
+            "annotator", "answers", "reliability", "agreement"
+        )?;
+        if self.gold {
+            write!(f, "  {:>13}", "gold accuracy")?;
+        }
+        if self.screened {
+            f.write_str("  action")?;
+        }
+        writeln!(f)?;
+        for a in self.annotators {
+            let eta = match (a.reliability, a.reliability_se) {
+                (Some(e), Some(se)) => format!("{e:.2} ± {se:.2}"),
+                (Some(e), None) => format!("{e:.2}"),
+                _ => "-".to_owned(),
+            };
+            let agree = a
+                .agreement
+                .map_or_else(|| "-".to_owned(), |x| format!("{:.0}%", 100.0 * x));
+            write!(f, "{:<w$}  {:>7}  {eta:>11}  {agree:>9}", name(a), a.n)?;
+            if self.gold {
+                fmt_gold(f, a.gold.as_ref(), self.screened)?;
+            }
+            writeln!(f)?;
+        }
+        Ok(())
+    }
+}
+
 /// An annotator's gold columns: accuracy with its count, and what the screen did.
-fn fmt_gold(f: &mut fmt::Formatter<'_>, g: Option<&AnnotatorGold>) -> fmt::Result {
-    let Some(g) = g else {
-        return write!(f, "  {:>13}  -", "-");
-    };
-    let acc = g.accuracy.map_or_else(
+fn fmt_gold(f: &mut fmt::Formatter<'_>, g: Option<&AnnotatorGold>, screened: bool) -> fmt::Result {
+    let acc = g.map_or_else(
         || "-".to_owned(),
-        |a| format!("{:.0}% of {}", 100.0 * a, g.n),
+        |g| {
+            g.accuracy.map_or_else(
+                || "-".to_owned(),
+                |a| format!("{:.0}% of {}", 100.0 * a, g.n),
+            )
+        },
     );
-    let action = match g.action {
-        GoldAction::Kept => "kept".to_owned(),
-        GoldAction::Dropped => "dropped".to_owned(),
-        GoldAction::Weighted => format!("weight {:.2}", g.weight),
+    write!(f, "  {acc:>13}")?;
+    if !screened {
+        return Ok(());
+    }
+    let action = match g {
+        None => "-".to_owned(),
+        Some(g) => match g.action {
+            GoldAction::Kept => "kept".to_owned(),
+            GoldAction::Dropped => "dropped".to_owned(),
+            GoldAction::Weighted => format!("weight {:.2}", g.weight),
+        },
     };
-    write!(f, "  {acc:>13}  {action}")
+    write!(f, "  {action}")
 }

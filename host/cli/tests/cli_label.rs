@@ -661,3 +661,69 @@ fn label_study_crowd() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// `--gold`: a simulated backwards annotator is asked gold questions at the rate and its
+/// accuracy on them is in the summary; a bad gold file is bad input and no answer file is made.
+#[test]
+fn label_gold_questions_score_the_annotator() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, gold) = (
+        dir.path().join("prefs.jsonl"),
+        dir.path().join("gold.jsonl"),
+    );
+    std::fs::write(
+        &gold,
+        "{\"preferred\":[\"pickup_key\",\"open_door\",\"close_door\",\"drop_key\",\"pickup_box\"],\"rejected\":[]}\n\
+         {\"preferred\":[\"pickup_key\",\"drop_key\",\"pickup_key\"],\"rejected\":[]}\n",
+    )
+    .unwrap();
+    let fx = fixture();
+    let args = |gold: &str| {
+        label(&[
+            fx.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--simulate",
+            "backwards",
+            "--strategy",
+            "random",
+            "--budget",
+            "20",
+            "--gold",
+            gold,
+            "--gold-rate",
+            "0.5",
+        ])
+    };
+    let o = args(gold.to_str().unwrap());
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("gold questions: 2 pair(s) of"), "{stderr}");
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("simulated-backwards"))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    // The gold column is the last: "<accuracy>% of <n>".
+    let cols: Vec<&str> = row.split_whitespace().rev().take(3).collect();
+    assert_eq!(cols[1], "of", "{row}");
+    let (acc, n): (f64, usize) = (
+        cols[2].trim_end_matches('%').parse().unwrap(),
+        cols[0].parse().unwrap(),
+    );
+    assert!(acc <= 25.0 && n >= 5, "{row}");
+    let bad = dir.path().join("bad.jsonl");
+    std::fs::write(&bad, "{\"preferred\":[\"a\"],\"rejected\":[\"a\"]}\n").unwrap();
+    std::fs::remove_file(&out).unwrap();
+    let o = args(bad.to_str().unwrap());
+    assert_eq!(o.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("cannot read the gold questions: ")
+            && stderr.contains("bad.jsonl:1:1: the judgment compares a word with itself"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+}

@@ -13,6 +13,7 @@
 //! - [`simulated`]: B-Pref's simulated humans, answering from each rollout's hidden return;
 //! - [`server`]: the local page (HTTP on 127.0.0.1, a token on every request, limits on every
 //!   connection);
+//! - [`operator`]: the operator's view of the annotators (answers, `η`, gold accuracy);
 //! - [`media`]: the files the page may fetch (videos), by rollout id, regular files only;
 //! - [`study`]: how fast each strategy finds the true task, with simulated answers.
 //!
@@ -24,6 +25,7 @@
 
 pub mod crowd;
 pub mod media;
+pub mod operator;
 pub mod posterior;
 pub mod rollouts;
 pub mod server;

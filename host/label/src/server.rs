@@ -32,7 +32,9 @@
 //! `POST /api/answer`, `POST /api/undo` (JSON, below); `GET /api/rollout/<id>` what the page
 //! shows of a rollout; `GET /video/<id>` its video (media 0) and `GET /media/<id>/<k>` its media
 //! `k`, whole or a byte range (RFC 9110: 206, or 416 when unsatisfiable), streamed from disk;
-//! `HEAD` for the page and media.
+//! `HEAD` for the page and media; `GET /operator` the operator's view of the annotators
+//! (HTML, [`crate::operator`]) and `GET /api/annotators` the same as JSON (`tp2p infer --json`'s
+//! `annotators`, Crowd-BT on the answers so far).
 
 use std::convert::Infallible;
 use std::fmt::Write as _;
@@ -413,9 +415,22 @@ impl Server {
         format!("http://{}/?token={}", self.shared.addr, self.shared.token)
     }
 
+    /// The operator view's address, with the token.
+    pub fn operator_url(&self) -> String {
+        format!(
+            "http://{}/operator?token={}",
+            self.shared.addr, self.shared.token
+        )
+    }
+
     /// Where the session stands.
     pub fn status(&self) -> Status {
         self.shared.lock().status()
+    }
+
+    /// Runs `f` on the session (under its lock).
+    pub fn with_session<T>(&self, f: impl FnOnce(&Session) -> T) -> T {
+        f(&self.shared.lock())
     }
 
     /// Requests refused so far (403, 408, 413).
@@ -582,6 +597,14 @@ impl Shared {
                     self.blocking(move |s, sh| sh.undo(s, &body)).await
                 }
             }
+            (&Method::GET, "/api/annotators") => {
+                self.blocking(|s, _| match s.annotators() {
+                    Ok(a) => json(&a),
+                    Err(e) => text(500, &format!("cannot fit the annotators: {e}")),
+                })
+                .await
+            }
+            (&Method::GET, "/operator") => self.blocking(|s, _| operator(s)).await,
             (&Method::GET, p) if p.starts_with("/api/rollout/") => {
                 let id = p.trim_start_matches("/api/rollout/").parse::<usize>().ok();
                 match id.and_then(|id| self.rollouts.display(id)) {
@@ -733,6 +756,26 @@ impl Shared {
 }
 
 /// `/video/<id>` (media 0) or `/media/<id>/<k>`.
+/// The operator page ([`crate::operator`]), with the page's security headers.
+fn operator(s: &Session) -> Reply {
+    let Ok(annotators) = s.annotators() else {
+        return text(500, "cannot fit the annotators");
+    };
+    let html = crate::operator::operator_html(&s.status(), &annotators);
+    let mut r = reply(200, "text/html; charset=utf-8", html);
+    for (k, v) in [
+        (
+            header::CONTENT_SECURITY_POLICY,
+            "default-src 'none'; style-src 'unsafe-inline'",
+        ),
+        (header::CACHE_CONTROL, "no-store"),
+        (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+    ] {
+        r.headers_mut().insert(k, HeaderValue::from_static(v));
+    }
+    r
+}
+
 fn media_ref(path: &str) -> Option<(usize, usize)> {
     if let Some(id) = path.strip_prefix("/video/") {
         return Some((id.parse().ok()?, 0));
