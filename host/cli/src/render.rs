@@ -3,7 +3,8 @@
 
 use std::fmt;
 
-use tp2p_bt::{AnnotatorSummary, Model, Ranking, Termination, Warning};
+use tp2p_bt::{AnnotatorGold, AnnotatorSummary, Model, Ranking, Termination, Warning};
+use tp2p_prefs::gold::{GoldAction, GoldPolicy};
 use tp2p_prefs::word_text;
 use tp2p_task::Example2;
 
@@ -129,33 +130,23 @@ impl RankingTable<'_> {
         if r.model == Model::Bt && r.annotators.len() < 2 {
             return Ok(());
         }
-        let name = |a: &AnnotatorSummary| {
-            a.annotator
-                .clone()
-                .unwrap_or_else(|| "(no annotator)".to_owned())
-        };
-        let w = r
-            .annotators
-            .iter()
-            .map(|a| name(a).chars().count())
-            .chain([9])
-            .max()
-            .unwrap_or(9);
-        writeln!(
-            f,
-            "{:<w$}  {:>7}  {:>11}  {:>9}",
-            "annotator", "answers", "reliability", "agreement"
-        )?;
-        for a in &r.annotators {
-            let eta = match (a.reliability, a.reliability_se) {
-                (Some(e), Some(se)) => format!("{e:.2} ± {se:.2}"),
-                (Some(e), None) => format!("{e:.2}"),
-                _ => "-".to_owned(),
-            };
-            let agree = a
-                .agreement
-                .map_or_else(|| "-".to_owned(), |x| format!("{:.0}%", 100.0 * x));
-            writeln!(f, "{:<w$}  {:>7}  {eta:>11}  {agree:>9}", name(a), a.n)?;
+        let screened = r.gold.as_ref().is_some_and(|g| g.screen.is_some());
+        let table = AnnotatorTable::new(&r.annotators, r.gold.is_some(), screened);
+        write!(f, "{table}")?;
+        if let Some(g) = &r.gold {
+            write!(f, "gold questions: {} ({} pairs)", g.source, g.pairs)?;
+            if let Some(s) = g.screen {
+                let policy = match s.policy {
+                    GoldPolicy::Drop => "dropped",
+                    GoldPolicy::Weight => "down-weighted",
+                };
+                write!(
+                    f,
+                    "; annotators below {:.0}% accuracy are {policy}",
+                    100.0 * s.min_accuracy
+                )?;
+            }
+            writeln!(f)?;
         }
         writeln!(f)
     }
@@ -257,4 +248,95 @@ impl fmt::Display for Example2Table<'_> {
         }
         Ok(())
     }
+}
+
+/// The annotators' table of `tp2p infer` and `tp2p label`: answers, reliability, agreement,
+/// and with `gold` the gold accuracy and what was done to them.
+pub(crate) struct AnnotatorTable<'a> {
+    annotators: &'a [AnnotatorSummary],
+    gold: bool,
+    screened: bool,
+}
+
+impl<'a> AnnotatorTable<'a> {
+    /// The table of `annotators`, with the gold accuracy if `gold` and what the screen did if
+    /// `screened`.
+    pub(crate) fn new(annotators: &'a [AnnotatorSummary], gold: bool, screened: bool) -> Self {
+        Self {
+            annotators,
+            gold,
+            screened,
+        }
+    }
+}
+
+impl fmt::Display for AnnotatorTable<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = |a: &AnnotatorSummary| {
+            a.annotator
+                .clone()
+                .unwrap_or_else(|| "(no annotator)".to_owned())
+        };
+        let w = self
+            .annotators
+            .iter()
+            .map(|a| name(a).chars().count())
+            .chain([9])
+            .max()
+            .unwrap_or(9);
+        write!(
+            f,
+            "{:<w$}  {:>7}  {:>11}  {:>9}",
+            "annotator", "answers", "reliability", "agreement"
+        )?;
+        if self.gold {
+            write!(f, "  {:>13}", "gold accuracy")?;
+        }
+        if self.screened {
+            f.write_str("  action")?;
+        }
+        writeln!(f)?;
+        for a in self.annotators {
+            let eta = match (a.reliability, a.reliability_se) {
+                (Some(e), Some(se)) => format!("{e:.2} ± {se:.2}"),
+                (Some(e), None) => format!("{e:.2}"),
+                _ => "-".to_owned(),
+            };
+            let agree = a
+                .agreement
+                .map_or_else(|| "-".to_owned(), |x| format!("{:.0}%", 100.0 * x));
+            write!(f, "{:<w$}  {:>7}  {eta:>11}  {agree:>9}", name(a), a.n)?;
+            if self.gold {
+                fmt_gold(f, a.gold.as_ref(), self.screened)?;
+            }
+            writeln!(f)?;
+        }
+        Ok(())
+    }
+}
+
+/// An annotator's gold columns: accuracy with its count, and what the screen did.
+fn fmt_gold(f: &mut fmt::Formatter<'_>, g: Option<&AnnotatorGold>, screened: bool) -> fmt::Result {
+    let acc = g.map_or_else(
+        || "-".to_owned(),
+        |g| {
+            g.accuracy.map_or_else(
+                || "-".to_owned(),
+                |a| format!("{:.0}% of {}", 100.0 * a, g.n),
+            )
+        },
+    );
+    write!(f, "  {acc:>13}")?;
+    if !screened {
+        return Ok(());
+    }
+    let action = match g {
+        None => "-".to_owned(),
+        Some(g) => match g.action {
+            GoldAction::Kept => "kept".to_owned(),
+            GoldAction::Dropped => "dropped".to_owned(),
+            GoldAction::Weighted => format!("weight {:.2}", g.weight),
+        },
+    };
+    write!(f, "  {action}")
 }
