@@ -402,6 +402,24 @@ pub struct LabelStudyArgs {
     /// run).
     #[arg(long, value_name = "S,S", value_delimiter = ',')]
     pub crowd: Vec<f64>,
+    /// With --crowd: mix gold questions (an expert's pairs from the hidden returns) into the
+    /// questions at this rate, and rank a third way: bt after dropping the annotators whose
+    /// gold accuracy is below --gold-min.
+    #[arg(
+        long,
+        value_name = "R",
+        requires = "crowd",
+        allow_negative_numbers = true
+    )]
+    pub gold_rate: Option<f64>,
+    /// The gold screen's minimum accuracy (with --gold-rate).
+    #[arg(
+        long,
+        value_name = "ACC",
+        default_value_t = 0.6,
+        allow_negative_numbers = true
+    )]
+    pub gold_min: f64,
     /// Write the plot here (SVG).
     #[arg(long, value_name = "FILE.svg")]
     pub svg: Option<PathBuf>,

@@ -13,7 +13,7 @@ use tp2p_warehouse::record::Rollout;
 use crate::cli::LabelStudyArgs;
 use crate::commands::{line, print, print_json};
 use crate::exit::Usage;
-use tp2p_label::crowd::{EtaRow, crowd, crowd_markdown, crowd_rows, run_crowd_trial};
+use tp2p_label::crowd::{CrowdGold, EtaRow, crowd, crowd_markdown, crowd_rows, run_crowd_trial};
 use tp2p_label::simulated::{Simulated, SimulatedHuman, answer_rng};
 use tp2p_pipeline::rollouts::hidden_returns;
 use tp2p_pipeline::{PipelineConfig, behaviours, candidates, true_word};
@@ -126,6 +126,16 @@ fn crowd_study(a: &LabelStudyArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             )
         },
     );
+    let gold = a.gold_rate.map(|rate| CrowdGold {
+        rate,
+        min_accuracy: a.gold_min,
+    });
+    if !gold.is_none_or(|g| g.rate > 0.0 && g.rate <= 1.0 && (0.0..=1.0).contains(&g.min_accuracy))
+    {
+        return Err(
+            Usage("--gold-rate must be in (0, 1] and --gold-min in [0, 1]".to_owned()).into(),
+        );
+    }
     let (mut rows, mut etas) = (Vec::new(), Vec::new());
     for &share in &a.crowd {
         let members = crowd(share);
@@ -133,7 +143,7 @@ fn crowd_study(a: &LabelStudyArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             let results = (0..)
                 .zip(&trials)
                 .map(|(seed, (trial, returns))| {
-                    run_crowd_trial(trial, s, &a.budgets, &members, returns, seed)
+                    run_crowd_trial(trial, s, &a.budgets, &members, returns, seed, gold)
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             let (r, e) = crowd_rows(&regime, &members, s, &a.budgets, &results);

@@ -14,8 +14,12 @@ use std::fmt::Write as _;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use tp2p_bt::{FitParams, Model, ReliabilityPrior, annotated_comparisons, fit_crowd};
-use tp2p_prefs::{Dataset, Format, ReadOptions};
+use tp2p_bt::{
+    FitParams, GoldCheck, Model, ReliabilityPrior, SummaryOptions, annotated_comparisons,
+    fit_crowd, rank_checked,
+};
+use tp2p_prefs::gold::GoldPolicy;
+use tp2p_prefs::{Dataset, DatasetBuilder, Format, Gold, NewJudgment, ReadOptions, Screen};
 
 use crate::session::{Answerer, Session, SessionConfig, SessionError};
 use crate::simulated::{Preset, Simulated, SimulatedHuman, answer_rng};
@@ -50,6 +54,53 @@ pub fn crowd(backwards: f64) -> Vec<Member> {
     ]
 }
 
+/// Gold questions in a crowd session: asked at `rate`, and a third ranking, `bt` after dropping
+/// the annotators whose gold accuracy is below `min_accuracy`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CrowdGold {
+    /// Share of the questions that are gold ones.
+    pub rate: f64,
+    /// The screen's minimum accuracy.
+    pub min_accuracy: f64,
+}
+
+/// An expert's gold questions for `trial`, from the hidden returns: the best word against every
+/// word of lower return, and each word against the next lower one (by return), at most
+/// `GOLD_PAIRS`. `None` when all words have the same return.
+pub fn trial_gold(trial: &Trial, returns: &[(usize, f64)]) -> Option<Gold> {
+    let mut words: Vec<(&[String], f64)> = Vec::new();
+    for b in &trial.behaviours {
+        let r = returns
+            .iter()
+            .find(|(id, _)| *id == b.id)
+            .map(|&(_, r)| r)?;
+        if !words.iter().any(|(w, _)| *w == b.word.as_slice()) {
+            words.push((&b.word, r));
+        }
+    }
+    words.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut pairs: Vec<(usize, usize)> = (1..words.len()).map(|j| (0, j)).collect();
+    pairs.extend((1..words.len().saturating_sub(1)).map(|i| (i, i + 1)));
+    let mut builder = DatasetBuilder::new("gold");
+    for (i, j) in pairs {
+        let (Some(a), Some(b)) = (words.get(i), words.get(j)) else {
+            continue;
+        };
+        if a.1 > b.1 && builder.len() < GOLD_PAIRS {
+            let judgment = NewJudgment {
+                preferred: a.0,
+                rejected: b.0,
+                ..NewJudgment::default()
+            };
+            builder.push(&judgment).ok()?;
+        }
+    }
+    Gold::from_dataset(&builder.build().ok()?).ok()
+}
+
+/// Gold pairs per trial at most (a small expert set, as in practice).
+const GOLD_PAIRS: usize = 10;
+
 /// What one crowd session did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CrowdResult {
@@ -57,6 +108,8 @@ pub struct CrowdResult {
     pub bt: Vec<bool>,
     /// The same under `crowd-bt`.
     pub crowd_bt: Vec<bool>,
+    /// The same under `bt` after the gold screen (empty without gold questions).
+    pub bt_gold: Vec<bool>,
     /// At the largest budget, each member's `η` (`None` without answers).
     pub eta: Vec<Option<f64>>,
     /// Answers written by each member.
@@ -128,6 +181,7 @@ pub fn run_crowd_trial(
     members: &[Member],
     returns: &[(usize, f64)],
     seed: u64,
+    gold: Option<CrowdGold>,
 ) -> Result<CrowdResult, SessionError> {
     let max = budgets.iter().copied().max().unwrap_or(0);
     let config = SessionConfig {
@@ -139,6 +193,15 @@ pub fn run_crowd_trial(
     };
     let opened = Opened::memory();
     let mut session = Session::new(&trial.behaviours, opened, config)?;
+    let screen = match (gold, trial_gold(trial, returns)) {
+        (Some(g), Some(set)) => {
+            session.with_gold(set.clone(), g.rate)?;
+            Screen::new(g.min_accuracy, GoldPolicy::Drop)
+                .ok()
+                .map(|s| (set, s))
+        }
+        _ => None,
+    };
     let mut who: Vec<Simulated> = (0u64..)
         .zip(members)
         .map(|(k, m)| Simulated::new(m.human, returns.iter().copied(), answer_rng(seed * 16 + k)))
@@ -150,6 +213,7 @@ pub fn run_crowd_trial(
     let mut result = CrowdResult {
         bt: Vec::new(),
         crowd_bt: Vec::new(),
+        bt_gold: Vec::new(),
         eta: vec![None; members.len()],
         answers: vec![0; members.len()],
     };
@@ -162,9 +226,31 @@ pub fn run_crowd_trial(
         }
         if budgets.contains(&b) {
             record(&session, trial, &names, b == max, &mut result);
+            if let Some((set, screen)) = &screen {
+                let hit =
+                    screened_sigma_max(&session, set, *screen).is_some_and(|w| w == trial.truth);
+                result.bt_gold.push(hit);
+            }
         }
     }
     Ok(result)
+}
+
+/// `sigma_max` under `bt` of the session's answers after `screen` on the `gold` questions.
+fn screened_sigma_max(session: &Session, gold: &Gold, screen: Screen) -> Option<Vec<String>> {
+    let d = session.dataset("answers").ok()??;
+    let check = GoldCheck {
+        gold,
+        screen: Some(screen),
+    };
+    // Only the argmax is wanted: no draws, no prior sweep.
+    let options = SummaryOptions {
+        draws: 0,
+        sensitivity: false,
+        ..SummaryOptions::default()
+    };
+    let r = rank_checked(&d, Model::Bt, &FitParams::default(), &options, Some(&check)).ok()?;
+    Some(r.sigma_max)
 }
 
 /// Ranks the session's answers so far with both models into `result` (the `η`s too when
@@ -204,6 +290,8 @@ pub struct CrowdRow {
     pub strategy: Strategy,
     /// The model ranking the answers.
     pub model: Model,
+    /// Ranked after dropping the annotators below the gold screen's accuracy.
+    pub gold: bool,
     /// The budget.
     pub budget: usize,
     /// Fraction of trials with `sigma_max` the true task.
@@ -246,13 +334,21 @@ pub fn crowd_rows(
         .and_then(|k| members.get(k))
         .map_or(0.0, |m| m.share);
     let mut rows = Vec::new();
-    for model in [Model::Bt, Model::CrowdBt] {
+    let mut rankings = vec![(Model::Bt, false), (Model::CrowdBt, false)];
+    if results.iter().any(|r| !r.bt_gold.is_empty()) {
+        rankings.push((Model::Bt, true));
+    }
+    for (model, gold) in rankings {
         for (i, &budget) in budgets.iter().enumerate() {
             let hits = results
                 .iter()
-                .filter(|r| match model {
-                    Model::Bt => r.bt.get(i).copied().unwrap_or(false),
-                    Model::CrowdBt => r.crowd_bt.get(i).copied().unwrap_or(false),
+                .filter(|r| {
+                    let hit = match (model, gold) {
+                        (Model::Bt, false) => &r.bt,
+                        (Model::CrowdBt, _) => &r.crowd_bt,
+                        (Model::Bt, true) => &r.bt_gold,
+                    };
+                    hit.get(i).copied().unwrap_or(false)
                 })
                 .count();
             rows.push(CrowdRow {
@@ -260,6 +356,7 @@ pub fn crowd_rows(
                 backwards: share,
                 strategy,
                 model,
+                gold,
                 budget,
                 correct: hits as f64 / n,
                 trials: results.len(),
@@ -327,9 +424,10 @@ pub fn crowd_markdown(rows: &[CrowdRow], etas: &[EtaRow], budgets: &[usize]) -> 
     out.push('\n');
     for (i, r) in rows.iter().enumerate() {
         if i % budgets.len().max(1) == 0 {
+            let gold = if r.gold { " + gold drop" } else { "" };
             let _ = write!(
                 out,
-                "| {} | {:.0}% | {} | {} |",
+                "| {} | {:.0}% | {} | {}{gold} |",
                 r.regime,
                 100.0 * r.backwards,
                 r.strategy.name(),
@@ -391,7 +489,16 @@ mod tests {
         assert!((members.iter().map(|m| m.share).sum::<f64>() - 1.0).abs() < 1e-12);
         let results: Vec<CrowdResult> = (0..8)
             .map(|seed| {
-                run_crowd_trial(&trial, Strategy::Random, &[80], &members, &returns, seed).unwrap()
+                run_crowd_trial(
+                    &trial,
+                    Strategy::Random,
+                    &[80],
+                    &members,
+                    &returns,
+                    seed,
+                    None,
+                )
+                .unwrap()
             })
             .collect();
         let (rows, etas) = crowd_rows("w6", &members, Strategy::Random, &[80], &results);
@@ -405,9 +512,68 @@ mod tests {
         for e in &etas[..3] {
             assert!(e.backwards_below.unwrap() >= 0.875, "{etas:?}");
         }
+        assert!(rows.iter().all(|r| !r.gold), "no gold rows without gold");
         let table = crowd_markdown(&rows, &etas, &[40]);
         assert!(
             table.contains("| w6 | 50% | random | crowd-bt |"),
+            "{table}"
+        );
+    }
+
+    /// The expert's gold set: the best word against every other, then neighbours by return.
+    #[test]
+    fn trial_gold_pairs_come_from_the_returns() {
+        let (trial, returns) = trial();
+        let g = trial_gold(&trial, &returns).unwrap();
+        let text: Vec<String> = g
+            .pairs
+            .iter()
+            .map(|p| format!("{}>{}", p.better[0], p.worse[0]))
+            .collect();
+        assert_eq!(
+            text,
+            [
+                "w5>w4", "w5>w3", "w5>w2", "w5>w1", "w5>w0", "w4>w3", "w3>w2", "w2>w1", "w1>w0"
+            ]
+        );
+    }
+
+    /// With gold questions at 20 % and a screen at 60 %, `bt` after the screen does better than
+    /// `bt` on a crowd where the backwards annotator gives half of the answers.
+    #[test]
+    fn the_gold_screen_rescues_bt() {
+        let (trial, returns) = trial();
+        let members = crowd(0.5);
+        let gold = CrowdGold {
+            rate: 0.2,
+            min_accuracy: 0.6,
+        };
+        let results: Vec<CrowdResult> = (0..8)
+            .map(|seed| {
+                run_crowd_trial(
+                    &trial,
+                    Strategy::Random,
+                    &[80],
+                    &members,
+                    &returns,
+                    seed,
+                    Some(gold),
+                )
+                .unwrap()
+            })
+            .collect();
+        let (rows, etas) = crowd_rows("w6", &members, Strategy::Random, &[80], &results);
+        let at = |gold: bool, model: Model| {
+            rows.iter()
+                .find(|r| r.gold == gold && r.model == model)
+                .unwrap()
+                .correct
+        };
+        assert!(at(true, Model::Bt) > at(false, Model::Bt), "{rows:?}");
+        assert!(at(true, Model::Bt) >= 0.75, "{rows:?}");
+        let table = crowd_markdown(&rows, &etas, &[80]);
+        assert!(
+            table.contains("| w6 | 50% | random | bt + gold drop |"),
             "{table}"
         );
     }
