@@ -166,11 +166,6 @@ impl Gold {
         })
     }
 
-    /// The gold pair of words `a` and `b` (either order).
-    pub fn pair(&self, a: &[String], b: &[String]) -> Option<&GoldPair> {
-        self.pairs.iter().find(|p| p.credit(a, b, false).is_some())
-    }
-
     /// Each annotator of `d` (in order of first judgment) with its answers to gold pairs;
     /// annotators without any have `n = 0`.
     pub fn score(&self, d: &Dataset) -> Vec<GoldScore> {
