@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Context as _;
 use tp2p_label::rollouts::RolloutSet;
 use tp2p_label::server::{Event, REFUSALS_REPORTED, Server, new_token};
-use tp2p_label::session::run as run_session;
+use tp2p_label::session::{check_gold_rate, run as run_session};
 use tp2p_label::simulated::{Simulated, SimulatedHuman, answer_rng};
 use tp2p_label::store::Store;
 use tp2p_label::{Session, SessionConfig, Status, Stop};
@@ -54,6 +54,9 @@ fn open_session(a: &LabelArgs, err: &mut dyn Write) -> anyhow::Result<(RolloutSe
     let set = RolloutSet::read(&a.rollouts)?;
     // Read before the answer file is opened (and made), so a bad gold file leaves no trace.
     let gold = a.gold.as_deref().map(Gold::read_path).transpose()?;
+    if gold.is_some() {
+        check_gold_rate(a.gold_rate).context("invalid --gold-rate")?;
+    }
     let opened = Store::open(&a.out)?;
     let torn = opened.torn;
     let resumed = opened.records.len();

@@ -726,4 +726,22 @@ fn label_gold_questions_score_the_annotator() {
         "{stderr}"
     );
     assert!(!out.exists());
+    // A rate outside (0, 1]: exit 2, no answer file either.
+    let o = label(&[
+        fx.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--simulate",
+        "oracle",
+        "--gold",
+        gold.to_str().unwrap(),
+        "--gold-rate",
+        "1.5",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr),
+        "error: invalid --gold-rate: the rate of gold questions must be in (0, 1], found 1.5\n"
+    );
+    assert!(!out.exists());
 }

@@ -64,9 +64,10 @@ pub struct CrowdGold {
     pub min_accuracy: f64,
 }
 
-/// An expert's gold questions for `trial`, from the hidden returns: the best word against every
-/// word of lower return, and each word against the next lower one (by return), at most
-/// `GOLD_PAIRS`. `None` when all words have the same return.
+/// An expert's gold questions for `trial`, from the hidden returns: each word against the next
+/// lower one by return (the hardest pairs to tell apart), best first, at most [`GOLD_PAIRS`]
+/// (a warehouse trial has 5 words on average, so 3 of its 10 pairs). `None` when all words
+/// have the same return.
 pub fn trial_gold(trial: &Trial, returns: &[(usize, f64)]) -> Option<Gold> {
     let mut words: Vec<(&[String], f64)> = Vec::new();
     for b in &trial.behaviours {
@@ -79,17 +80,15 @@ pub fn trial_gold(trial: &Trial, returns: &[(usize, f64)]) -> Option<Gold> {
         }
     }
     words.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let mut pairs: Vec<(usize, usize)> = (1..words.len()).map(|j| (0, j)).collect();
-    pairs.extend((1..words.len().saturating_sub(1)).map(|i| (i, i + 1)));
     let mut builder = DatasetBuilder::new("gold");
-    for (i, j) in pairs {
-        let (Some(a), Some(b)) = (words.get(i), words.get(j)) else {
+    for pair in words.windows(2) {
+        let [(better, rb), (worse, rw)] = pair else {
             continue;
         };
-        if a.1 > b.1 && builder.len() < GOLD_PAIRS {
+        if rb > rw && builder.len() < GOLD_PAIRS {
             let judgment = NewJudgment {
-                preferred: a.0,
-                rejected: b.0,
+                preferred: better,
+                rejected: worse,
                 ..NewJudgment::default()
             };
             builder.push(&judgment).ok()?;
@@ -99,7 +98,7 @@ pub fn trial_gold(trial: &Trial, returns: &[(usize, f64)]) -> Option<Gold> {
 }
 
 /// Gold pairs per trial at most (a small expert set, as in practice).
-const GOLD_PAIRS: usize = 10;
+pub const GOLD_PAIRS: usize = 3;
 
 /// What one crowd session did.
 #[derive(Debug, Clone, PartialEq)]
@@ -520,7 +519,7 @@ mod tests {
         );
     }
 
-    /// The expert's gold set: the best word against every other, then neighbours by return.
+    /// The expert's gold set: neighbours by return, best first, three of them.
     #[test]
     fn trial_gold_pairs_come_from_the_returns() {
         let (trial, returns) = trial();
@@ -530,12 +529,7 @@ mod tests {
             .iter()
             .map(|p| format!("{}>{}", p.better[0], p.worse[0]))
             .collect();
-        assert_eq!(
-            text,
-            [
-                "w5>w4", "w5>w3", "w5>w2", "w5>w1", "w5>w0", "w4>w3", "w3>w2", "w2>w1", "w1>w0"
-            ]
-        );
+        assert_eq!(text, ["w5>w4", "w4>w3", "w3>w2"]);
     }
 
     /// With gold questions at 20 % and a screen at 60 %, `bt` after the screen does better than

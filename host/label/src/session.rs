@@ -367,9 +367,7 @@ impl Session {
     /// [`SessionError::GoldRate`] for a rate outside (0, 1], [`SessionError::NoGoldPairs`]
     /// when no gold pair compares two candidate words.
     pub fn with_gold(&mut self, gold: Gold, rate: f64) -> Result<usize, SessionError> {
-        if !(rate > 0.0 && rate <= 1.0) {
-            return Err(SessionError::GoldRate(rate));
-        }
+        check_gold_rate(rate)?;
         let find = |w: &[String]| self.words.iter().position(|x| x.as_slice() == w);
         let pairs: Vec<(usize, usize)> = gold
             .pairs
@@ -784,6 +782,19 @@ impl Session {
             });
         }
         Ok(Some(id))
+    }
+}
+
+/// The rule [`Session::with_gold`] applies to its rate, for callers that check their input
+/// before they open an answer file.
+///
+/// # Errors
+/// [`SessionError::GoldRate`] outside (0, 1].
+pub fn check_gold_rate(rate: f64) -> Result<(), SessionError> {
+    if rate > 0.0 && rate <= 1.0 {
+        Ok(())
+    } else {
+        Err(SessionError::GoldRate(rate))
     }
 }
 
