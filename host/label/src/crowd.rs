@@ -8,6 +8,11 @@
 //! annotator and a random one sharing what the backwards annotator (95 % flipped) leaves. With
 //! the backwards share at 50 % or more, the majority of *answers* points the wrong way while
 //! the majority of *annotators* does not: that is the case Crowd-BT's prior is for.
+//!
+//! With gold questions ([`CrowdGold`]: an expert's pairs from the hidden returns,
+//! [`trial_gold`], mixed in by [`Session::with_gold`]) a third ranking is `bt` after dropping
+//! the annotators whose gold accuracy is below a minimum ([`tp2p_prefs::gold`]); all three rank
+//! the same answers, gold ones included.
 
 use std::fmt::Write as _;
 
