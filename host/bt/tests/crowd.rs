@@ -337,3 +337,100 @@ fn gold_questions_drop_the_backwards_annotator() {
     let scored = rank_checked(&d, Model::Bt, &params, &options, Some(&only)).unwrap();
     assert_eq!(scored.fit, bt.fit);
 }
+
+/// `--gold-policy weight`: an annotator at 75% gold accuracy below a minimum of 80% counts with
+/// weight 2·0.75 − 1 = ½; the fit equals a plain fit of the comparisons weighted by hand.
+#[test]
+#[allow(clippy::many_single_char_names)] // the words a, b, c of the hand-made case
+fn the_weight_policy_scales_an_annotator_s_comparisons() {
+    use tp2p_bt::{GoldCheck, rank_checked};
+    use tp2p_prefs::gold::{GoldAction, GoldPolicy};
+    use tp2p_prefs::{Gold, Screen};
+    let w = |s: &str| vec![s.to_owned()];
+    let (a, b, c) = (w("a"), w("b"), w("c"));
+    let mut gold = DatasetBuilder::new("gold");
+    for (p, r) in [(&a, &b), (&b, &c)] {
+        let j = NewJudgment {
+            preferred: p,
+            rejected: r,
+            ..NewJudgment::default()
+        };
+        gold.push(&j).unwrap();
+    }
+    let gold = Gold::from_dataset(&gold.build().unwrap()).unwrap();
+    // Items a = 0, b = 1, c = 2; (winner, loser, annotator).
+    let answers = [
+        (&a, &b, "ann"),
+        (&b, &c, "ann"),
+        (&a, &c, "ann"),
+        (&a, &b, "bob"),
+        (&a, &b, "bob"),
+        (&b, &c, "bob"),
+        (&c, &b, "bob"),
+        (&c, &a, "bob"),
+    ];
+    let mut builder = DatasetBuilder::new("answers");
+    for (p, r, who) in answers {
+        let j = NewJudgment {
+            preferred: p,
+            rejected: r,
+            annotator: Some(who),
+            ..NewJudgment::default()
+        };
+        builder.push(&j).unwrap();
+    }
+    let d = builder.build().unwrap();
+    let check = GoldCheck {
+        gold: &gold,
+        screen: Some(Screen::new(0.8, GoldPolicy::Weight).unwrap()),
+    };
+    let params = FitParams::default();
+    let r = rank_checked(
+        &d,
+        Model::Bt,
+        &params,
+        &SummaryOptions::default(),
+        Some(&check),
+    )
+    .unwrap();
+    let bob = r
+        .annotators
+        .iter()
+        .find(|x| x.annotator.as_deref() == Some("bob"))
+        .unwrap();
+    let g = bob.gold.clone().unwrap();
+    assert_eq!(
+        (g.n, g.accuracy, g.action),
+        (4, Some(0.75), GoldAction::Weighted)
+    );
+    assert!((g.weight - 0.5).abs() < 1e-12);
+    let item = |x: &Vec<String>| {
+        if *x == a {
+            0
+        } else if *x == b {
+            1
+        } else {
+            2
+        }
+    };
+    let by_hand: Vec<Comparison> = answers
+        .iter()
+        .map(|(p, q, who)| Comparison {
+            winner: item(p),
+            loser: item(q),
+            weight: if *who == "bob" { 0.5 } else { 1.0 },
+        })
+        .collect();
+    let reference = tp2p_bt::fit(3, &by_hand, &params).unwrap();
+    for (x, y) in r.fit.scores.iter().zip(&reference.scores) {
+        assert!(
+            (x - y).abs() < 1e-9,
+            "{:?} {:?}",
+            r.fit.scores,
+            reference.scores
+        );
+    }
+    // And it differs from the unweighted fit, so the test can fail.
+    let plain = rank_with(&d, Model::Bt, &params, &SummaryOptions::default()).unwrap();
+    assert!((plain.fit.scores[2] - r.fit.scores[2]).abs() > 1e-3);
+}
