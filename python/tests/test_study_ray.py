@@ -1,16 +1,23 @@
-"""tp2p.study on a local Ray instance (2 CPUs, no dashboard, loopback only): the study equals
-`tp2p study` with the same flags, also when a worker is killed -9 mid-study, and on a Python
-environment. The CI's Ray block runs this file in .venv-ray (`pip install "./python[ray]"`)."""
+"""tp2p.study on Ray (2 CPUs, no dashboard, loopback only): a study on a local instance equals
+`tp2p study` with the same flags, also when a worker is killed -9 mid-study, on a Python
+environment, and on an instance started once with `ray start` and joined by address; the local
+instance listens on loopback only. The CI's Ray block runs this file in .venv-ray
+(`pip install "./python[ray]"`)."""
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -19,19 +26,21 @@ import tp2p.study
 from conftest import need
 from study_common import ARMS, EVAL, FRAMES, SEEDS, THREADS, assert_same_study, cli_study, table_of
 
+# What tp2p.study.start_local sets before it imports Ray (loopback only, no usage statistics); this
+# module imports Ray first, so it sets them itself.
+os.environ.update(tp2p.study._LOOPBACK_ENV)
 try:
     import ray
 except ImportError:
     ray = None
 
-# Ray's usage statistics would go online: off, for this process and the instances it starts.
-os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
-
 
 @pytest.fixture(scope="module")
 def local_ray():
     need(ray is not None, 'ray is not installed (pip install "./python[ray]")')
-    ray.init(num_cpus=THREADS, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the warning that the instance is not on loopback
+        tp2p.study.start_local(THREADS)
     yield ray
     ray.shutdown()
 
@@ -50,6 +59,59 @@ def test_a_study_on_ray_equals_tp2p_study(local_ray, reference, tmp_path):
     res = _study(tmp_path)
     assert_same_study(reference[0], tmp_path)
     assert res.table == table_of(reference[1])
+
+
+def _descendants(root: int) -> set:
+    """``root`` and every process below it (Ray's GCS, raylet, agents and workers are)."""
+    children: dict = {}
+    for p in Path("/proc").iterdir():
+        try:
+            if p.name.isdigit():
+                ppid = int((p / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                children.setdefault(ppid, []).append(int(p.name))
+        except OSError:
+            pass
+    found, todo = set(), [root]
+    while todo:
+        pid = todo.pop()
+        found.add(pid)
+        todo.extend(children.get(pid, []))
+    return found
+
+
+def _listening(pids: set) -> list:
+    """(address, port) of every TCP socket in LISTEN state that one of ``pids`` holds, read from
+    the kernel's tables (/proc/net/tcp, tcp6), not from Ray."""
+    inodes = set()
+    for pid in pids:
+        try:
+            for fd in Path(f"/proc/{pid}/fd").iterdir():
+                link = os.readlink(fd)
+                if link.startswith("socket:["):
+                    inodes.add(link[8:-1])
+        except OSError:
+            pass
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            f = line.split()
+            if f[3] != "0A" or f[9] not in inodes:  # 0A: LISTEN
+                continue
+            addr, port = f[1].split(":")
+            # Each 32-bit word of the address is in host (little-endian) order.
+            raw = b"".join(bytes.fromhex(addr[i : i + 8])[::-1] for i in range(0, len(addr), 8))
+            found.append((ipaddress.ip_address(raw), int(port, 16)))
+    return found
+
+
+def test_a_local_instance_listens_on_loopback_only(local_ray):
+    sockets = _listening(_descendants(os.getpid()))
+    # At least the GCS, the raylet's two servers, this driver and one worker.
+    assert len(sockets) >= 5, sockets
+    mapped = lambda a: a.version == 6 and a.ipv4_mapped is not None and a.ipv4_mapped.is_loopback  # noqa: E731
+    off = [(a, p) for a, p in sockets if not (a.is_loopback or mapped(a))]
+    assert not off, f"listening beyond loopback: {off}"
+    assert ray.util.get_node_ip_address() == "127.0.0.1"
 
 
 def _training_workers() -> list:
@@ -108,6 +170,38 @@ def test_the_module_on_its_own_local_instance_equals_tp2p_study(reference, tmp_p
     cmd = [sys.executable, "-m", "tp2p.study", "--ray", "local", "--num-cpus", str(THREADS)]
     cmd += ["--arms", ",".join(ARMS), "--seeds", str(SEEDS), "--frames", str(FRAMES), "--eval-layouts", str(EVAL)]
     r = subprocess.run([*cmd, "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert_same_study(reference[0], tmp_path)
+    assert table_of(r.stdout) == table_of(reference[1])
+
+
+def test_a_study_joining_a_running_loopback_instance_equals_tp2p_study(reference, tmp_path):
+    # docs/ray.md's "paying the start-up once": `ray start` on loopback, then --ray 127.0.0.1:PORT
+    # from a shell without the variable (tp2p.study sets it for a loopback address).
+    need(ray is not None, 'ray is not installed (pip install "./python[ray]")')
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ray_bin = str(Path(sys.executable).parent / "ray")
+    bare = {k: v for k, v in os.environ.items() if k != "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"}
+    temp = tempfile.mkdtemp(prefix="ray-")  # short: Ray's socket paths live in it
+    cmd = [ray_bin, "start", "--head", "--block", f"--port={port}", f"--num-cpus={THREADS}", f"--temp-dir={temp}",
+           "--node-ip-address=127.0.0.1", "--include-dashboard=false", "--disable-usage-stats"]
+    log = Path(temp) / "start.log"
+    with open(log, "w") as out:
+        head = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env={**bare, **tp2p.study._LOOPBACK_ENV})
+    try:
+        deadline = time.monotonic() + 120
+        while "block forever" not in log.read_text():
+            assert head.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(0.2)
+        cmd = [sys.executable, "-m", "tp2p.study", "--ray", f"127.0.0.1:{port}", "--arms", ",".join(ARMS)]
+        cmd += ["--seeds", str(SEEDS), "--frames", str(FRAMES), "--eval-layouts", str(EVAL), "--out", str(tmp_path)]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=bare)  # without the mode: a hang
+    finally:
+        head.terminate()  # ray start --block stops the instance's processes on SIGTERM
+        head.wait(60)
+        shutil.rmtree(temp, ignore_errors=True)
     assert r.returncode == 0, r.stderr
     assert_same_study(reference[0], tmp_path)
     assert table_of(r.stdout) == table_of(reference[1])

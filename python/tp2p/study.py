@@ -24,14 +24,16 @@ From the shell (``pip install "./python[ray]"``)::
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import os
 import sys
 import time
+import warnings
 from typing import Any, Callable, List, Optional, Sequence, Union
 
 from tp2p._tp2p import RunResult, StudyPlan, StudyResult, TaskFile, learning_task, write_study
 
-__all__ = ["DEFAULT_ARMS", "TASK_NAME", "RayMissing", "plan", "run"]
+__all__ = ["DEFAULT_ARMS", "TASK_NAME", "RayMissing", "plan", "run", "start_local"]
 
 #: ``tp2p study``'s default arms.
 DEFAULT_ARMS = ("plain", "wfa-paper", "wfa-potential")
@@ -45,7 +47,33 @@ class RayMissing(ImportError):
     """Ray is not installed; the message says which extra to install."""
 
 
-def _ray():
+#: Read by Ray when it is imported (its ``ray_constants``): ``0`` is the single-node mode Ray uses on
+#: macOS and Windows, where the GCS, the raylet and the workers listen on and advertise 127.0.0.1
+#: (without it, Linux Ray 2.61 turns ``_node_ip_address="127.0.0.1"`` into the host's address and
+#: listens on all interfaces). Such an instance refuses other nodes, which a local one has none of.
+#: Ray's usage statistics would go online: off.
+_LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
+
+
+def _loopback(address: str) -> bool:
+    """Whether ``address`` is ``"local"`` or names this host's loopback (``127.0.0.1:6379``): a
+    driver joining an instance on loopback must be in the same mode, or it looks for the instance
+    at the host's address and waits for it."""
+    if address == "local":
+        return True
+    host = address.split("://")[-1].rsplit(":", 1)[0].strip("[]")
+    try:
+        return host == "localhost" or ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _ray(loopback: bool = False):
+    """Imports Ray; for an instance on loopback, first sets :data:`_LOOPBACK_ENV` (unless the
+    caller set them)."""
+    if loopback:
+        for k, v in _LOOPBACK_ENV.items():
+            os.environ.setdefault(k, v)
     try:
         import ray
     except ImportError as e:
@@ -122,17 +150,43 @@ def _job(
         batch.close()
 
 
-def _connect(ray_mod, address: str, num_cpus: Optional[int]) -> None:
-    """Joins the cluster at ``address``, or starts a local instance for ``"local"``; an
-    instance this process already joined is used as it is."""
+def start_local(num_cpus: Optional[int] = None):
+    """Starts the local Ray instance ``--ray local`` starts (``num_cpus`` CPUs, default all) and
+    returns the ``ray`` module; an instance this process already joined is used as it is.
+
+    The instance listens on 127.0.0.1 only, has no dashboard, sends no usage statistics and
+    forwards no worker output. Loopback needs :data:`_LOOPBACK_ENV` set before Ray is imported:
+    this function sets it, so a process that imports ``ray`` before must set it itself (otherwise
+    this warns)."""
+    ray_mod = _ray(loopback=True)
     if ray_mod.is_initialized():
-        return
+        return ray_mod
+    # "local": a new instance even when RAY_ADDRESS or a `ray start` on this host names another.
+    ray_mod.init(
+        address="local",
+        num_cpus=num_cpus,
+        include_dashboard=False,
+        _node_ip_address="127.0.0.1",
+        log_to_driver=False,
+    )
+    if ray_mod.util.get_node_ip_address() != "127.0.0.1":
+        warnings.warn(
+            "the local Ray instance listens on all interfaces: ray was imported before "
+            "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 was set (set it before importing ray)",
+            stacklevel=2,
+        )
+    return ray_mod
+
+
+def _connect(address: str, num_cpus: Optional[int]):
+    """Joins the cluster at ``address``, or starts a local instance for ``"local"``
+    (:func:`start_local`); an instance this process already joined is used as it is."""
     if address == "local":
-        # Loopback only, and no usage statistics sent online.
-        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-        ray_mod.init(num_cpus=num_cpus, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
-    else:
+        return start_local(num_cpus)
+    ray_mod = _ray(loopback=_loopback(address))
+    if not ray_mod.is_initialized():
         ray_mod.init(address=address, log_to_driver=False)
+    return ray_mod
 
 
 def _gather_ray(
@@ -169,9 +223,10 @@ def run(
     """Runs the study on Ray and writes its files into ``out``; returns its table, summary and
     paths.
 
-    ``ray``: ``"local"`` (a local instance with ``num_cpus`` CPUs, or the one this process
-    already joined), a cluster address (``"ray://host:10001"``, ``"auto"``), or ``None`` to run
-    the jobs one after another in this process (no Ray needed). ``settings`` are :func:`plan`'s
+    ``ray``: ``"local"`` (a new local instance with ``num_cpus`` CPUs on 127.0.0.1 only, see
+    :func:`start_local`, or the one this process already joined), a cluster address
+    (``"ray://host:10001"``, ``"127.0.0.1:6379"``, ``"auto"``), or ``None`` to run the jobs one
+    after another in this process (no Ray needed). ``settings`` are :func:`plan`'s
     (``pipeline_seed``, ``vocab``, ``slip``, ``learner``, ``r_p``, ``r_c``,
     ``potential_scale``, ``eval_layouts``, ``unknown``, ``threads``). With ``make_env`` (and
     ``make_labeler``, as for :func:`tp2p.learn.train`) the runs train on those environments
@@ -191,11 +246,11 @@ def run(
             results.append(_job(study, arm, seed, *env))
             on_done(results[-1])
     else:
-        ray_mod = _ray()
+        _ray(loopback=_loopback(ray))
         # Bad settings are refused before any Ray instance starts; the plan is then made again
         # (its task kept) with the cluster's CPUs as `threads`.
         study = plan(arms=arms, seeds=seeds, frames=frames, task=task, **settings)
-        _connect(ray_mod, ray, num_cpus)
+        ray_mod = _connect(ray, num_cpus)
         if "threads" not in settings:
             cpus = max(1, int(ray_mod.cluster_resources().get("CPU", 1)))
             study = plan(arms=arms, seeds=seeds, frames=frames, task=study.task(), threads=cpus, **settings)
@@ -232,7 +287,7 @@ def _args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     a = _args(argv)
     try:
-        _ray()
+        _ray(loopback=_loopback(a.ray))
     except RayMissing as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
