@@ -57,6 +57,32 @@ def test_crowd_bt_equals_the_cli_json(tp2p_bin):
         tp2p.infer(str(path), model="crowd")
 
 
+@pytest.mark.parametrize("policy", ["drop", "weight"])
+def test_gold_screen_equals_the_cli_json(tp2p_bin, policy):
+    # Gold questions (issue 21): plain bt is wrong on gold_prefs.jsonl; the screen drops (or
+    # weights to zero) the backwards annotator cy and bt finds the task, as `tp2p infer --gold`.
+    path, gold = DATA / "gold_prefs.jsonl", DATA / "crowd_gold.jsonl"
+    task = "pickup_key open_door close_door drop_key pickup_box"
+    args = ("--gold", str(gold), "--gold-min", "0.6", "--gold-policy", policy)
+    expected = cli_json(tp2p_bin, path, *args)
+    got = tp2p.infer(path, gold=gold, gold_min=0.6, gold_policy=policy)
+    assert got.report == expected
+    assert " ".join(got.sigma_max) == task
+    assert " ".join(tp2p.infer(path).sigma_max) != task
+    scored = tp2p.infer(path, gold=gold)
+    assert scored.report == cli_json(tp2p_bin, path, "--gold", str(gold))
+    acc = {a["annotator"]: a["gold"]["accuracy"] for a in scored.report["annotators"]}
+    assert acc["cy"] < 0.2 < 0.9 < min(acc["ann"], acc["bob"])
+    with pytest.raises(ValueError, match="gold_policy"):
+        tp2p.infer(path, gold=gold, gold_min=0.6, gold_policy="keep")
+    with pytest.raises(ValueError, match="gold_min"):
+        tp2p.infer(path, gold_min=0.6)
+    with pytest.raises(ValueError, match="gold_min"):
+        tp2p.infer(path, gold=gold, gold_min=1.5)
+    with pytest.raises(OSError):
+        tp2p.infer(path, gold=DATA / "missing_gold.jsonl")
+
+
 def test_skipped_lines_equal_the_cli_json(tp2p_bin, tmp_path):
     # The skipped-lines warning is the library's text; only the CLI's human table adds a hint.
     path = tmp_path / "bad.jsonl"

@@ -113,6 +113,9 @@ def infer(
     format: Optional[str] = None,
     skip_invalid: bool = False,
     model: str = "bt",
+    gold: Optional[Union[str, os.PathLike]] = None,
+    gold_min: Optional[float] = None,
+    gold_policy: str = "drop",
 ) -> InferResult:
     """Fits Bradley–Terry to a preference dataset and ranks its words (paper Sec. 4.1).
 
@@ -121,10 +124,23 @@ def infer(
     ``time_s``, ``id``), or ``(preferred, rejected[, tie])`` tuples; errors name
     ``<judgments>:LINE`` with line ``i + 1`` for ``judgments[i]``. ``method`` is ``"map"``
     (default, alpha 0.5) or ``"mm"``. ``model`` is ``"bt"`` (default) or ``"crowd-bt"`` (one
-    reliability per annotator, fitted jointly; ``report["annotators"]`` lists them). The numbers
-    are those of ``tp2p infer --json``.
+    reliability per annotator, fitted jointly; ``report["annotators"]`` lists them). ``gold`` is
+    a file of gold questions (a preference dataset whose answers are known): each annotator's
+    accuracy on them goes into ``report["annotators"]``, and with ``gold_min`` those below it are
+    dropped (``gold_policy="drop"``) or down-weighted (``"weight"``) before the fit, as
+    ``tp2p infer --gold FILE --gold-min ACC --gold-policy drop|weight`` (docs/crowd.md). The
+    numbers are those of ``tp2p infer --json``.
     """
-    kw = dict(format=format, method=method, alpha=alpha, skip_invalid=skip_invalid, model=model)
+    kw = dict(
+        format=format,
+        method=method,
+        alpha=alpha,
+        skip_invalid=skip_invalid,
+        model=model,
+        gold=None if gold is None else os.fspath(gold),
+        gold_min=gold_min,
+        gold_policy=gold_policy,
+    )
     if isinstance(data, (str, os.PathLike)):
         inference = infer_ranking(path=os.fspath(data), **kw)
     elif isinstance(data, (bytes, bytearray)):

@@ -161,6 +161,9 @@ def infer_ranking(
     alpha: Optional[float] = None,
     skip_invalid: bool = False,
     model: str = "bt",
+    gold: Optional[Union[str, os.PathLike[str]]] = None,
+    gold_min: Optional[float] = None,
+    gold_policy: str = "drop",
 ) -> Inference: ...
 
 class Learned:

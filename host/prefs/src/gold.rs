@@ -214,15 +214,34 @@ impl Gold {
     }
 }
 
-/// What to do with an annotator whose gold accuracy is below [`Screen::min_accuracy`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+/// What to do with an annotator whose gold accuracy is below [`Screen::min_accuracy`]. Its
+/// names (`drop`, `weight`) are derived (strum) for `FromStr` and `Display`.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, strum::IntoStaticStr, strum::EnumString,
+)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
+#[strum(
+    serialize_all = "lowercase",
+    ascii_case_insensitive,
+    parse_err_ty = UnknownGoldPolicy,
+    parse_err_fn = unknown_gold_policy
+)]
 pub enum GoldPolicy {
     /// Leave their judgments out.
     Drop,
     /// Keep them with weight `max(0, 2·accuracy − 1)`: 0 at chance, 1 when always right.
     Weight,
+}
+
+/// A name that is not a [`GoldPolicy`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown gold policy {0:?}; expected \"drop\" or \"weight\"")]
+pub struct UnknownGoldPolicy(pub String);
+
+/// `FromStr`'s error for [`GoldPolicy`] (strum's `parse_err_fn`).
+fn unknown_gold_policy(name: &str) -> UnknownGoldPolicy {
+    UnknownGoldPolicy(name.to_owned())
 }
 
 /// What was done to one annotator.

@@ -8,8 +8,8 @@ use std::path::PathBuf;
 
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
-use tp2p_bt::{FitParams, Method, Model, Ranking, SummaryOptions, rank_with};
-use tp2p_prefs::{Dataset, DatasetError, Format, ReadOptions};
+use tp2p_bt::{FitParams, GoldCheck, Method, Model, Ranking, SummaryOptions, rank_checked};
+use tp2p_prefs::{Dataset, DatasetError, Format, Gold, GoldError, GoldPolicy, ReadOptions, Screen};
 
 use super::task::{PyTaskFile, names_arg, params_arg};
 use super::{chain, to_python};
@@ -50,7 +50,7 @@ impl PyInference {
 /// Reads the dataset from `path` or from `text` (named `source` in messages) and fits it.
 /// The GIL is released while reading and fitting.
 #[pyfunction]
-#[pyo3(signature = (*, path = None, text = None, source = "<judgments>".to_owned(), format = None, method = "map".to_owned(), alpha = None, skip_invalid = false, model = "bt".to_owned()))]
+#[pyo3(signature = (*, path = None, text = None, source = "<judgments>".to_owned(), format = None, method = "map".to_owned(), alpha = None, skip_invalid = false, model = "bt".to_owned(), gold = None, gold_min = None, gold_policy = "drop".to_owned()))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn infer_ranking(
     py: Python<'_>,
@@ -62,7 +62,11 @@ pub(crate) fn infer_ranking(
     alpha: Option<f64>,
     skip_invalid: bool,
     model: String,
+    gold: Option<PathBuf>,
+    gold_min: Option<f64>,
+    gold_policy: String,
 ) -> PyResult<PyInference> {
+    let gold = gold_arg(gold, gold_min, &gold_policy)?;
     let model: Model = model
         .parse()
         .map_err(|e| PyValueError::new_err(format!("model: {e}")))?;
@@ -97,8 +101,47 @@ pub(crate) fn infer_ranking(
             DatasetError::Io { .. } => PyOSError::new_err(chain(&e)),
             _ => PyValueError::new_err(chain(&e)),
         })?;
-        let ranking = rank_with(&dataset, model, &params, &SummaryOptions::default())
-            .map_err(|e| PyValueError::new_err(chain(&e)))?;
+        let check = gold.as_ref().map(|(gold, screen)| GoldCheck {
+            gold,
+            screen: *screen,
+        });
+        let ranking = rank_checked(
+            &dataset,
+            model,
+            &params,
+            &SummaryOptions::default(),
+            check.as_ref(),
+        )
+        .map_err(|e| PyValueError::new_err(chain(&e)))?;
         Ok(PyInference { dataset, ranking })
     })
+}
+
+/// `gold=`, `gold_min=` and `gold_policy=` (`tp2p infer --gold/--gold-min/--gold-policy`): the
+/// gold questions, read before the dataset, and the screen (`None`: only report accuracies).
+fn gold_arg(
+    gold: Option<PathBuf>,
+    gold_min: Option<f64>,
+    gold_policy: &str,
+) -> PyResult<Option<(Gold, Option<Screen>)>> {
+    let policy: GoldPolicy = gold_policy
+        .parse()
+        .map_err(|e| PyValueError::new_err(format!("gold_policy: {e}")))?;
+    let screen = gold_min
+        .map(|m| Screen::new(m, policy))
+        .transpose()
+        .map_err(|e| PyValueError::new_err(format!("gold_min: {e}")))?;
+    let Some(path) = gold else {
+        return match screen {
+            Some(_) => Err(PyValueError::new_err(
+                "gold_min: needs gold= (a file of gold questions)",
+            )),
+            None => Ok(None),
+        };
+    };
+    let gold = Gold::read_path(&path).map_err(|e| match e {
+        GoldError::Read(DatasetError::Io { .. }) => PyOSError::new_err(chain(&e)),
+        _ => PyValueError::new_err(chain(&e)),
+    })?;
+    Ok(Some((gold, screen)))
 }
