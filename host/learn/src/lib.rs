@@ -37,6 +37,7 @@
 mod batch;
 mod env;
 pub mod figure;
+mod gemm;
 pub mod nn;
 pub mod ppo;
 mod product;

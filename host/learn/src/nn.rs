@@ -20,6 +20,8 @@
 use rand::Rng;
 use rand_distr::StandardNormal;
 
+use crate::gemm::{Scratch, gemm};
+
 /// Hidden width of both layers.
 pub const HIDDEN: usize = 64;
 
@@ -95,52 +97,6 @@ fn tanh_slice_avx2(v: &mut [f32]) {
     tanh_slice(v);
 }
 
-/// `C = A·B + beta·C` (BLAS names: `m`, `k`, `n`) for row-major `A` (`m×k`), `B` (`k×n`), `C` (`m×n`), with `A` or `B` read
-/// transposed when asked (their storage is then `k×m` or `n×k`).
-#[allow(clippy::too_many_arguments, clippy::many_single_char_names)]
-fn gemm(
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f32],
-    a_t: bool,
-    b: &[f32],
-    b_t: bool,
-    beta: f32,
-    c: &mut [f32],
-) {
-    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
-    if m == 0 || n == 0 {
-        return;
-    }
-    let (rsa, csa) = if a_t { (1, m) } else { (k, 1) };
-    let (rsb, csb) = if b_t { (1, k) } else { (n, 1) };
-    #[allow(clippy::cast_possible_wrap)]
-    let s = |x: usize| x as isize;
-    // SAFETY: the assert above bounds every index sgemm reads or writes: A's largest is
-    // (m−1)·rsa + (k−1)·csa < m·k, B's < k·n, C's (m−1)·n + n−1 < m·n; the slices do not alias
-    // (C is the only `&mut`).
-    #[allow(unsafe_code)]
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            s(rsa),
-            s(csa),
-            b.as_ptr(),
-            s(rsb),
-            s(csb),
-            beta,
-            c.as_mut_ptr(),
-            s(n),
-            1,
-        );
-    }
-}
-
 /// Offsets of the layers in the flat parameter vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Layout {
@@ -188,6 +144,7 @@ pub struct Cache {
     pub out: Vec<f32>,
     dz: Vec<f32>,
     dh: Vec<f32>,
+    scratch: Scratch,
 }
 
 /// The MLP's parameters.
@@ -258,34 +215,19 @@ impl Mlp {
             dense_rows(&cache.h2, &p[l.w3..l.b3], &p[l.b3..l.len], &mut cache.out);
             return;
         }
-        dense_tanh(
-            x,
-            &p[l.w1..l.b1],
-            &p[l.b1..l.w2],
-            l.input,
-            rows,
-            &mut cache.h1,
-        );
+        let s = &mut cache.scratch;
+        dense_tanh(x, &p[l.w1..l.b1], &p[l.b1..l.w2], rows, &mut cache.h1, s);
         dense_tanh(
             &cache.h1,
             &p[l.w2..l.b2],
             &p[l.b2..l.w3],
-            HIDDEN,
             rows,
             &mut cache.h2,
+            s,
         );
         fill_bias(&mut cache.out, &p[l.b3..l.len]);
-        gemm(
-            rows,
-            HIDDEN,
-            l.outputs,
-            &cache.h2,
-            false,
-            &p[l.w3..l.b3],
-            false,
-            1.0,
-            &mut cache.out,
-        );
+        let (w3, mkn) = (&p[l.w3..l.b3], (rows, HIDDEN, l.outputs));
+        gemm(mkn, &cache.h2, false, w3, false, true, &mut cache.out, s);
     }
 
     /// Backward pass: given `d_out` (`rows × outputs`, ∂loss/∂output) for the batch of the last
@@ -299,52 +241,59 @@ impl Mlp {
         let (gw2, rest) = rest.split_at_mut(HIDDEN * HIDDEN);
         let (gb2, rest) = rest.split_at_mut(HIDDEN);
         let (gw3, gb3) = rest.split_at_mut(HIDDEN * l.outputs);
+        let s = &mut cache.scratch;
         // Output layer.
         gemm(
-            HIDDEN, rows, l.outputs, &cache.h2, true, d_out, false, 0.0, gw3,
+            (HIDDEN, rows, l.outputs),
+            &cache.h2,
+            true,
+            d_out,
+            false,
+            false,
+            gw3,
+            s,
         );
         column_sums(d_out, l.outputs, gb3);
         cache.dh.resize(rows * HIDDEN, 0.0);
-        gemm(
-            rows,
-            l.outputs,
-            HIDDEN,
-            d_out,
-            false,
-            &p[l.w3..l.b3],
-            true,
-            0.0,
-            &mut cache.dh,
-        );
+        let (w3, mkn) = (&p[l.w3..l.b3], (rows, l.outputs, HIDDEN));
+        gemm(mkn, d_out, false, w3, true, false, &mut cache.dh, s);
         // Second hidden layer: through tanh' = 1 − h².
         tanh_back(&cache.h2, &mut cache.dh);
         gemm(
-            HIDDEN, rows, HIDDEN, &cache.h1, true, &cache.dh, false, 0.0, gw2,
+            (HIDDEN, rows, HIDDEN),
+            &cache.h1,
+            true,
+            &cache.dh,
+            false,
+            false,
+            gw2,
+            s,
         );
         column_sums(&cache.dh, HIDDEN, gb2);
         cache.dz.resize(rows * HIDDEN, 0.0);
-        gemm(
-            rows,
-            HIDDEN,
-            HIDDEN,
-            &cache.dh,
-            false,
-            &p[l.w2..l.b2],
-            true,
-            0.0,
-            &mut cache.dz,
-        );
+        let (w2, mkn) = (&p[l.w2..l.b2], (rows, HIDDEN, HIDDEN));
+        gemm(mkn, &cache.dh, false, w2, true, false, &mut cache.dz, s);
         // First hidden layer.
         tanh_back(&cache.h1, &mut cache.dz);
-        gemm(l.input, rows, HIDDEN, x, true, &cache.dz, false, 0.0, gw1);
+        gemm(
+            (l.input, rows, HIDDEN),
+            x,
+            true,
+            &cache.dz,
+            false,
+            false,
+            gw1,
+            s,
+        );
         column_sums(&cache.dz, HIDDEN, gb1);
     }
 }
 
-/// `out = tanh(x·w + b)`.
-fn dense_tanh(x: &[f32], w: &[f32], b: &[f32], input: usize, rows: usize, out: &mut [f32]) {
+/// `out = tanh(x·w + b)` for `rows` rows of `x`.
+fn dense_tanh(x: &[f32], w: &[f32], b: &[f32], rows: usize, out: &mut [f32], s: &mut Scratch) {
+    let input = w.len() / b.len();
     fill_bias(out, b);
-    gemm(rows, input, HIDDEN, x, false, w, false, 1.0, out);
+    gemm((rows, input, b.len()), x, false, w, false, true, out, s);
     tanh_in_place(out);
 }
 
@@ -595,25 +544,6 @@ mod tests {
                 assert!((a - b).abs() < 1e-5, "row {r}: {a} vs {b}");
             }
         }
-    }
-
-    #[test]
-    #[allow(clippy::float_cmp, clippy::many_single_char_names)] // small integers: exact in f32
-    fn gemm_transposes_agree_with_loops() {
-        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; // 2×3
-        let b = [1.0, 0.0, -1.0, 2.0, 0.5, 1.0]; // 3×2
-        let mut c = [0.0; 4];
-        gemm(2, 3, 2, &a, false, &b, false, 0.0, &mut c);
-        assert_eq!(c, [1.0 - 2.0 + 1.5, 4.0 + 3.0, 4.0 - 5.0 + 3.0, 10.0 + 6.0]);
-        // Aᵀ·A with A stored 2×3: a 3×3 result.
-        let mut d = [0.0; 9];
-        gemm(3, 2, 3, &a, true, &a, false, 0.0, &mut d);
-        assert_eq!(d[0], 1.0 + 16.0);
-        assert_eq!(d[5], 2.0 * 3.0 + 5.0 * 6.0);
-        // A·Aᵀ: 2×2.
-        let mut e = [0.0; 4];
-        gemm(2, 3, 2, &a, false, &a, true, 0.0, &mut e);
-        assert_eq!(e, [14.0, 32.0, 32.0, 77.0]);
     }
 
     #[test]

@@ -1,0 +1,505 @@
+//! The MLP's matrix products: BLAS's `sgemm` (`C = A·B + β·C`, `β ∈ {0, 1}`), with a kernel of
+//! our own for the PPO minibatches (issue 22) and `matrixmultiply` where the CPU lacks FMA.
+//!
+//! `matrixmultiply` packs both operands into panels on every call; for the 256-row minibatch
+//! products of a 64-wide MLP the packing and its 8×8 / 16×16 micro-tiles cost about as much as
+//! the arithmetic (61% of a training run's instructions before this kernel). The kernel here
+//! works on the operands as they are stored: a block of `R` rows of `C` and `W` columns is held
+//! in registers, and for every `p` the `R` values `A[i, p]` are broadcast against the row
+//! `B[p, j..j + W]` (a loop over `W` the compiler vectorises into fused multiply-adds), with the
+//! step skipped when all `R` values are zero (most of an observation's codes are).
+//!
+//! **Same results as `matrixmultiply`**, bit for bit, on every CPU where it picks a fused
+//! kernel (AVX-512 or FMA+AVX2, the only CPUs where this kernel runs): each element of `C` is
+//! one fused multiply-add chain over `p` in increasing order starting from 0, restarted every
+//! [`KC`] values of `p` and added to `C` (`acc + C` for the first block when `β = 1`, for the
+//! following blocks always), as `matrixmultiply`'s `gemm_loop` and its fused kernels do.
+//! Skipping `A[i, p] = 0` leaves such a chain unchanged (`fma(0, b, acc) = acc` for a finite
+//! `b`), so seeded training runs are unchanged. The test
+//! `kernel_is_sgemm_bit_for_bit_and_close_to_a_triple_loop` checks both on odd shapes.
+
+/// `matrixmultiply`'s `sgemm` depth block (`S_KC`): its fused chains restart every `KC` values
+/// of `p`, so ours do too.
+const KC: usize = 256;
+
+/// Rows of `C` per register block with AVX-512 (32 registers: 4 rows × 64 columns = 16
+/// accumulators) and with AVX2 (16 registers: 2 × 32 = 8).
+#[cfg(target_arch = "x86_64")]
+const AVX512_BLOCK: (usize, usize) = (4, 64);
+#[cfg(target_arch = "x86_64")]
+const AVX2_BLOCK: (usize, usize) = (2, 32);
+
+/// An operand `A` (`m × k`) read in place: element `(i, p)` at `data[i·rs + p·cs]`.
+#[derive(Debug, Clone, Copy)]
+struct Strided<'a> {
+    data: &'a [f32],
+    rs: usize,
+    cs: usize,
+}
+
+/// Scratch buffers of the products (a transposed `B`, a zero-padded column tail), kept
+/// between calls so that a training step allocates nothing.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scratch {
+    b_t: Vec<f32>,
+    tail: Vec<f32>,
+}
+
+/// `C = A·B + β·C` for row-major `C` (`m×n`), `A` (`m×k`, stored `k×m` when `a_t`) and `B`
+/// (`k×n`, stored `n×k` when `b_t`); `accumulate` is `β = 1`, else `β = 0`.
+#[allow(clippy::too_many_arguments, clippy::many_single_char_names)]
+pub(crate) fn gemm(
+    (m, k, n): (usize, usize, usize),
+    a: &[f32],
+    a_t: bool,
+    b: &[f32],
+    b_t: bool,
+    accumulate: bool,
+    c: &mut [f32],
+    scratch: &mut Scratch,
+) {
+    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
+    if m == 0 || n == 0 {
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if let Some(kernel) = fused_kernel() {
+        // SAFETY: `fused_kernel` returns a kernel only if the CPU has its features.
+        #[allow(unsafe_code)]
+        unsafe {
+            with_kernel(kernel, (m, k, n), a, a_t, b, b_t, accumulate, c, scratch);
+        }
+        return;
+    }
+    let _ = scratch;
+    sgemm((m, k, n), a, a_t, b, b_t, accumulate, c);
+}
+
+/// [`gemm`] through `kernel`.
+///
+/// # Safety
+/// The CPU has the features `kernel` is compiled for.
+#[cfg(target_arch = "x86_64")]
+#[allow(
+    clippy::too_many_arguments,
+    clippy::many_single_char_names,
+    unsafe_code
+)]
+unsafe fn with_kernel(
+    kernel: Kernel,
+    (m, k, n): (usize, usize, usize),
+    a: &[f32],
+    a_t: bool,
+    b: &[f32],
+    b_t: bool,
+    accumulate: bool,
+    c: &mut [f32],
+    scratch: &mut Scratch,
+) {
+    let a = Strided {
+        data: a,
+        rs: if a_t { 1 } else { k },
+        cs: if a_t { m } else { 1 },
+    };
+    let b = if b_t {
+        transpose(b, n, k, &mut scratch.b_t);
+        &scratch.b_t[..]
+    } else {
+        &b[..k * n]
+    };
+    // SAFETY: as the caller promises.
+    unsafe {
+        kernel(
+            (m, k, n),
+            a,
+            b,
+            accumulate,
+            &mut c[..m * n],
+            &mut scratch.tail,
+        )
+    };
+}
+
+/// The kernel compiled for the best fused-multiply-add feature set the CPU has, if any.
+#[cfg(target_arch = "x86_64")]
+type Kernel = unsafe fn((usize, usize, usize), Strided, &[f32], bool, &mut [f32], &mut Vec<f32>);
+
+#[cfg(target_arch = "x86_64")]
+fn fused_kernel() -> Option<Kernel> {
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        Some(kernel_avx512)
+    } else if std::arch::is_x86_feature_detected!("fma")
+        && std::arch::is_x86_feature_detected!("avx2")
+    {
+        Some(kernel_avx2)
+    } else {
+        None
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+fn kernel_avx512(
+    mkn: (usize, usize, usize),
+    a: Strided,
+    b: &[f32],
+    accumulate: bool,
+    c: &mut [f32],
+    tail: &mut Vec<f32>,
+) {
+    kernel::<{ AVX512_BLOCK.0 }, { AVX512_BLOCK.1 }>(mkn, a, b, accumulate, c, tail);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn kernel_avx2(
+    mkn: (usize, usize, usize),
+    a: Strided,
+    b: &[f32],
+    accumulate: bool,
+    c: &mut [f32],
+    tail: &mut Vec<f32>,
+) {
+    kernel::<{ AVX2_BLOCK.0 }, { AVX2_BLOCK.1 }>(mkn, a, b, accumulate, c, tail);
+}
+
+/// The kernel's driver: column chunks of `W` (the last, narrower one through a zero-padded
+/// copy of `B`'s columns, in the smallest chunk width that holds it), depth blocks of [`KC`],
+/// row blocks of `R` then single rows.
+#[allow(clippy::inline_always)]
+#[inline(always)]
+fn kernel<const R: usize, const W: usize>(
+    (m, k, n): (usize, usize, usize),
+    a: Strided,
+    b: &[f32],
+    accumulate: bool,
+    c: &mut [f32],
+    tail: &mut Vec<f32>,
+) {
+    let full = n - n % W;
+    for j0 in (0..full).step_by(W) {
+        let panel = Panel {
+            b,
+            ld: n,
+            j0,
+            jc: j0,
+            width: W,
+        };
+        depth_blocks::<R, W>((m, k), a, panel, accumulate, c, n);
+    }
+    let width = n - full;
+    if width == 0 {
+        return;
+    }
+    // The tail's columns, zero-padded to the chunk width `tw`.
+    let tw = [8, 16, 32, 64]
+        .into_iter()
+        .find(|&w| w >= width)
+        .unwrap_or(W);
+    tail.clear();
+    tail.resize(k * tw, 0.0);
+    for (row, src) in tail.chunks_exact_mut(tw).zip(b.chunks_exact(n)) {
+        row[..width].copy_from_slice(&src[full..]);
+    }
+    let panel = Panel {
+        b: tail,
+        ld: tw,
+        j0: 0,
+        jc: full,
+        width,
+    };
+    match tw {
+        8 => depth_blocks::<R, 8>((m, k), a, panel, accumulate, c, n),
+        16 => depth_blocks::<R, 16>((m, k), a, panel, accumulate, c, n),
+        32 => depth_blocks::<R, 32>((m, k), a, panel, accumulate, c, n),
+        _ => depth_blocks::<R, 64>((m, k), a, panel, accumulate, c, n),
+    }
+}
+
+/// Columns `j0..j0 + W` of a row-major `B` with row stride `ld`, written to `C`'s columns
+/// `jc..jc + width` (`width ≤ W`; the rest of the chunk is padding).
+#[derive(Debug, Clone, Copy)]
+struct Panel<'a> {
+    b: &'a [f32],
+    ld: usize,
+    j0: usize,
+    jc: usize,
+    width: usize,
+}
+
+#[allow(clippy::inline_always)]
+#[inline(always)]
+fn depth_blocks<const R: usize, const W: usize>(
+    (m, k): (usize, usize),
+    a: Strided,
+    panel: Panel,
+    accumulate: bool,
+    c: &mut [f32],
+    ldc: usize,
+) {
+    for p0 in (0..k.max(1)).step_by(KC) {
+        let depth = p0..(p0 + KC).min(k);
+        let add = accumulate || p0 > 0;
+        let blocked = m - m % R;
+        for i0 in (0..blocked).step_by(R) {
+            block::<R, W>(i0, depth.clone(), a, panel, add, c, ldc);
+        }
+        for i0 in blocked..m {
+            block::<1, W>(i0, depth.clone(), a, panel, add, c, ldc);
+        }
+    }
+}
+
+/// Rows `i0..i0 + R` of `C` over one depth block: `R × W` accumulators, one fused chain each.
+#[allow(clippy::inline_always)]
+#[inline(always)]
+fn block<const R: usize, const W: usize>(
+    i0: usize,
+    depth: std::ops::Range<usize>,
+    a: Strided,
+    panel: Panel,
+    add: bool,
+    c: &mut [f32],
+    ldc: usize,
+) {
+    let mut acc = [[0.0_f32; W]; R];
+    for p in depth {
+        let mut av = [0.0_f32; R];
+        for (r, v) in av.iter_mut().enumerate() {
+            *v = a.data[(i0 + r) * a.rs + p * a.cs];
+        }
+        if av.iter().all(|&v| v == 0.0) {
+            continue;
+        }
+        let start = p * panel.ld + panel.j0;
+        let row: &[f32; W] = panel.b[start..start + W]
+            .try_into()
+            .expect("a chunk is W wide");
+        for (acc, &x) in acc.iter_mut().zip(&av) {
+            for (s, &y) in acc.iter_mut().zip(row) {
+                *s = x.mul_add(y, *s);
+            }
+        }
+    }
+    for (r, acc) in acc.iter().enumerate() {
+        let start = (i0 + r) * ldc + panel.jc;
+        let out = &mut c[start..start + panel.width];
+        if add {
+            for (o, s) in out.iter_mut().zip(acc) {
+                *o = s + *o;
+            }
+        } else {
+            out.copy_from_slice(&acc[..panel.width]);
+        }
+    }
+}
+
+/// `out` (`cols × rows`) = the transpose of row-major `m` (`rows × cols`).
+fn transpose(m: &[f32], rows: usize, cols: usize, out: &mut Vec<f32>) {
+    out.clear();
+    out.resize(rows * cols, 0.0);
+    for (i, row) in m.chunks_exact(cols).take(rows).enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            out[j * rows + i] = v;
+        }
+    }
+}
+
+/// The same product through `matrixmultiply`'s `sgemm` (packing both operands).
+#[allow(clippy::many_single_char_names)]
+fn sgemm(
+    (m, k, n): (usize, usize, usize),
+    a: &[f32],
+    a_t: bool,
+    b: &[f32],
+    b_t: bool,
+    accumulate: bool,
+    c: &mut [f32],
+) {
+    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
+    let (rsa, csa) = if a_t { (1, m) } else { (k, 1) };
+    let (rsb, csb) = if b_t { (1, k) } else { (n, 1) };
+    #[allow(clippy::cast_possible_wrap)]
+    let s = |x: usize| x as isize;
+    let beta = if accumulate { 1.0 } else { 0.0 };
+    // SAFETY: the assert above bounds every index sgemm reads or writes: A's largest is
+    // (m−1)·rsa + (k−1)·csa < m·k, B's < k·n, C's (m−1)·n + n−1 < m·n; the slices do not alias
+    // (C is the only `&mut`).
+    #[allow(unsafe_code)]
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.as_ptr(),
+            s(rsa),
+            s(csa),
+            b.as_ptr(),
+            s(rsb),
+            s(csb),
+            beta,
+            c.as_mut_ptr(),
+            s(n),
+            1,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// `A·B + β·C` by the triple loop, in `f64`.
+    #[allow(clippy::many_single_char_names, clippy::too_many_arguments)]
+    fn naive(
+        (m, k, n): (usize, usize, usize),
+        a: &[f32],
+        a_t: bool,
+        b: &[f32],
+        b_t: bool,
+        accumulate: bool,
+        c: &[f32],
+    ) -> Vec<f64> {
+        let mut out = vec![0.0; m * n];
+        for i in 0..m {
+            for j in 0..n {
+                let mut s = if accumulate {
+                    f64::from(c[i * n + j])
+                } else {
+                    0.0
+                };
+                for p in 0..k {
+                    let x = if a_t { a[p * m + i] } else { a[i * k + p] };
+                    let y = if b_t { b[j * k + p] } else { b[p * n + j] };
+                    s += f64::from(x) * f64::from(y);
+                }
+                out[i * n + j] = s;
+            }
+        }
+        out
+    }
+
+    #[test]
+    #[allow(clippy::float_cmp)]
+    fn kernel_is_sgemm_bit_for_bit_and_close_to_a_triple_loop() {
+        let mut rng = ChaCha8Rng::seed_from_u64(22);
+        // Every fused kernel this CPU can run, each checked against sgemm bit for bit.
+        #[cfg(target_arch = "x86_64")]
+        let kernels: Vec<(&str, Kernel)> = [
+            (
+                "avx512",
+                std::arch::is_x86_feature_detected!("avx512f"),
+                kernel_avx512 as Kernel,
+            ),
+            (
+                "avx2",
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma"),
+                kernel_avx2,
+            ),
+        ]
+        .into_iter()
+        .filter_map(|(name, has, kernel)| has.then_some((name, kernel)))
+        .collect();
+        let mut scratch = Scratch::default();
+        let mut checked = 0;
+        for &(m, k, n) in &[
+            (1, 1, 1),
+            (3, 5, 7),
+            (5, 151, 64),
+            (17, 64, 65),
+            (256, 158, 64),
+            (64, 256, 7),
+            (7, 300, 130),
+            (9, 513, 33),
+            (2, 7, 9),
+        ] {
+            for (a_t, b_t, accumulate) in [
+                (false, false, true),
+                (true, false, false),
+                (false, true, false),
+                (true, true, true),
+            ] {
+                // Half of A's values zero (as in an observation), B and C dense.
+                let a: Vec<f32> = (0..m * k)
+                    .map(|_| {
+                        if rng.random_bool(0.5) {
+                            0.0
+                        } else {
+                            rng.random_range(-1.0..1.0)
+                        }
+                    })
+                    .collect();
+                let b: Vec<f32> = (0..k * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let c0: Vec<f32> = (0..m * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let mut c = c0.clone();
+                gemm(
+                    (m, k, n),
+                    &a,
+                    a_t,
+                    &b,
+                    b_t,
+                    accumulate,
+                    &mut c,
+                    &mut scratch,
+                );
+                let want = naive((m, k, n), &a, a_t, &b, b_t, accumulate, &c0);
+                for (idx, (&got, &want)) in c.iter().zip(&want).enumerate() {
+                    let tol = 1e-5 * (1.0 + k as f64).sqrt();
+                    assert!(
+                        (f64::from(got) - want).abs() < tol,
+                        "{m}×{k}×{n} a_t {a_t} b_t {b_t}: C[{idx}] = {got} vs {want}"
+                    );
+                }
+                let mut reference = c0.clone();
+                sgemm((m, k, n), &a, a_t, &b, b_t, accumulate, &mut reference);
+                #[cfg(target_arch = "x86_64")]
+                for &(name, kernel) in &kernels {
+                    let mut c = c0.clone();
+                    let args = (a_t, b_t, accumulate);
+                    // SAFETY: the CPU has the kernel's features (the filter above).
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        with_kernel(
+                            kernel,
+                            (m, k, n),
+                            &a,
+                            args.0,
+                            &b,
+                            args.1,
+                            args.2,
+                            &mut c,
+                            &mut scratch,
+                        );
+                    }
+                    assert_eq!(c, reference, "{name}: {m}×{k}×{n} a_t {a_t} b_t {b_t}");
+                }
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 36);
+    }
+
+    #[test]
+    #[allow(clippy::float_cmp, clippy::many_single_char_names)] // small integers: exact in f32
+    fn transposes_agree_with_hand_sums() {
+        let s = &mut Scratch::default();
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; // 2×3
+        let b = [1.0, 0.0, -1.0, 2.0, 0.5, 1.0]; // 3×2
+        let mut c = [0.0; 4];
+        gemm((2, 3, 2), &a, false, &b, false, false, &mut c, s);
+        assert_eq!(c, [1.0 - 2.0 + 1.5, 4.0 + 3.0, 4.0 - 5.0 + 3.0, 10.0 + 6.0]);
+        // Aᵀ·A with A stored 2×3: a 3×3 result.
+        let mut d = [0.0; 9];
+        gemm((3, 2, 3), &a, true, &a, false, false, &mut d, s);
+        assert_eq!(d[0], 1.0 + 16.0);
+        assert_eq!(d[5], 2.0 * 3.0 + 5.0 * 6.0);
+        // A·Aᵀ: 2×2, added to C.
+        let mut e = [1.0; 4];
+        gemm((2, 3, 2), &a, false, &a, true, true, &mut e, s);
+        assert_eq!(e, [15.0, 33.0, 33.0, 78.0]);
+    }
+}
