@@ -22,13 +22,6 @@
 /// of `p`, so ours do too.
 const KC: usize = 256;
 
-/// Rows of `C` per register block with AVX-512 (32 registers: 4 rows × 64 columns = 16
-/// accumulators) and with AVX2 (16 registers: 2 × 32 = 8).
-#[cfg(target_arch = "x86_64")]
-const AVX512_BLOCK: (usize, usize) = (4, 64);
-#[cfg(target_arch = "x86_64")]
-const AVX2_BLOCK: (usize, usize) = (2, 32);
-
 /// An operand `A` (`m × k`) read in place: element `(i, p)` at `data[i·rs + p·cs]`.
 #[derive(Debug, Clone, Copy)]
 struct Strided<'a> {
@@ -127,97 +120,18 @@ type Kernel = unsafe fn((usize, usize, usize), Strided, &[f32], bool, &mut [f32]
 #[cfg(target_arch = "x86_64")]
 fn fused_kernel() -> Option<Kernel> {
     if std::arch::is_x86_feature_detected!("avx512f") {
-        Some(kernel_avx512)
+        Some(avx512::kernel)
     } else if std::arch::is_x86_feature_detected!("fma")
         && std::arch::is_x86_feature_detected!("avx2")
     {
-        Some(kernel_avx2)
+        Some(avx2::kernel)
     } else {
         None
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,fma")]
-fn kernel_avx512(
-    mkn: (usize, usize, usize),
-    a: Strided,
-    b: &[f32],
-    accumulate: bool,
-    c: &mut [f32],
-    tail: &mut Vec<f32>,
-) {
-    kernel::<{ AVX512_BLOCK.0 }, { AVX512_BLOCK.1 }>(mkn, a, b, accumulate, c, tail);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn kernel_avx2(
-    mkn: (usize, usize, usize),
-    a: Strided,
-    b: &[f32],
-    accumulate: bool,
-    c: &mut [f32],
-    tail: &mut Vec<f32>,
-) {
-    kernel::<{ AVX2_BLOCK.0 }, { AVX2_BLOCK.1 }>(mkn, a, b, accumulate, c, tail);
-}
-
-/// The kernel's driver: column chunks of `W` (the last, narrower one through a zero-padded
-/// copy of `B`'s columns, in the smallest chunk width that holds it), depth blocks of [`KC`],
-/// row blocks of `R` then single rows.
-#[allow(clippy::inline_always)]
-#[inline(always)]
-fn kernel<const R: usize, const W: usize>(
-    (m, k, n): (usize, usize, usize),
-    a: Strided,
-    b: &[f32],
-    accumulate: bool,
-    c: &mut [f32],
-    tail: &mut Vec<f32>,
-) {
-    let full = n - n % W;
-    for j0 in (0..full).step_by(W) {
-        let panel = Panel {
-            b,
-            ld: n,
-            j0,
-            jc: j0,
-            width: W,
-        };
-        depth_blocks::<R, W>((m, k), a, panel, accumulate, c, n);
-    }
-    let width = n - full;
-    if width == 0 {
-        return;
-    }
-    // The tail's columns, zero-padded to the chunk width `tw`.
-    let tw = [8, 16, 32, 64]
-        .into_iter()
-        .find(|&w| w >= width)
-        .unwrap_or(W);
-    tail.clear();
-    tail.resize(k * tw, 0.0);
-    for (row, src) in tail.chunks_exact_mut(tw).zip(b.chunks_exact(n)) {
-        row[..width].copy_from_slice(&src[full..]);
-    }
-    let panel = Panel {
-        b: tail,
-        ld: tw,
-        j0: 0,
-        jc: full,
-        width,
-    };
-    match tw {
-        8 => depth_blocks::<R, 8>((m, k), a, panel, accumulate, c, n),
-        16 => depth_blocks::<R, 16>((m, k), a, panel, accumulate, c, n),
-        32 => depth_blocks::<R, 32>((m, k), a, panel, accumulate, c, n),
-        _ => depth_blocks::<R, 64>((m, k), a, panel, accumulate, c, n),
-    }
-}
-
-/// Columns `j0..j0 + W` of a row-major `B` with row stride `ld`, written to `C`'s columns
-/// `jc..jc + width` (`width ≤ W`; the rest of the chunk is padding).
+/// Columns `j0..j0 + chunk` of a row-major `B` with row stride `ld`, written to `C`'s columns
+/// `jc..jc + width` (`width ≤ chunk`; the rest of the chunk is padding).
 #[derive(Debug, Clone, Copy)]
 struct Panel<'a> {
     b: &'a [f32],
@@ -227,72 +141,188 @@ struct Panel<'a> {
     width: usize,
 }
 
-#[allow(clippy::inline_always)]
-#[inline(always)]
-fn depth_blocks<const R: usize, const W: usize>(
-    (m, k): (usize, usize),
-    a: Strided,
-    panel: Panel,
-    accumulate: bool,
-    c: &mut [f32],
-    ldc: usize,
-) {
-    for p0 in (0..k.max(1)).step_by(KC) {
-        let depth = p0..(p0 + KC).min(k);
-        let add = accumulate || p0 > 0;
-        let blocked = m - m % R;
-        for i0 in (0..blocked).step_by(R) {
-            block::<R, W>(i0, depth.clone(), a, panel, add, c, ldc);
+/// One kernel per instruction set: `R` rows of `C` by `NV` vectors of `$lanes` columns held in
+/// registers (AVX-512: 32 registers, 4 × 4 accumulators; AVX2: 16 registers, 2 × 4), so
+/// each `B` row chunk loaded is used `R` times. Written with intrinsics: the compiler did not
+/// vectorise the same loops written over arrays (scalar `vfmadd231ss`, 1.4× the instructions
+/// of `matrixmultiply`).
+#[cfg(target_arch = "x86_64")]
+macro_rules! fused_kernel {
+    ($isa:ident, $feature:literal, $lanes:literal, $rows:literal,
+     $zero:ident, $splat:ident, $load:ident, $store:ident, $fma:ident, $add:ident) => {
+        mod $isa {
+            use super::{KC, Panel, Strided};
+            use std::arch::x86_64::{$add, $fma, $load, $splat, $store, $zero};
+
+            /// Vectors per column chunk (`4 × $lanes` columns).
+            const NV: usize = 4;
+
+            /// The driver: column chunks of `NV` vectors (the last, narrower one through a
+            /// zero-padded copy of `B`'s columns), depth blocks of [`KC`], row blocks of
+            /// `$rows`, then single rows.
+            #[target_feature(enable = $feature)]
+            pub(super) fn kernel(
+                (m, k, n): (usize, usize, usize),
+                a: Strided,
+                b: &[f32],
+                accumulate: bool,
+                c: &mut [f32],
+                tail: &mut Vec<f32>,
+            ) {
+                let chunk = NV * $lanes;
+                let full = n - n % chunk;
+                for j0 in (0..full).step_by(chunk) {
+                    let panel = Panel {
+                        b,
+                        ld: n,
+                        j0,
+                        jc: j0,
+                        width: chunk,
+                    };
+                    depth_blocks::<NV>((m, k), a, panel, accumulate, c, n);
+                }
+                let width = n - full;
+                if width == 0 {
+                    return;
+                }
+                let nv = width.div_ceil($lanes);
+                let tw = nv * $lanes;
+                tail.clear();
+                tail.resize(k * tw, 0.0);
+                for (row, src) in tail.chunks_exact_mut(tw).zip(b.chunks_exact(n)) {
+                    row[..width].copy_from_slice(&src[full..]);
+                }
+                let panel = Panel {
+                    b: tail,
+                    ld: tw,
+                    j0: 0,
+                    jc: full,
+                    width,
+                };
+                match nv {
+                    1 => depth_blocks::<1>((m, k), a, panel, accumulate, c, n),
+                    2 => depth_blocks::<2>((m, k), a, panel, accumulate, c, n),
+                    3 => depth_blocks::<3>((m, k), a, panel, accumulate, c, n),
+                    _ => depth_blocks::<NV>((m, k), a, panel, accumulate, c, n),
+                }
+            }
+
+            #[target_feature(enable = $feature)]
+            #[inline]
+            fn depth_blocks<const V: usize>(
+                (m, k): (usize, usize),
+                a: Strided,
+                panel: Panel,
+                accumulate: bool,
+                c: &mut [f32],
+                ldc: usize,
+            ) {
+                for p0 in (0..k.max(1)).step_by(KC) {
+                    let depth = p0..(p0 + KC).min(k);
+                    let add = accumulate || p0 > 0;
+                    let blocked = m - m % $rows;
+                    for i0 in (0..blocked).step_by($rows) {
+                        block::<$rows, V>(i0, depth.clone(), a, panel, add, c, ldc);
+                    }
+                    for i0 in blocked..m {
+                        block::<1, V>(i0, depth.clone(), a, panel, add, c, ldc);
+                    }
+                }
+            }
+
+            /// Rows `i0..i0 + R` of `C` over one depth block: one fused chain per element.
+            #[target_feature(enable = $feature)]
+            #[inline]
+            fn block<const R: usize, const V: usize>(
+                i0: usize,
+                depth: std::ops::Range<usize>,
+                a: Strided,
+                panel: Panel,
+                add: bool,
+                c: &mut [f32],
+                ldc: usize,
+            ) {
+                let mut acc = [[$zero(); V]; R];
+                for p in depth {
+                    let mut av = [0.0_f32; R];
+                    for (r, v) in av.iter_mut().enumerate() {
+                        *v = a.data[(i0 + r) * a.rs + p * a.cs];
+                    }
+                    if av.iter().all(|&v| v == 0.0) {
+                        continue;
+                    }
+                    let start = p * panel.ld + panel.j0;
+                    let row = &panel.b[start..start + V * $lanes];
+                    // SAFETY: `row` holds `V · $lanes` values, so each unaligned load of
+                    // `$lanes` values starting at `v · $lanes` stays inside it.
+                    #[allow(unsafe_code)]
+                    let bv: [_; V] =
+                        std::array::from_fn(|v| unsafe { $load(row.as_ptr().add(v * $lanes)) });
+                    for (acc, &x) in acc.iter_mut().zip(&av) {
+                        let x = $splat(x);
+                        for (s, &y) in acc.iter_mut().zip(&bv) {
+                            *s = $fma(x, y, *s);
+                        }
+                    }
+                }
+                for (r, acc) in acc.iter().enumerate() {
+                    let start = (i0 + r) * ldc + panel.jc;
+                    let out = &mut c[start..start + panel.width];
+                    if out.len() == V * $lanes {
+                        for (v, &s) in acc.iter().enumerate() {
+                            let o = &mut out[v * $lanes..(v + 1) * $lanes];
+                            // SAFETY: `o` holds `$lanes` values.
+                            #[allow(unsafe_code)]
+                            unsafe {
+                                let s = if add { $add(s, $load(o.as_ptr())) } else { s };
+                                $store(o.as_mut_ptr(), s);
+                            }
+                        }
+                        continue;
+                    }
+                    let mut tmp = [0.0_f32; 64];
+                    for (v, &s) in acc.iter().enumerate() {
+                        // SAFETY: `tmp` holds 64 ≥ `V · $lanes` values.
+                        #[allow(unsafe_code)]
+                        unsafe {
+                            $store(tmp.as_mut_ptr().add(v * $lanes), s);
+                        }
+                    }
+                    for (o, &s) in out.iter_mut().zip(&tmp) {
+                        *o = if add { s + *o } else { s };
+                    }
+                }
+            }
         }
-        for i0 in blocked..m {
-            block::<1, W>(i0, depth.clone(), a, panel, add, c, ldc);
-        }
-    }
+    };
 }
 
-/// Rows `i0..i0 + R` of `C` over one depth block: `R × W` accumulators, one fused chain each.
-#[allow(clippy::inline_always)]
-#[inline(always)]
-fn block<const R: usize, const W: usize>(
-    i0: usize,
-    depth: std::ops::Range<usize>,
-    a: Strided,
-    panel: Panel,
-    add: bool,
-    c: &mut [f32],
-    ldc: usize,
-) {
-    let mut acc = [[0.0_f32; W]; R];
-    for p in depth {
-        let mut av = [0.0_f32; R];
-        for (r, v) in av.iter_mut().enumerate() {
-            *v = a.data[(i0 + r) * a.rs + p * a.cs];
-        }
-        if av.iter().all(|&v| v == 0.0) {
-            continue;
-        }
-        let start = p * panel.ld + panel.j0;
-        let row: &[f32; W] = panel.b[start..start + W]
-            .try_into()
-            .expect("a chunk is W wide");
-        for (acc, &x) in acc.iter_mut().zip(&av) {
-            for (s, &y) in acc.iter_mut().zip(row) {
-                *s = x.mul_add(y, *s);
-            }
-        }
-    }
-    for (r, acc) in acc.iter().enumerate() {
-        let start = (i0 + r) * ldc + panel.jc;
-        let out = &mut c[start..start + panel.width];
-        if add {
-            for (o, s) in out.iter_mut().zip(acc) {
-                *o = s + *o;
-            }
-        } else {
-            out.copy_from_slice(&acc[..panel.width]);
-        }
-    }
-}
+#[cfg(target_arch = "x86_64")]
+fused_kernel!(
+    avx512,
+    "avx512f",
+    16,
+    4,
+    _mm512_setzero_ps,
+    _mm512_set1_ps,
+    _mm512_loadu_ps,
+    _mm512_storeu_ps,
+    _mm512_fmadd_ps,
+    _mm512_add_ps
+);
+#[cfg(target_arch = "x86_64")]
+fused_kernel!(
+    avx2,
+    "avx2,fma",
+    8,
+    2,
+    _mm256_setzero_ps,
+    _mm256_set1_ps,
+    _mm256_loadu_ps,
+    _mm256_storeu_ps,
+    _mm256_fmadd_ps,
+    _mm256_add_ps
+);
 
 /// `out` (`cols × rows`) = the transpose of row-major `m` (`rows × cols`).
 fn transpose(m: &[f32], rows: usize, cols: usize, out: &mut Vec<f32>) {
@@ -392,13 +422,13 @@ mod tests {
             (
                 "avx512",
                 std::arch::is_x86_feature_detected!("avx512f"),
-                kernel_avx512 as Kernel,
+                avx512::kernel as Kernel,
             ),
             (
                 "avx2",
                 std::arch::is_x86_feature_detected!("avx2")
                     && std::arch::is_x86_feature_detected!("fma"),
-                kernel_avx2,
+                avx2::kernel,
             ),
         ]
         .into_iter()
@@ -416,6 +446,8 @@ mod tests {
             (7, 300, 130),
             (9, 513, 33),
             (2, 7, 9),
+            (6, 40, 63),
+            (3, 2, 31),
         ] {
             for (a_t, b_t, accumulate) in [
                 (false, false, true),
@@ -480,7 +512,7 @@ mod tests {
                 checked += 1;
             }
         }
-        assert_eq!(checked, 36);
+        assert_eq!(checked, 44);
     }
 
     #[test]
