@@ -28,6 +28,9 @@ struct Strided<'a> {
     data: &'a [f32],
     rs: usize,
     cs: usize,
+    /// Many values are zero (an observation's codes): a step whose `R` values are all zero is
+    /// skipped (for dense operands the test costs more than it saves).
+    sparse: bool,
 }
 
 /// Scratch buffers of the products (a transposed `B`, a zero-padded column tail), kept
@@ -36,15 +39,22 @@ struct Strided<'a> {
 pub(crate) struct Scratch {
     b_t: Vec<f32>,
     tail: Vec<f32>,
+    /// `Cᵀ` of a narrow product computed transposed.
+    c_t: Vec<f32>,
 }
 
+/// A product `Aᵀ·B` with fewer columns than this (the output layer's gradient, 7) and at least
+/// as many rows is computed transposed, `Cᵀ = Bᵀ·A` (`A` as stored), so that its long side
+/// fills the vector lanes (the same chains: `fma(a, b, s) = fma(b, a, s)`).
+const NARROW: usize = 16;
+
 /// `C = A·B + β·C` for row-major `C` (`m×n`), `A` (`m×k`, stored `k×m` when `a_t`) and `B`
-/// (`k×n`, stored `n×k` when `b_t`); `accumulate` is `β = 1`, else `β = 0`.
+/// (`k×n`, stored `n×k` when `b_t`); `accumulate` is `β = 1`, else `β = 0`. `a_sparse` says
+/// that most of `A`'s values are zero (a hint: the results are the same either way).
 #[allow(clippy::too_many_arguments, clippy::many_single_char_names)]
 pub(crate) fn gemm(
     (m, k, n): (usize, usize, usize),
-    a: &[f32],
-    a_t: bool,
+    (a, a_t, a_sparse): (&[f32], bool, bool),
     b: &[f32],
     b_t: bool,
     accumulate: bool,
@@ -56,11 +66,21 @@ pub(crate) fn gemm(
         return;
     }
     #[cfg(target_arch = "x86_64")]
-    if let Some(kernel) = fused_kernel() {
+    // A narrow `A·B` (the output layer's forward pass) is as fast through `sgemm`.
+    if let Some(kernel) = fused_kernel().filter(|_| a_t || n >= NARROW) {
         // SAFETY: `fused_kernel` returns a kernel only if the CPU has its features.
         #[allow(unsafe_code)]
         unsafe {
-            with_kernel(kernel, (m, k, n), a, a_t, b, b_t, accumulate, c, scratch);
+            with_kernel(
+                kernel,
+                (m, k, n),
+                (a, a_t, a_sparse),
+                b,
+                b_t,
+                accumulate,
+                c,
+                scratch,
+            );
         }
         return;
     }
@@ -81,18 +101,44 @@ pub(crate) fn gemm(
 unsafe fn with_kernel(
     kernel: Kernel,
     (m, k, n): (usize, usize, usize),
-    a: &[f32],
-    a_t: bool,
+    (a, a_t, a_sparse): (&[f32], bool, bool),
     b: &[f32],
     b_t: bool,
     accumulate: bool,
     c: &mut [f32],
     scratch: &mut Scratch,
 ) {
+    if n < NARROW && m >= NARROW && a_t {
+        // Cᵀ (n×m) = Bᵀ·A: `Bᵀ` read in place, `A` as stored (`k×m`, row-major).
+        let bt = Strided {
+            data: b,
+            rs: if b_t { k } else { 1 },
+            cs: if b_t { 1 } else { n },
+            sparse: false,
+        };
+        let at = &a[..k * m];
+        let mut c_t = std::mem::take(&mut scratch.c_t);
+        if accumulate {
+            transpose(c, m, n, &mut c_t);
+        } else {
+            c_t.clear();
+            c_t.resize(n * m, 0.0);
+        }
+        // SAFETY: as the caller promises.
+        unsafe { kernel((n, k, m), bt, at, accumulate, &mut c_t, &mut scratch.tail) };
+        for (i, row) in c.chunks_exact_mut(n).take(m).enumerate() {
+            for (j, o) in row.iter_mut().enumerate() {
+                *o = c_t[j * m + i];
+            }
+        }
+        scratch.c_t = c_t;
+        return;
+    }
     let a = Strided {
         data: a,
         rs: if a_t { 1 } else { k },
         cs: if a_t { m } else { 1 },
+        sparse: a_sparse,
     };
     let b = if b_t {
         transpose(b, n, k, &mut scratch.b_t);
@@ -148,7 +194,7 @@ struct Panel<'a> {
 /// of `matrixmultiply`).
 #[cfg(target_arch = "x86_64")]
 macro_rules! fused_kernel {
-    ($isa:ident, $feature:literal, $lanes:literal, $rows:literal,
+    ($isa:ident, $feature:literal, $lanes:literal, $rows:literal, $narrow_rows:literal,
      $zero:ident, $splat:ident, $load:ident, $store:ident, $fma:ident, $add:ident) => {
         mod $isa {
             use super::{KC, Panel, Strided};
@@ -220,9 +266,16 @@ macro_rules! fused_kernel {
                 for p0 in (0..k.max(1)).step_by(KC) {
                     let depth = p0..(p0 + KC).min(k);
                     let add = accumulate || p0 > 0;
-                    let blocked = m - m % $rows;
-                    for i0 in (0..blocked).step_by($rows) {
-                        block::<$rows, V>(i0, depth.clone(), a, panel, add, c, ldc);
+                    // One vector per row leaves registers for more rows, and each `B` load
+                    // is then shared by more fused multiply-adds.
+                    let rows = if V == 1 { $narrow_rows } else { $rows };
+                    let blocked = m - m % rows;
+                    for i0 in (0..blocked).step_by(rows) {
+                        if V == 1 {
+                            block::<$narrow_rows, V>(i0, depth.clone(), a, panel, add, c, ldc);
+                        } else {
+                            block::<$rows, V>(i0, depth.clone(), a, panel, add, c, ldc);
+                        }
                     }
                     for i0 in blocked..m {
                         block::<1, V>(i0, depth.clone(), a, panel, add, c, ldc);
@@ -243,16 +296,17 @@ macro_rules! fused_kernel {
                 ldc: usize,
             ) {
                 let mut acc = [[$zero(); V]; R];
-                for p in depth {
-                    let mut av = [0.0_f32; R];
-                    for (r, v) in av.iter_mut().enumerate() {
-                        *v = a.data[(i0 + r) * a.rs + p * a.cs];
+                let (p0, len) = (depth.start, depth.len());
+                let b_rows = panel.b[p0 * panel.ld + panel.j0..]
+                    .chunks(panel.ld)
+                    .take(len);
+                // One step: `R` values of `A` against one row chunk of `B`.
+                let mut step = |av: [f32; R], row: &[f32]| {
+                    // Zero tested on the bits without the sign: one `or` per value.
+                    if a.sparse && av.iter().fold(0, |z, v| z | (v.to_bits() << 1)) == 0 {
+                        return;
                     }
-                    if av.iter().all(|&v| v == 0.0) {
-                        continue;
-                    }
-                    let start = p * panel.ld + panel.j0;
-                    let row = &panel.b[start..start + V * $lanes];
+                    let row = &row[..V * $lanes];
                     // SAFETY: `row` holds `V · $lanes` values, so each unaligned load of
                     // `$lanes` values starting at `v · $lanes` stays inside it.
                     #[allow(unsafe_code)]
@@ -263,6 +317,25 @@ macro_rules! fused_kernel {
                         for (s, &y) in acc.iter_mut().zip(&bv) {
                             *s = $fma(x, y, *s);
                         }
+                    }
+                };
+                if len == 0 {
+                    // Nothing to add (`k = 0`).
+                } else if a.rs == 1 {
+                    // `A` stored transposed: the `R` values of a step are adjacent.
+                    let cols = a.data[p0 * a.cs + i0..].chunks(a.cs).take(len);
+                    for (col, row) in cols.zip(b_rows) {
+                        step(std::array::from_fn(|r| col[r]), row);
+                    }
+                } else {
+                    // `R` rows of `A`, each `len` long, so indexing them by `q < len` needs
+                    // no check.
+                    let rows: [&[f32]; R] = std::array::from_fn(|r| {
+                        let start = (i0 + r) * a.rs + p0 * a.cs;
+                        &a.data[start..start + (len - 1) * a.cs + 1]
+                    });
+                    for (q, row) in (0..len).zip(b_rows) {
+                        step(std::array::from_fn(|r| rows[r][q * a.cs]), row);
                     }
                 }
                 for (r, acc) in acc.iter().enumerate() {
@@ -303,6 +376,7 @@ fused_kernel!(
     "avx512f",
     16,
     4,
+    16,
     _mm512_setzero_ps,
     _mm512_set1_ps,
     _mm512_loadu_ps,
@@ -316,6 +390,7 @@ fused_kernel!(
     "avx2,fma",
     8,
     2,
+    8,
     _mm256_setzero_ps,
     _mm256_set1_ps,
     _mm256_loadu_ps,
@@ -448,6 +523,8 @@ mod tests {
             (2, 7, 9),
             (6, 40, 63),
             (3, 2, 31),
+            (40, 33, 5),
+            (16, 300, 15),
         ] {
             for (a_t, b_t, accumulate) in [
                 (false, false, true),
@@ -468,10 +545,10 @@ mod tests {
                 let b: Vec<f32> = (0..k * n).map(|_| rng.random_range(-1.0..1.0)).collect();
                 let c0: Vec<f32> = (0..m * n).map(|_| rng.random_range(-1.0..1.0)).collect();
                 let mut c = c0.clone();
+                let sparse = rng.random_bool(0.5);
                 gemm(
                     (m, k, n),
-                    &a,
-                    a_t,
+                    (&a, a_t, sparse),
                     &b,
                     b_t,
                     accumulate,
@@ -498,8 +575,7 @@ mod tests {
                         with_kernel(
                             kernel,
                             (m, k, n),
-                            &a,
-                            args.0,
+                            (&a, args.0, sparse),
                             &b,
                             args.1,
                             args.2,
@@ -512,7 +588,7 @@ mod tests {
                 checked += 1;
             }
         }
-        assert_eq!(checked, 44);
+        assert_eq!(checked, 52);
     }
 
     #[test]
@@ -522,16 +598,16 @@ mod tests {
         let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; // 2×3
         let b = [1.0, 0.0, -1.0, 2.0, 0.5, 1.0]; // 3×2
         let mut c = [0.0; 4];
-        gemm((2, 3, 2), &a, false, &b, false, false, &mut c, s);
+        gemm((2, 3, 2), (&a, false, false), &b, false, false, &mut c, s);
         assert_eq!(c, [1.0 - 2.0 + 1.5, 4.0 + 3.0, 4.0 - 5.0 + 3.0, 10.0 + 6.0]);
         // Aᵀ·A with A stored 2×3: a 3×3 result.
         let mut d = [0.0; 9];
-        gemm((3, 2, 3), &a, true, &a, false, false, &mut d, s);
+        gemm((3, 2, 3), (&a, true, false), &a, false, false, &mut d, s);
         assert_eq!(d[0], 1.0 + 16.0);
         assert_eq!(d[5], 2.0 * 3.0 + 5.0 * 6.0);
         // A·Aᵀ: 2×2, added to C.
         let mut e = [1.0; 4];
-        gemm((2, 3, 2), &a, false, &a, true, true, &mut e, s);
+        gemm((2, 3, 2), (&a, false, false), &a, true, true, &mut e, s);
         assert_eq!(e, [15.0, 33.0, 33.0, 78.0]);
     }
 }

@@ -216,9 +216,11 @@ impl Mlp {
             return;
         }
         let s = &mut cache.scratch;
+        // The observation's codes are mostly zero; the hidden activations are not.
+        let x = (x, true);
         dense_tanh(x, &p[l.w1..l.b1], &p[l.b1..l.w2], rows, &mut cache.h1, s);
         dense_tanh(
-            &cache.h1,
+            (&cache.h1, false),
             &p[l.w2..l.b2],
             &p[l.b2..l.w3],
             rows,
@@ -227,7 +229,15 @@ impl Mlp {
         );
         fill_bias(&mut cache.out, &p[l.b3..l.len]);
         let (w3, mkn) = (&p[l.w3..l.b3], (rows, HIDDEN, l.outputs));
-        gemm(mkn, &cache.h2, false, w3, false, true, &mut cache.out, s);
+        gemm(
+            mkn,
+            (&cache.h2, false, false),
+            w3,
+            false,
+            true,
+            &mut cache.out,
+            s,
+        );
     }
 
     /// Backward pass: given `d_out` (`rows × outputs`, ∂loss/∂output) for the batch of the last
@@ -245,8 +255,7 @@ impl Mlp {
         // Output layer.
         gemm(
             (HIDDEN, rows, l.outputs),
-            &cache.h2,
-            true,
+            (&cache.h2, true, false),
             d_out,
             false,
             false,
@@ -256,13 +265,20 @@ impl Mlp {
         column_sums(d_out, l.outputs, gb3);
         cache.dh.resize(rows * HIDDEN, 0.0);
         let (w3, mkn) = (&p[l.w3..l.b3], (rows, l.outputs, HIDDEN));
-        gemm(mkn, d_out, false, w3, true, false, &mut cache.dh, s);
+        gemm(
+            mkn,
+            (d_out, false, false),
+            w3,
+            true,
+            false,
+            &mut cache.dh,
+            s,
+        );
         // Second hidden layer: through tanh' = 1 − h².
         tanh_back(&cache.h2, &mut cache.dh);
         gemm(
             (HIDDEN, rows, HIDDEN),
-            &cache.h1,
-            true,
+            (&cache.h1, true, false),
             &cache.dh,
             false,
             false,
@@ -272,13 +288,20 @@ impl Mlp {
         column_sums(&cache.dh, HIDDEN, gb2);
         cache.dz.resize(rows * HIDDEN, 0.0);
         let (w2, mkn) = (&p[l.w2..l.b2], (rows, HIDDEN, HIDDEN));
-        gemm(mkn, &cache.dh, false, w2, true, false, &mut cache.dz, s);
+        gemm(
+            mkn,
+            (&cache.dh, false, false),
+            w2,
+            true,
+            false,
+            &mut cache.dz,
+            s,
+        );
         // First hidden layer.
         tanh_back(&cache.h1, &mut cache.dz);
         gemm(
             (l.input, rows, HIDDEN),
-            x,
-            true,
+            (x, true, true),
             &cache.dz,
             false,
             false,
@@ -289,11 +312,26 @@ impl Mlp {
     }
 }
 
-/// `out = tanh(x·w + b)` for `rows` rows of `x`.
-fn dense_tanh(x: &[f32], w: &[f32], b: &[f32], rows: usize, out: &mut [f32], s: &mut Scratch) {
+/// `out = tanh(x·w + b)` for `rows` rows of `x` (`sparse`: mostly zeros).
+fn dense_tanh(
+    (x, sparse): (&[f32], bool),
+    w: &[f32],
+    b: &[f32],
+    rows: usize,
+    out: &mut [f32],
+    s: &mut Scratch,
+) {
     let input = w.len() / b.len();
     fill_bias(out, b);
-    gemm((rows, input, b.len()), x, false, w, false, true, out, s);
+    gemm(
+        (rows, input, b.len()),
+        (x, false, sparse),
+        w,
+        false,
+        true,
+        out,
+        s,
+    );
     tanh_in_place(out);
 }
 
