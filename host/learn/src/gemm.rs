@@ -125,7 +125,9 @@ unsafe fn with_kernel(
             c_t.resize(n * m, 0.0);
         }
         // SAFETY: as the caller promises.
-        unsafe { kernel((n, k, m), bt, at, accumulate, &mut c_t, &mut scratch.tail) };
+        unsafe {
+            kernel((n, k, m), bt, at, accumulate, &mut c_t, &mut scratch.tail);
+        }
         for (i, row) in c.chunks_exact_mut(n).take(m).enumerate() {
             for (j, o) in row.iter_mut().enumerate() {
                 *o = c_t[j * m + i];
@@ -155,8 +157,8 @@ unsafe fn with_kernel(
             accumulate,
             &mut c[..m * n],
             &mut scratch.tail,
-        )
-    };
+        );
+    }
 }
 
 /// The kernel compiled for the best fused-multiply-add feature set the CPU has, if any.

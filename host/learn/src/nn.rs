@@ -1,8 +1,9 @@
 //! A small actor-critic MLP (`d → 64 → 64 → actions + 1`, tanh), its backward pass and Adam.
 //!
-//! Hand-written over `matrixmultiply`'s sgemm because, for these sizes, it is faster per PPO
-//! minibatch than candle (0.9 ms vs 1.3 ms in the pilot) and builds in seconds instead of
-//! minutes; the gradients are checked against finite differences in the tests.
+//! Hand-written over the crate's `gemm` module (our kernel, bit for bit `matrixmultiply`'s
+//! fused sgemm) because, for these sizes, `matrixmultiply` was faster per PPO minibatch than
+//! candle (0.9 ms vs 1.3 ms in the pilot) and builds in seconds instead of minutes; the
+//! gradients are checked against finite differences in the tests.
 //!
 //! The network is one trunk with a joint output layer: the first `actions` outputs are the
 //! policy's logits, the last is the value. (torch-ac's `ACModel` has separate 64-unit actor and
@@ -13,9 +14,9 @@
 //! The activations use [`tanh`], a branch-free rational approximation the compiler vectorises
 //! over a slice (libm's scalar `tanhf` was half of a training run's instructions). A forward pass
 //! over a few rows (the 4 environments of one step) uses `dense_rows`, a row-by-row product
-//! on the weights as they are stored: `matrixmultiply` has no pre-packed operands and packs both
-//! for every call, which costs more than the product itself at 4 rows; the minibatches (256
-//! rows) and the backward pass stay on its sgemm.
+//! on the weights as they are stored (it skips zero inputs); the minibatches (256 rows) and the
+//! backward pass use the `gemm` module's register-blocked kernel, which reads the operands in
+//! place instead of packing them and skips the observation's zero codes.
 
 use rand::Rng;
 use rand_distr::StandardNormal;
