@@ -1,22 +1,23 @@
 //! The MLP's matrix products: BLAS's `sgemm` (`C = A·B + β·C`, `β ∈ {0, 1}`), with a kernel of
-//! our own for the PPO minibatches (issue 22) and `matrixmultiply` where the CPU lacks FMA.
+//! our own for the PPO minibatches on CPUs with AVX-512 (issue 22) and `matrixmultiply`
+//! elsewhere.
 //!
-//! `matrixmultiply` packs both operands into panels on every call; for the 256-row minibatch
-//! products of a 64-wide MLP the packing and its 8×8 / 16×16 micro-tiles cost about as much as
-//! the arithmetic (61% of a training run's instructions before this kernel). The kernel here
-//! works on the operands as they are stored: a block of `R` rows of `C` and `W` columns is held
-//! in registers, and for every `p` the `R` values `A[i, p]` are broadcast against the row
-//! `B[p, j..j + W]` (a loop over `W` the compiler vectorises into fused multiply-adds), with the
-//! step skipped when all `R` values are zero (most of an observation's codes are).
+//! `matrixmultiply` packs both operands into panels on every call (16% of a training run's
+//! time here, besides its kernel's 34%). The kernel here works on the operands as they are
+//! stored: a block of `R` rows of `C` and 64 columns is held in registers, and for every `p`
+//! the `R` values `A[i, p]` are broadcast against the row `B[p, j..j + 64]` in fused
+//! multiply-adds, with the step skipped when all `R` values are zero (for the observation,
+//! most of whose codes are).
 //!
-//! **Same results as `matrixmultiply`**, bit for bit, on every CPU where it picks a fused
-//! kernel (AVX-512 or FMA+AVX2, the only CPUs where this kernel runs): each element of `C` is
+//! **Same results as `matrixmultiply`**, bit for bit, on the CPUs where this kernel runs
+//! (`matrixmultiply` picks its AVX-512 kernel there; its FMA kernel sums alike): each element of `C` is
 //! one fused multiply-add chain over `p` in increasing order starting from 0, restarted every
 //! [`KC`] values of `p` and added to `C` (`acc + C` for the first block when `β = 1`, for the
 //! following blocks always), as `matrixmultiply`'s `gemm_loop` and its fused kernels do.
 //! Skipping `A[i, p] = 0` leaves such a chain unchanged (`fma(0, b, acc) = acc` for a finite
 //! `b`), so seeded training runs are unchanged. The test
-//! `kernel_is_sgemm_bit_for_bit_and_close_to_a_triple_loop` checks both on odd shapes.
+//! `kernel_is_sgemm_bit_for_bit_and_close_to_a_triple_loop` checks both on odd shapes (on a CPU
+//! without AVX-512 it checks the sgemm path against the triple loop only).
 
 /// `matrixmultiply`'s `sgemm` depth block (`S_KC`): its fused chains restart every `KC` values
 /// of `p`, so ours do too.
@@ -161,21 +162,15 @@ unsafe fn with_kernel(
     }
 }
 
-/// The kernel compiled for the best fused-multiply-add feature set the CPU has, if any.
+/// The kernel, compiled for AVX-512.
 #[cfg(target_arch = "x86_64")]
 type Kernel = unsafe fn((usize, usize, usize), Strided, &[f32], bool, &mut [f32], &mut Vec<f32>);
 
 #[cfg(target_arch = "x86_64")]
 fn fused_kernel() -> Option<Kernel> {
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        Some(avx512::kernel)
-    } else if std::arch::is_x86_feature_detected!("fma")
-        && std::arch::is_x86_feature_detected!("avx2")
-    {
-        Some(avx2::kernel)
-    } else {
-        None
-    }
+    // AVX2+FMA alone (8 lanes, 16 registers): a variant of this kernel executed 1.6× the
+    // instructions of `matrixmultiply`'s FMA kernel under callgrind, so those CPUs keep sgemm.
+    std::arch::is_x86_feature_detected!("avx512f").then_some(avx512::kernel as Kernel)
 }
 
 /// Columns `j0..j0 + chunk` of a row-major `B` with row stride `ld`, written to `C`'s columns
@@ -189,9 +184,9 @@ struct Panel<'a> {
     width: usize,
 }
 
-/// One kernel per instruction set: `R` rows of `C` by `NV` vectors of `$lanes` columns held in
-/// registers (AVX-512: 32 registers, 4 × 4 accumulators; AVX2: 16 registers, 2 × 4), so
-/// each `B` row chunk loaded is used `R` times. Written with intrinsics: the compiler did not
+/// The kernel for one instruction set: `R` rows of `C` by `NV` vectors of `$lanes` columns
+/// held in registers (AVX-512: 32 registers, 4 × 4 accumulators), so each `B` row chunk
+/// loaded is used `R` times (a macro so that another set is one more invocation). Written with intrinsics: the compiler did not
 /// vectorise the same loops written over arrays (scalar `vfmadd231ss`, 1.4× the instructions
 /// of `matrixmultiply`).
 #[cfg(target_arch = "x86_64")]
@@ -386,20 +381,6 @@ fused_kernel!(
     _mm512_fmadd_ps,
     _mm512_add_ps
 );
-#[cfg(target_arch = "x86_64")]
-fused_kernel!(
-    avx2,
-    "avx2,fma",
-    8,
-    2,
-    8,
-    _mm256_setzero_ps,
-    _mm256_set1_ps,
-    _mm256_loadu_ps,
-    _mm256_storeu_ps,
-    _mm256_fmadd_ps,
-    _mm256_add_ps
-);
 
 /// `out` (`cols × rows`) = the transpose of row-major `m` (`rows × cols`).
 fn transpose(m: &[f32], rows: usize, cols: usize, out: &mut Vec<f32>) {
@@ -493,24 +474,10 @@ mod tests {
     #[allow(clippy::float_cmp)]
     fn kernel_is_sgemm_bit_for_bit_and_close_to_a_triple_loop() {
         let mut rng = ChaCha8Rng::seed_from_u64(22);
-        // Every fused kernel this CPU can run, each checked against sgemm bit for bit.
+        // The fused kernel, if this CPU runs it, checked against sgemm bit for bit.
         #[cfg(target_arch = "x86_64")]
-        let kernels: Vec<(&str, Kernel)> = [
-            (
-                "avx512",
-                std::arch::is_x86_feature_detected!("avx512f"),
-                avx512::kernel as Kernel,
-            ),
-            (
-                "avx2",
-                std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma"),
-                avx2::kernel,
-            ),
-        ]
-        .into_iter()
-        .filter_map(|(name, has, kernel)| has.then_some((name, kernel)))
-        .collect();
+        let kernels: Vec<(&str, Kernel)> =
+            fused_kernel().map(|k| ("avx512", k)).into_iter().collect();
         let mut scratch = Scratch::default();
         let mut checked = 0;
         for &(m, k, n) in &[
