@@ -23,11 +23,11 @@
 //! ([`zenoh_config`]), so the bridge never sends a packet anywhere it was not told to.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc;
+use std::sync::{Arc, OnceLock, mpsc};
 use std::time::Duration;
 
 use tp2p_ipc::daemon::{DaemonError, Marker, Role};
-use tp2p_ipc::{Event, IpcError, Node, Progress, Task, Wait, flags};
+use tp2p_ipc::{Event, IpcError, Node, Progress, Task, ThreadSafe, Wait, flags};
 use zenoh::Wait as _;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
@@ -127,7 +127,8 @@ pub fn progress_key(task: &Task) -> String {
 
 /// A peer configuration that listens on `listen` and connects to `connect`, nothing else:
 /// multicast scouting and gossip off, so no traffic goes anywhere not named. A connect
-/// endpoint that is not up yet is retried in the background.
+/// endpoint that is not up yet is retried in the background. The transport is Zenoh's
+/// low-latency one (QoS off), used with peers that ask for it too (`tp2p.ipc.zenoh_config`).
 ///
 /// # Errors
 /// [`BridgeError::NoEndpoint`] if both lists are empty; [`BridgeError::Config`].
@@ -152,6 +153,11 @@ pub fn zenoh_config(
         ("connect/timeout_ms", "0".to_owned()),
         ("scouting/multicast/enabled", "false".to_owned()),
         ("scouting/gossip/enabled", "false".to_owned()),
+        // Zenoh's low-latency transport writes a message to the socket in the thread that puts
+        // it (the default one queues it for a transmit task: a thread wake-up per message). It
+        // needs QoS off; a peer without both falls back to the default transport.
+        ("transport/unicast/lowlatency", "true".to_owned()),
+        ("transport/unicast/qos/enabled", "false".to_owned()),
     ];
     for (key, value) in settings {
         c.insert_json5(key, &value)
@@ -212,8 +218,12 @@ fn zerr(what: impl Into<String>) -> impl FnOnce(zenoh::Error) -> BridgeError {
     move |source| BridgeError::Zenoh { what, source }
 }
 
+fn node_name(config: &BridgeConfig, part: &str) -> String {
+    format!("tp2p-bridge-{part}-{}", config.task)
+}
+
 fn node(config: &BridgeConfig, part: &str) -> Result<Node, IpcError> {
-    let name = format!("tp2p-bridge-{part}-{}", config.task);
+    let name = node_name(config, part);
     match &config.ipc {
         Some(c) => Node::with_config(&name, c),
         None => Node::new(&name),
@@ -237,39 +247,30 @@ pub fn run(
     let session = zenoh::open(zconf)
         .wait()
         .map_err(zerr("open the Zenoh session"))?;
+    let counters = Arc::new(Counters::default());
+    let inbound = Inbound::declare(config, &session, &counters)?;
     let quit = AtomicBool::new(false);
-    let counters = Counters::default();
-    let done = || stop.load(Ordering::Relaxed) || quit.load(Ordering::Relaxed);
-    let (id_tx, id_rx) = mpsc::channel();
+    let done = || stop.load(Ordering::Relaxed) || quit.load(Ordering::Relaxed) || inbound.failed();
     let (up_tx, up_rx) = mpsc::channel::<()>();
-    let (quit, counters, session, done) = (&quit, &counters, &session, &done);
+    let (quit, session, done, own) = (&quit, &session, &done, inbound.id);
     let result = std::thread::scope(|s| {
-        let tx = up_tx.clone();
-        let forwarder = s.spawn(move || {
-            let _q = Quit(quit);
-            forward_in(config, session, counters, done, move |id| {
-                let _ = id_tx.send(id);
-                let _ = tx.send(());
-            })
-        });
-        let tx = up_tx.clone();
+        let (tx, c) = (up_tx.clone(), &*counters);
         let events = s.spawn(move || {
             let _q = Quit(quit);
-            // Without the forwarder's id every forwarded event would come back out.
-            let own = id_rx.recv().ok();
-            publish_events(config, session, counters, done, own, move || {
+            // Without the inbound publisher's id every forwarded event would come back out.
+            publish_events(config, session, c, done, own, move || {
                 let _ = tx.send(());
             })
         });
-        let tx = up_tx;
+        let (tx, c) = (up_tx, &*counters);
         let progress = s.spawn(move || {
             let _q = Quit(quit);
-            publish_progress(config, session, counters, done, restarted, move || {
+            publish_progress(config, session, c, done, restarted, move || {
                 let _ = tx.send(());
             })
         });
-        let parts = [forwarder, events, progress];
-        // All three up (or one failed and dropped its sender).
+        let parts = [events, progress];
+        // Both up (or one failed and dropped its sender).
         if up_rx.iter().take(parts.len()).count() == parts.len() {
             ready(&BridgeStats {
                 restarted,
@@ -281,6 +282,7 @@ pub fn run(
             .map(|h| h.join().unwrap_or(Err(BridgeError::Panicked)))
             .collect::<Result<Vec<()>, _>>()
     });
+    let forwarded = inbound.close();
     let stats = BridgeStats {
         progress_out: counters.progress_out.load(Ordering::Relaxed),
         events_out: counters.events_out.load(Ordering::Relaxed),
@@ -292,45 +294,77 @@ pub fn run(
         .close()
         .wait()
         .map_err(zerr("close the Zenoh session"));
+    forwarded?;
     result?;
     closed?;
     marker.release()?;
     Ok(stats)
 }
 
-/// Zenoh events from other sessions → the local events service.
-fn forward_in(
-    config: &BridgeConfig,
-    session: &zenoh::Session,
-    counters: &Counters,
-    done: &dyn Fn() -> bool,
-    up: impl FnOnce(u128),
-) -> Result<(), BridgeError> {
-    let node = node(config, "in")?;
-    let mut publisher = node.event_publisher(&config.task)?;
-    let key = events_key(&config.task);
-    let sub = session
-        .declare_subscriber(&key)
-        .allowed_origin(Locality::Remote)
-        .wait()
-        .map_err(zerr(format!("subscribe to Zenoh key {key}")))?;
-    up(publisher.id());
-    while !done() {
-        let sample = sub
-            .recv_timeout(TICK)
-            .map_err(zerr(format!("receive on Zenoh key {key}")))?;
-        let Some(sample) = sample else { continue };
-        match Event::from_bytes(&sample.payload().to_bytes()) {
-            Some(e) => {
-                publisher.send(e)?;
-                counters.events_in.fetch_add(1, Ordering::Relaxed);
-            }
-            None => {
-                counters.bad_events.fetch_add(1, Ordering::Relaxed);
-            }
-        }
+/// Zenoh events from other sessions → the local events service, sent from inside Zenoh's
+/// receive callback: no channel and no thread of ours between the socket and the daemon (the
+/// port is [`ThreadSafe`] for that). A failed send stops the bridge.
+struct Inbound {
+    sub: zenoh::pubsub::Subscriber<()>,
+    failure: Arc<OnceLock<IpcError>>,
+    /// The iceoryx2 id of the publisher, whose events the outbound side skips.
+    id: u128,
+    _node: Node<ThreadSafe>,
+}
+
+impl Inbound {
+    fn declare(
+        config: &BridgeConfig,
+        session: &zenoh::Session,
+        counters: &Arc<Counters>,
+    ) -> Result<Self, BridgeError> {
+        let node = Node::thread_safe(&node_name(config, "in"), config.ipc.as_ref())?;
+        let publisher = node.event_publisher(&config.task)?;
+        let id = publisher.id();
+        let failure = Arc::new(OnceLock::new());
+        let (fail, counters) = (Arc::clone(&failure), Arc::clone(counters));
+        let key = events_key(&config.task);
+        let sub = session
+            .declare_subscriber(&key)
+            .allowed_origin(Locality::Remote)
+            .callback(move |sample| {
+                match Event::from_bytes(&sample.payload().to_bytes()) {
+                    Some(e) => match publisher.send(e) {
+                        Ok(_) => counters.events_in.fetch_add(1, Ordering::Relaxed),
+                        Err(err) => {
+                            let _ = fail.set(err);
+                            0
+                        }
+                    },
+                    None => counters.bad_events.fetch_add(1, Ordering::Relaxed),
+                };
+            })
+            .wait()
+            .map_err(zerr(format!("subscribe to Zenoh key {key}")))?;
+        Ok(Self {
+            sub,
+            failure,
+            id,
+            _node: node,
+        })
     }
-    Ok(())
+
+    fn failed(&self) -> bool {
+        self.failure.get().is_some()
+    }
+
+    /// Stops forwarding; the first failure, if any.
+    fn close(self) -> Result<(), BridgeError> {
+        let undeclared = self
+            .sub
+            .undeclare()
+            .wait()
+            .map_err(zerr("undeclare the Zenoh events subscriber"));
+        if let Some(e) = Arc::into_inner(self.failure).and_then(OnceLock::into_inner) {
+            return Err(e.into());
+        }
+        undeclared
+    }
 }
 
 /// A reliable publisher that blocks rather than drops when the network is slow.
@@ -352,7 +386,7 @@ fn publish_events(
     session: &zenoh::Session,
     counters: &Counters,
     done: &dyn Fn() -> bool,
-    own: Option<u128>,
+    own: u128,
     up: impl FnOnce(),
 ) -> Result<(), BridgeError> {
     let node = node(config, "events")?;
@@ -364,7 +398,7 @@ fn publish_events(
         let Some(r) = sub.recv_timeout(TICK)? else {
             continue;
         };
-        if Some(r.publisher) == own {
+        if r.publisher == own {
             continue;
         }
         out.put(r.value.to_bytes().to_vec())
@@ -441,6 +475,8 @@ mod tests {
         assert_eq!(get("mode"), "\"peer\"");
         assert_eq!(get("listen/endpoints"), r#"["tcp/127.0.0.1:7447"]"#);
         assert_eq!(get("connect/endpoints"), "[]");
+        assert_eq!(get("transport/unicast/lowlatency"), "true");
+        assert_eq!(get("transport/unicast/qos/enabled"), "false");
     }
 
     #[test]

@@ -43,6 +43,7 @@ mod error;
 pub mod payload;
 
 use std::fmt;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
@@ -51,8 +52,10 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::PortFactory as _;
 use iceoryx2::prelude::SemanticString as _;
 use iceoryx2::prelude::{
-    BackpressureStrategy, NodeBuilder, NodeName, ServiceName, SignalHandlingMode, ZeroCopySend, ipc,
+    BackpressureStrategy, NodeBuilder, NodeName, ServiceName, SignalHandlingMode, ZeroCopySend,
+    ipc, ipc_threadsafe,
 };
+use iceoryx2::service::Service;
 
 pub use error::IpcError;
 pub use iceoryx2::config::Config;
@@ -172,13 +175,61 @@ impl Payload for Progress {
 /// on a loaded 2-core machine). At most 10 µs of CPU per wait.
 pub const ADAPTIVE_SPIN: Duration = Duration::from_micros(10);
 
+/// The spin of a [`Wait::Adaptive`] subscriber, measured on its own waits: the full
+/// [`ADAPTIVE_SPIN`] while answers come within it, halved after each wait that had to sleep
+/// anyway (down to none), and the full spin again as a probe on every [`SpinBudget::PROBE`]th
+/// such wait. A spin that keeps missing means the partner is not running (on a busy machine
+/// it may be queued behind this very spin), so it is given up rather than paid on top of the
+/// wake-up. Atomics (relaxed): a [`ThreadSafe`] subscriber is `Sync`.
+#[derive(Debug)]
+struct SpinBudget {
+    nanos: AtomicU64,
+    misses: AtomicU64,
+}
+
+impl SpinBudget {
+    /// Every how many missed spins the full spin is tried again.
+    const PROBE: u64 = 16;
+    /// A spin shorter than this is no spin.
+    const MIN_NANOS: u64 = 500;
+    #[allow(clippy::cast_possible_truncation)] // 10 µs in ns fits u64
+    const FULL: u64 = ADAPTIVE_SPIN.as_nanos() as u64;
+
+    fn budget(&self) -> Duration {
+        Duration::from_nanos(self.nanos.load(Ordering::Relaxed))
+    }
+
+    /// After a wait that got its sample: `slept` if the spin ran out first.
+    fn record(&self, slept: bool) {
+        let next = if !slept {
+            Self::FULL
+        } else if self.misses.fetch_add(1, Ordering::Relaxed) % Self::PROBE == Self::PROBE - 1 {
+            Self::FULL
+        } else {
+            let half = self.nanos.load(Ordering::Relaxed) / 2;
+            if half < Self::MIN_NANOS { 0 } else { half }
+        };
+        self.nanos.store(next, Ordering::Relaxed);
+    }
+}
+
+impl Default for SpinBudget {
+    fn default() -> Self {
+        Self {
+            nanos: AtomicU64::new(Self::FULL),
+            misses: AtomicU64::new(0),
+        }
+    }
+}
+
 /// How a [`Subscriber`] waits for data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Wait {
     /// Spin on the queue for up to [`ADAPTIVE_SPIN`], then sleep on the event service: an
     /// answer that comes within the spin costs no kernel wake-up, and an idle subscriber uses
-    /// no CPU.
+    /// no CPU. The spin shrinks (to none) while it keeps missing, and is probed again now and
+    /// then, so that on a busy machine it costs no more than blocking.
     #[default]
     Adaptive,
     /// Sleep on the iceoryx2 event service until a publisher notifies (no CPU while idle;
@@ -216,15 +267,26 @@ pub fn now_ns() -> u64 {
         .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
-/// An iceoryx2 node: one per process, the factory of publishers and subscribers.
+/// Ports for one thread: iceoryx2's `ipc` service, the default of [`Node`], [`Publisher`] and
+/// [`Subscriber`].
+pub type SingleThreaded = ipc::Service;
+
+/// Ports that are `Send + Sync` (iceoryx2's `ipc_threadsafe` service: the same shared memory
+/// behind a mutex), for a port used from a callback on another library's thread, such as a
+/// Zenoh subscriber's. They talk to [`SingleThreaded`] ports of other processes as to their
+/// own kind. Made by [`Node::thread_safe`].
+pub type ThreadSafe = ipc_threadsafe::Service;
+
+/// An iceoryx2 node: one per process, the factory of publishers and subscribers. `S` is the
+/// port flavour, [`SingleThreaded`] unless made by [`Node::thread_safe`].
 ///
 /// It installs no signal handlers (iceoryx2's own only reports SIGINT while it sleeps in
 /// `Node::wait`); a daemon handles SIGINT/SIGTERM itself, as `tp2p monitor` does with `ctrlc`.
-pub struct Node {
-    node: iceoryx2::node::Node<ipc::Service>,
+pub struct Node<S: Service = SingleThreaded> {
+    node: iceoryx2::node::Node<S>,
 }
 
-impl fmt::Debug for Node {
+impl<S: Service> fmt::Debug for Node<S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Node")
             .field("name", &self.node.name().as_str())
@@ -251,7 +313,20 @@ impl Node {
     pub fn with_config(name: &str, config: &Config) -> Result<Self, IpcError> {
         Self::build(name, Some(config))
     }
+}
 
+impl Node<ThreadSafe> {
+    /// A node whose ports are `Send + Sync` ([`ThreadSafe`]); `config` as in
+    /// [`Node::with_config`], `None` for the global one.
+    ///
+    /// # Errors
+    /// [`IpcError::Node`].
+    pub fn thread_safe(name: &str, config: Option<&Config>) -> Result<Self, IpcError> {
+        Self::build(name, config)
+    }
+}
+
+impl<S: Service> Node<S> {
     fn build(name: &str, config: Option<&Config>) -> Result<Self, IpcError> {
         let mut builder = NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled);
         if let Ok(n) = NodeName::new(name) {
@@ -260,7 +335,7 @@ impl Node {
         if let Some(c) = config {
             builder = builder.config(c);
         }
-        let node = builder.create::<ipc::Service>().map_err(IpcError::Node)?;
+        let node = builder.create::<S>().map_err(IpcError::Node)?;
         Ok(Self { node })
     }
 
@@ -280,7 +355,7 @@ impl Node {
     ///
     /// # Errors
     /// Opening the services or creating the ports.
-    pub fn event_publisher(&self, task: &Task) -> Result<Publisher<Event>, IpcError> {
+    pub fn event_publisher(&self, task: &Task) -> Result<Publisher<Event, S>, IpcError> {
         self.publisher(task)
     }
 
@@ -288,7 +363,11 @@ impl Node {
     ///
     /// # Errors
     /// Opening the services or creating the ports.
-    pub fn event_subscriber(&self, task: &Task, wait: Wait) -> Result<Subscriber<Event>, IpcError> {
+    pub fn event_subscriber(
+        &self,
+        task: &Task,
+        wait: Wait,
+    ) -> Result<Subscriber<Event, S>, IpcError> {
         self.subscriber(task, wait)
     }
 
@@ -296,7 +375,7 @@ impl Node {
     ///
     /// # Errors
     /// Opening the services or creating the ports.
-    pub fn progress_publisher(&self, task: &Task) -> Result<Publisher<Progress>, IpcError> {
+    pub fn progress_publisher(&self, task: &Task) -> Result<Publisher<Progress, S>, IpcError> {
         self.publisher(task)
     }
 
@@ -308,7 +387,7 @@ impl Node {
         &self,
         task: &Task,
         wait: Wait,
-    ) -> Result<Subscriber<Progress>, IpcError> {
+    ) -> Result<Subscriber<Progress, S>, IpcError> {
         self.subscriber(task, wait)
     }
 
@@ -316,7 +395,7 @@ impl Node {
     ///
     /// # Errors
     /// Opening the services or creating the ports.
-    pub fn publisher<T: Payload>(&self, task: &Task) -> Result<Publisher<T>, IpcError> {
+    pub fn publisher<T: Payload>(&self, task: &Task) -> Result<Publisher<T, S>, IpcError> {
         let (name, service, events) = self.open::<T>(task)?;
         let publisher = service
             .publisher_builder()
@@ -352,7 +431,7 @@ impl Node {
         &self,
         task: &Task,
         wait: Wait,
-    ) -> Result<Subscriber<T>, IpcError> {
+    ) -> Result<Subscriber<T, S>, IpcError> {
         let (name, service, events) = self.open::<T>(task)?;
         let port =
             service
@@ -374,6 +453,7 @@ impl Node {
             port,
             listener,
             wait,
+            spin: SpinBudget::default(),
         })
     }
 
@@ -384,8 +464,8 @@ impl Node {
     ) -> Result<
         (
             String,
-            iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
-            iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+            iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
+            iceoryx2::service::port_factory::event::PortFactory<S>,
         ),
         IpcError,
     > {
@@ -424,16 +504,16 @@ impl Node {
 }
 
 /// Sends [`Payload`]s and wakes blocking subscribers. Never blocks.
-pub struct Publisher<T: Payload> {
+pub struct Publisher<T: Payload, S: Service = SingleThreaded> {
     service: String,
-    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
-    port: iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>,
-    notifier: Notifier<ipc::Service>,
+    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
+    port: iceoryx2::port::publisher::Publisher<S, T, ()>,
+    notifier: Notifier<S>,
     notify: bool,
     next_seq: u64,
 }
 
-impl<T: Payload> fmt::Debug for Publisher<T> {
+impl<T: Payload, S: Service> fmt::Debug for Publisher<T, S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Publisher")
             .field("service", &self.service)
@@ -442,7 +522,7 @@ impl<T: Payload> fmt::Debug for Publisher<T> {
     }
 }
 
-impl<T: Payload> Publisher<T> {
+impl<T: Payload, S: Service> Publisher<T, S> {
     /// The service name.
     pub fn service(&self) -> &str {
         &self.service
@@ -465,7 +545,7 @@ impl<T: Payload> Publisher<T> {
     ///
     /// # Errors
     /// [`IpcError::Send`], [`IpcError::Notify`].
-    pub fn send(&mut self, value: T) -> Result<usize, IpcError> {
+    pub fn send(&self, value: T) -> Result<usize, IpcError> {
         let n = self
             .port
             .send_copy(value)
@@ -512,7 +592,7 @@ impl<T: Payload> Publisher<T> {
     }
 }
 
-impl Publisher<Event> {
+impl<S: Service> Publisher<Event, S> {
     /// Sends vocabulary id `event` with the next `seq` and [`now_ns`] as its stamp.
     ///
     /// # Errors
@@ -543,14 +623,15 @@ pub struct Received<T> {
 }
 
 /// Receives [`Payload`]s, waiting as its [`Wait`] says.
-pub struct Subscriber<T: Payload> {
+pub struct Subscriber<T: Payload, S: Service = SingleThreaded> {
     service: String,
-    port: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
+    port: iceoryx2::port::subscriber::Subscriber<S, T, ()>,
+    listener: Listener<S>,
     wait: Wait,
+    spin: SpinBudget,
 }
 
-impl<T: Payload> fmt::Debug for Subscriber<T> {
+impl<T: Payload, S: Service> fmt::Debug for Subscriber<T, S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Subscriber")
             .field("service", &self.service)
@@ -559,7 +640,7 @@ impl<T: Payload> fmt::Debug for Subscriber<T> {
     }
 }
 
-impl<T: Payload> Subscriber<T> {
+impl<T: Payload, S: Service> Subscriber<T, S> {
     /// The service name.
     pub fn service(&self) -> &str {
         &self.service
@@ -590,12 +671,16 @@ impl<T: Payload> Subscriber<T> {
         let start = Instant::now();
         let deadline = start + timeout;
         let spin_until = match self.wait {
-            Wait::Adaptive => start + ADAPTIVE_SPIN.min(timeout),
+            Wait::Adaptive => start + self.spin.budget().min(timeout),
             Wait::Blocking => start,
             Wait::BusyPoll => deadline,
         };
+        let mut slept = false;
         loop {
             if let Some(r) = self.try_recv()? {
+                if self.wait == Wait::Adaptive {
+                    self.spin.record(slept);
+                }
                 return Ok(Some(r));
             }
             let now = Instant::now();
@@ -605,6 +690,7 @@ impl<T: Payload> Subscriber<T> {
             if now < spin_until {
                 core::hint::spin_loop();
             } else {
+                slept = true;
                 // Any wake-up (a notification, a stale one for data taken while spinning, a
                 // signal) only means "look again"; the deadline alone ends the wait.
                 match self.listener.timed_wait(|_| {}, deadline - now) {

@@ -237,7 +237,7 @@ class ProgressSubscriber:
 def zenoh_config(connect: Iterable[str] = (), listen: Iterable[str] = ()):
     """A `zenoh.Config` that talks only to the endpoints given: multicast scouting and gossip
     off (docs/zenoh.md). A peer that listens on `listen` (nothing by default) and connects to
-    `connect`, retrying until the bridge is up."""
+    `connect`, retrying until the bridge is up, on Zenoh's low-latency transport (QoS off)."""
     try:
         import zenoh
     except ImportError as e:
@@ -254,6 +254,10 @@ def zenoh_config(connect: Iterable[str] = (), listen: Iterable[str] = ()):
         ("connect/timeout_ms", 0),
         ("scouting/multicast/enabled", False),
         ("scouting/gossip/enabled", False),
+        # Zenoh's low-latency transport (as `tp2p bridge`): a put is written to the socket by
+        # the caller, not queued for a transmit thread. It needs QoS off.
+        ("transport/unicast/lowlatency", True),
+        ("transport/unicast/qos/enabled", False),
     ]:
         conf.insert_json5(key, json.dumps(value))
     return conf

@@ -1,6 +1,7 @@
 """`tp2p bridge` across two network namespaces, with the official eclipse-zenoh Python client.
 
     sudo .venv-ipc/bin/python host/cli/tests/zenoh_netns.py target/release/tp2p [--events N] [--rounds N]
+        [--rust-client target/release/examples/zenoh_rtt]
 
 Needs root (ip netns), and a Python with the `tp2p` package, `iceoryx2==0.10.0` and
 `eclipse-zenoh==1.10.2`. Traffic stays inside two namespaces this script creates, joined by a
@@ -16,7 +17,8 @@ exit. Zenoh's multicast scouting and gossip are off everywhere (tp2p.ipc.zenoh_c
    after it, through to the last event's progress.
 3. B drives the daemon: events published on Zenoh from B come back as their progress (the
    bridge's forward path), and that round trip is timed against a plain TCP round trip between
-   the same namespaces (24 bytes there, 48 back). The ratio is printed, not asserted.
+   the same namespaces (24 bytes there, 48 back). The ratio is printed, not asserted. With
+   --rust-client, both round trips are timed again from Rust clients (no Python on either path).
 Prints "N passed, N failed"; exit 1 if any failed.
 """
 
@@ -280,7 +282,18 @@ def check_stream(samples: list, events: int) -> None:
           f"(not on Zenoh), {len(after)} after the restart (from seq {start})")
 
 
-def run(tp2p: str, events: int, rounds: int) -> None:
+def report(z: dict, t: dict, rounds: int, clients: str) -> None:
+    """Prints the Zenoh and TCP round trips and the ratio of their medians (not asserted)."""
+    if not (z["times"] and t["times"]):
+        return
+    zp, tp = percentile(z["times"], 50), percentile(t["times"], 50)
+    print(f"     event -> progress across the namespaces, {rounds} round trips ({clients}):")
+    print(f"     Zenoh via tp2p bridge + monitor: p50 {zp:.1f} µs, p99 {percentile(z['times'], 99):.1f} µs")
+    print(f"     plain TCP, 24 B -> 48 B:         p50 {tp:.1f} µs, p99 {percentile(t['times'], 99):.1f} µs")
+    print(f"     Zenoh p50 / TCP p50 = {zp / tp:.2f} (target <= 2.00)")
+
+
+def run(tp2p: str, events: int, rounds: int, rust_client: str = "") -> None:
     tag = str(os.getpid())
     ns_a, ns_b = f"tp2pz-a-{tag}", f"tp2pz-b-{tag}"
     veth_a, veth_b = f"vza{tag}"[:15], f"vzb{tag}"[:15]
@@ -370,12 +383,18 @@ def run(tp2p: str, events: int, rounds: int) -> None:
         server.expect("listening")
         client = start("tcp client", ns_b, [*me, "tcp-client", "--rounds", str(rounds)])
         t = json.loads(client.expect("latency ", timeout=4 * TIMEOUT)[len("latency "):])
-        if z["times"] and t["times"]:
-            zp, tp = percentile(z["times"], 50), percentile(t["times"], 50)
-            print(f"     event -> progress across the namespaces, {rounds} round trips (Python clients):")
-            print(f"     Zenoh via tp2p bridge + monitor: p50 {zp:.1f} µs, p99 {percentile(z['times'], 99):.1f} µs")
-            print(f"     plain TCP, 24 B -> 48 B:         p50 {tp:.1f} µs, p99 {percentile(t['times'], 99):.1f} µs")
-            print(f"     Zenoh p50 / TCP p50 = {zp / tp:.2f} (target <= 2.00)")
+        report(z, t, rounds, "Python clients")
+        if rust_client:
+            # The same two round trips from Rust clients (bridge/examples/zenoh_rtt.rs).
+            rz = start("rust zenoh client", ns_b, [rust_client, "zenoh", ENDPOINT, TASK, str(rounds)])
+            z = json.loads(rz.expect("latency ", timeout=4 * TIMEOUT)[len("latency "):])
+            check(f"{rounds} events from a Rust client over Zenoh each came back as their progress",
+                  z["missing"] == 0 and len(z["times"]) == rounds, f"missing {z['missing']}")
+            addr = f"{ADDR_A}:{TCP_PORT + 1}"
+            start("rust tcp server", ns_a, [rust_client, "tcp-server", addr]).expect("listening")
+            rt = start("rust tcp client", ns_b, [rust_client, "tcp-client", addr, str(rounds)])
+            t = json.loads(rt.expect("latency ", timeout=4 * TIMEOUT)[len("latency "):])
+            report(z, t, rounds, "Rust clients")
         for p in (bridge, daemon):
             p.stop()
         check("the bridge stops cleanly on SIGTERM", bridge.p.returncode == 0,
@@ -390,6 +409,7 @@ def main() -> int:
     ap.add_argument("--role")
     ap.add_argument("--events", type=int, default=10_000)
     ap.add_argument("--rounds", type=int, default=2_000)
+    ap.add_argument("--rust-client", default="", help="bridge/examples/zenoh_rtt: also time Rust clients")
     a = ap.parse_args()
     if a.role == "emitter":
         role_emitter()
@@ -404,7 +424,7 @@ def main() -> int:
             print("needs root (ip netns)")
             return 1
         try:
-            run(os.path.abspath(a.tp2p), a.events, a.rounds)
+            run(os.path.abspath(a.tp2p), a.events, a.rounds, a.rust_client and os.path.abspath(a.rust_client))
         except (RuntimeError, subprocess.CalledProcessError, json.JSONDecodeError) as e:
             check("the run completed", False, str(e))
         print(f"{passed} passed, {failed} failed")

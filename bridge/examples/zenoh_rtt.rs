@@ -1,0 +1,109 @@
+//! Event → progress round trips from a Rust client through `tp2p bridge` and the daemon, and a
+//! plain TCP round trip (24 bytes out, 48 back) between the same hosts, for
+//! `host/cli/tests/zenoh_netns.py --rust-client` (which runs it inside its two namespaces). It
+//! tells the bridge's cost apart from the Python client's. Not a test: it prints
+//! `latency {"times": [µs, ...], "missing": N}`.
+//!
+//! ```sh
+//! cargo build --release -p tp2p-bridge --example zenoh_rtt
+//! zenoh_rtt zenoh tcp/10.231.0.1:7447 TASK ROUNDS   # B: through the bridge
+//! zenoh_rtt tcp-server 10.231.0.1:7448              # A: the TCP baseline's server
+//! zenoh_rtt tcp-client 10.231.0.1:7448 ROUNDS       # B: the TCP baseline
+//! ```
+
+use std::io::{Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::time::{Duration, Instant};
+
+use tp2p_ipc::{Event, Progress, Task};
+use zenoh::Wait as _;
+use zenoh::qos::CongestionControl;
+
+type Res<T> = Result<T, Box<dyn core::error::Error + Send + Sync>>;
+
+/// The round trips through the bridge: each event's progress, by `event_seq`.
+fn zenoh(endpoint: &str, task: &str, rounds: u64) -> Res<(Vec<f64>, u64)> {
+    let task = Task::new(task)?;
+    let conf = tp2p_bridge::zenoh_config(&[], &[tp2p_bridge::endpoint(endpoint)?])?;
+    let session = zenoh::open(conf).wait()?;
+    let sub = session
+        .declare_subscriber(tp2p_bridge::progress_key(&task))
+        .wait()?;
+    let publisher = session
+        .declare_publisher(tp2p_bridge::events_key(&task))
+        .congestion_control(CongestionControl::Block)
+        .wait()?;
+    // The declarations reach the bridge.
+    std::thread::sleep(Duration::from_millis(500));
+    while sub.try_recv()?.is_some() {}
+    let (mut times, mut missing) = (Vec::new(), 0);
+    for seq in 0..rounds {
+        let t0 = Instant::now();
+        let e = Event::new(seq, tp2p_ipc::now_ns(), u16::try_from(seq % 3)?);
+        publisher.put(e.to_bytes().to_vec()).wait()?;
+        loop {
+            let Some(s) = sub.recv_timeout(Duration::from_secs(2))? else {
+                missing += 1;
+                break;
+            };
+            let p = Progress::from_bytes(&s.payload().to_bytes()).ok_or("not a progress")?;
+            if p.event_seq == e.seq && p.event == e.event {
+                times.push(t0.elapsed().as_secs_f64() * 1e6);
+                break;
+            }
+        }
+    }
+    session.close().wait()?;
+    Ok((times, missing))
+}
+
+fn tcp_server(addr: &str) -> Res<()> {
+    let listener = TcpListener::bind(addr)?;
+    println!("listening");
+    let (mut s, _) = listener.accept()?;
+    s.set_nodelay(true)?;
+    let mut buf = [0u8; Event::SIZE];
+    let reply = [0u8; Progress::SIZE];
+    while s.read_exact(&mut buf).is_ok() {
+        s.write_all(&reply)?;
+    }
+    Ok(())
+}
+
+fn tcp_client(addr: &str, rounds: u64) -> Res<Vec<f64>> {
+    let mut s = TcpStream::connect(addr)?;
+    s.set_nodelay(true)?;
+    let (msg, mut buf) = ([0u8; Event::SIZE], [0u8; Progress::SIZE]);
+    let mut times = Vec::new();
+    for _ in 0..rounds {
+        let t0 = Instant::now();
+        s.write_all(&msg)?;
+        s.read_exact(&mut buf)?;
+        times.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    Ok(times)
+}
+
+#[allow(clippy::print_stdout)]
+fn print(times: &[f64], missing: u64) {
+    let list: Vec<String> = times.iter().map(|t| format!("{t:.2}")).collect();
+    println!(
+        "latency {{\"times\": [{}], \"missing\": {missing}}}",
+        list.join(",")
+    );
+}
+
+fn main() -> Res<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let arg = |i: usize| args.get(i).map(String::as_str).ok_or("missing argument");
+    match arg(0)? {
+        "zenoh" => {
+            let (times, missing) = zenoh(arg(1)?, arg(2)?, arg(3)?.parse()?)?;
+            print(&times, missing);
+        }
+        "tcp-server" => tcp_server(arg(1)?)?,
+        "tcp-client" => print(&tcp_client(arg(1)?, arg(2)?.parse()?)?, 0),
+        _ => return Err("usage: zenoh_rtt zenoh|tcp-server|tcp-client ...".into()),
+    }
+    Ok(())
+}
