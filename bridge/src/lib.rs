@@ -128,7 +128,7 @@ pub fn progress_key(task: &Task) -> String {
 /// A peer configuration that listens on `listen` and connects to `connect`, nothing else:
 /// multicast scouting and gossip off, so no traffic goes anywhere not named. A connect
 /// endpoint that is not up yet is retried in the background. The transport is Zenoh's
-/// low-latency one (QoS off), used with peers that ask for it too (`tp2p.ipc.zenoh_config`).
+/// low-latency one (quality of service off), used with peers that ask for it too (`tp2p.ipc.zenoh_config`).
 ///
 /// # Errors
 /// [`BridgeError::NoEndpoint`] if both lists are empty; [`BridgeError::Config`].

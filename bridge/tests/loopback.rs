@@ -75,7 +75,7 @@ fn progress_and_events_cross_the_bridge_without_echo() {
 
         // The daemon's side, and the far side: a plain Zenoh session of its own.
         let node = Node::with_config("test-daemon", &ipc).unwrap();
-        let mut progress_pub = node.progress_publisher(&task).unwrap();
+        let progress_pub = node.progress_publisher(&task).unwrap();
         let events_sub = node.event_subscriber(&task, Wait::Blocking).unwrap();
         let mut local_events = node.event_publisher(&task).unwrap();
         let far = zenoh::open(zenoh_config(&[], &[ep]).unwrap())

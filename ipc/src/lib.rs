@@ -201,9 +201,10 @@ impl SpinBudget {
 
     /// After a wait that got its sample: `slept` if the spin ran out first.
     fn record(&self, slept: bool) {
-        let next = if !slept {
-            Self::FULL
-        } else if self.misses.fetch_add(1, Ordering::Relaxed) % Self::PROBE == Self::PROBE - 1 {
+        // Count the misses only (a probe is every PROBE-th miss).
+        let probe =
+            slept && self.misses.fetch_add(1, Ordering::Relaxed) % Self::PROBE == Self::PROBE - 1;
+        let next = if !slept || probe {
             Self::FULL
         } else {
             let half = self.nanos.load(Ordering::Relaxed) / 2;
@@ -724,6 +725,26 @@ impl<T: Payload, S: Service> Subscriber<T, S> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_spin_budget_halves_on_misses_probes_and_recovers_on_a_hit() {
+        let b = SpinBudget::default();
+        let us = |b: &SpinBudget| b.budget().as_nanos();
+        assert_eq!(us(&b), 10_000);
+        let mut seen = Vec::new();
+        for _ in 0..SpinBudget::PROBE {
+            b.record(true);
+            seen.push(us(&b));
+        }
+        // 10 µs halved: 5, 2.5, 1.25, 0.625 µs, then none (< 0.5 µs); the 16th miss probes.
+        assert_eq!(&seen[..5], &[5_000, 2_500, 1_250, 625, 0]);
+        assert!(seen[5..15].iter().all(|&n| n == 0), "{seen:?}");
+        assert_eq!(seen[15], 10_000);
+        b.record(true);
+        assert_eq!(us(&b), 5_000);
+        b.record(false);
+        assert_eq!(us(&b), 10_000);
+    }
 
     #[test]
     fn task_names_make_the_contract_service_names() {
