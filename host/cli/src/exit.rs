@@ -103,6 +103,7 @@ classified![
     tp2p_prefs::Problem,
     tp2p_prefs::UnknownFormatName,
     tp2p_prefs::GoldError,
+    tp2p_prefs::gold::UnknownGoldPolicy,
     tp2p_rollout::RolloutError,
     tp2p_rollout::WriteError,
     tp2p_warehouse::WarehouseError,

@@ -239,6 +239,12 @@ pub enum GoldPolicy {
 #[error("unknown gold policy {0:?}; expected \"drop\" or \"weight\"")]
 pub struct UnknownGoldPolicy(pub String);
 
+impl tp2p_fault::Classify for UnknownGoldPolicy {
+    fn fault(&self) -> tp2p_fault::Fault {
+        tp2p_fault::Fault::Input
+    }
+}
+
 /// `FromStr`'s error for [`GoldPolicy`] (strum's `parse_err_fn`).
 fn unknown_gold_policy(name: &str) -> UnknownGoldPolicy {
     UnknownGoldPolicy(name.to_owned())
