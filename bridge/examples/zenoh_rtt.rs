@@ -9,7 +9,12 @@
 //! zenoh_rtt zenoh tcp/10.231.0.1:7447 TASK ROUNDS   # B: through the bridge
 //! zenoh_rtt tcp-server 10.231.0.1:7448              # A: the TCP baseline's server
 //! zenoh_rtt tcp-client 10.231.0.1:7448 ROUNDS       # B: the TCP baseline
+//! zenoh_rtt zenoh-echo tcp/10.231.0.1:7449           # A: Zenoh alone (no bridge, no daemon)
+//! zenoh_rtt zenoh-ping tcp/10.231.0.1:7449 ROUNDS    # B: its round trips
 //! ```
+//!
+//! `zenoh-echo`/`zenoh-ping` are the floor any Zenoh path has here: one put each way between two
+//! peers on the bridge's configuration (TCP, scouting off, low-latency transport).
 
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
@@ -51,6 +56,67 @@ fn zenoh(endpoint: &str, task: &str, rounds: u64) -> Res<(Vec<f64>, u64)> {
                 times.push(t0.elapsed().as_secs_f64() * 1e6);
                 break;
             }
+        }
+    }
+    session.close().wait()?;
+    Ok((times, missing))
+}
+
+/// Zenoh alone, side A: listens on `endpoint` and answers every `ping` with a `pong` of the
+/// progress sample's size, from inside Zenoh's receive callback (as the bridge forwards).
+fn zenoh_echo(endpoint: &str) -> Res<()> {
+    let conf = tp2p_bridge::zenoh_config(&[tp2p_bridge::endpoint(endpoint)?], &[])?;
+    let session = zenoh::open(conf).wait()?;
+    let publisher = session
+        .declare_publisher("tp2p-rtt/pong")
+        .congestion_control(CongestionControl::Block)
+        .wait()?;
+    let _sub = session
+        .declare_subscriber("tp2p-rtt/ping")
+        .callback(move |_| {
+            let _ = publisher.put(vec![0u8; Progress::SIZE]).wait();
+        })
+        .wait()?;
+    println!("listening");
+    loop {
+        std::thread::park();
+    }
+}
+
+/// Zenoh alone, side B: `rounds` pings (an event's size), each timed to its pong; the pong's
+/// callback raises a flag the caller spins on (no channel, no wake-up on this side).
+fn zenoh_ping(endpoint: &str, rounds: u64) -> Res<(Vec<f64>, u64)> {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let conf = tp2p_bridge::zenoh_config(&[], &[tp2p_bridge::endpoint(endpoint)?])?;
+    let session = zenoh::open(conf).wait()?;
+    let pongs = Arc::new(AtomicU64::new(0));
+    let seen = Arc::clone(&pongs);
+    let _sub = session
+        .declare_subscriber("tp2p-rtt/pong")
+        .callback(move |_| {
+            seen.fetch_add(1, Ordering::Release);
+        })
+        .wait()?;
+    let publisher = session
+        .declare_publisher("tp2p-rtt/ping")
+        .congestion_control(CongestionControl::Block)
+        .wait()?;
+    std::thread::sleep(Duration::from_millis(500));
+    let (mut times, mut missing) = (Vec::new(), 0);
+    for _ in 0..rounds {
+        let before = pongs.load(Ordering::Acquire);
+        let t0 = Instant::now();
+        publisher.put(vec![0u8; Event::SIZE]).wait()?;
+        while pongs.load(Ordering::Acquire) == before {
+            if t0.elapsed() > Duration::from_secs(2) {
+                missing += 1;
+                break;
+            }
+            std::hint::spin_loop();
+        }
+        if pongs.load(Ordering::Acquire) != before {
+            times.push(t0.elapsed().as_secs_f64() * 1e6);
         }
     }
     session.close().wait()?;
@@ -101,9 +167,18 @@ fn main() -> Res<()> {
             let (times, missing) = zenoh(arg(1)?, arg(2)?, arg(3)?.parse()?)?;
             print(&times, missing);
         }
+        "zenoh-echo" => zenoh_echo(arg(1)?)?,
+        "zenoh-ping" => {
+            let (times, missing) = zenoh_ping(arg(1)?, arg(2)?.parse()?)?;
+            print(&times, missing);
+        }
         "tcp-server" => tcp_server(arg(1)?)?,
         "tcp-client" => print(&tcp_client(arg(1)?, arg(2)?.parse()?)?, 0),
-        _ => return Err("usage: zenoh_rtt zenoh|tcp-server|tcp-client ...".into()),
+        _ => {
+            return Err(
+                "usage: zenoh_rtt zenoh|zenoh-echo|zenoh-ping|tcp-server|tcp-client ...".into(),
+            );
+        }
     }
     Ok(())
 }
