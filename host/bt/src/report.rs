@@ -558,19 +558,16 @@ pub fn rank_checked(
         &mut names,
         weights.as_deref(),
     );
-    let inference = match fitted {
-        Ok(inf) => inf,
-        Err(CrowdError::Fit(FitError::NoMle {
+    let inference = fitted.map_err(|e| match e {
+        CrowdError::Fit(FitError::NoMle {
             identifiability, ..
-        })) => {
-            return Err(RankError::NoMle {
-                dataset: dataset.source().to_owned(),
-                reason: identifiability.explain_with(|i| label(i).to_string()),
-            });
-        }
-        Err(CrowdError::Fit(e)) => return Err(RankError::Fit(e)),
-        Err(e) => return Err(RankError::Crowd(e)),
-    };
+        }) => RankError::NoMle {
+            dataset: dataset.source().to_owned(),
+            reason: identifiability.explain_with(|i| label(i).to_string()),
+        },
+        CrowdError::Fit(e) => RankError::Fit(e),
+        e => RankError::Crowd(e),
+    })?;
     if names.is_empty() {
         names = annotated_comparisons(dataset).2;
     }
@@ -580,15 +577,7 @@ pub fn rank_checked(
         &inference.fit.scores,
         inference.reliability.as_deref(),
     );
-    for (s, g) in verdicts.into_iter().flatten() {
-        if let Some(a) = annotators.iter_mut().find(|a| a.annotator == s.annotator) {
-            if g.weight == 0.0 {
-                // Left out of the fit: Crowd-BT's η for them would be its prior alone.
-                (a.reliability, a.reliability_se) = (None, None);
-            }
-            a.gold = Some(g);
-        }
-    }
+    attach_gold(&mut annotators, verdicts.into_iter().flatten());
     let warnings = warnings(dataset, model, params, &inference, &annotators, &label);
     let summary = inference.summary;
     let sigma_max = words.get(summary.top.item).cloned().unwrap_or_default();
@@ -613,6 +602,22 @@ pub fn rank_checked(
             screen: g.screen,
         }),
     })
+}
+
+/// Each annotator's gold verdict, on their summary.
+fn attach_gold(
+    annotators: &mut [AnnotatorSummary],
+    verdicts: impl IntoIterator<Item = (GoldScore, AnnotatorGold)>,
+) {
+    for (s, g) in verdicts {
+        if let Some(a) = annotators.iter_mut().find(|a| a.annotator == s.annotator) {
+            if g.weight == 0.0 {
+                // Left out of the fit: Crowd-BT's η for them would be its prior alone.
+                (a.reliability, a.reliability_se) = (None, None);
+            }
+            a.gold = Some(g);
+        }
+    }
 }
 
 /// Fewest judgments for which an annotator's disagreement is worth a warning.
