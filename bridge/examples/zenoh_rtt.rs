@@ -108,15 +108,16 @@ fn zenoh_ping(endpoint: &str, rounds: u64) -> Res<(Vec<f64>, u64)> {
         let before = pongs.load(Ordering::Acquire);
         let t0 = Instant::now();
         publisher.put(vec![0u8; Event::SIZE]).wait()?;
-        while pongs.load(Ordering::Acquire) == before {
+        loop {
+            if pongs.load(Ordering::Acquire) != before {
+                times.push(t0.elapsed().as_secs_f64() * 1e6);
+                break;
+            }
             if t0.elapsed() > Duration::from_secs(2) {
                 missing += 1;
                 break;
             }
             std::hint::spin_loop();
-        }
-        if pongs.load(Ordering::Acquire) != before {
-            times.push(t0.elapsed().as_secs_f64() * 1e6);
         }
     }
     session.close().wait()?;
