@@ -14,7 +14,9 @@
 //! ```
 //!
 //! `zenoh-echo`/`zenoh-ping` are the floor any Zenoh path has here: one put each way between two
-//! peers on the bridge's configuration (TCP, scouting off, low-latency transport).
+//! peers on the bridge's configuration (TCP, scouting off, low-latency transport). Every mode
+//! runs with the bridge's Zenoh thread layout ([`tp2p_bridge::ZENOH_RUNTIME`]) unless
+//! `ZENOH_RUNTIME` is set (e.g. to `()` for Zenoh's default).
 
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
@@ -161,6 +163,14 @@ fn print(times: &[f64], missing: u64) {
 }
 
 fn main() -> Res<()> {
+    // The bridge's Zenoh thread layout, unless the environment names one (as `tp2p bridge`).
+    if std::env::var_os(tp2p_bridge::ZENOH_RUNTIME_ENV).is_none() {
+        // SAFETY: no other thread exists yet.
+        #[allow(unsafe_code)]
+        unsafe {
+            std::env::set_var(tp2p_bridge::ZENOH_RUNTIME_ENV, tp2p_bridge::ZENOH_RUNTIME);
+        }
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let arg = |i: usize| args.get(i).map(String::as_str).ok_or("missing argument");
     match arg(0)? {

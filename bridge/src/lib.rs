@@ -125,6 +125,18 @@ pub fn progress_key(task: &Task) -> String {
     task.progress_service()
 }
 
+/// The Zenoh thread layout the bridge runs with unless the environment names one: Zenoh's
+/// receive, accept and network runtimes handed over to its one application worker, the
+/// transmit runtime (keep-alives) on its own. Zenoh reads it from `ZENOH_RUNTIME` (RON) when
+/// the process opens its first session, and has no other way to take it. By default a process
+/// has six Zenoh workers (two receive); on a 2-core machine with a busy-polling daemon every
+/// extra worker is another cross-core wake-up: with this layout the bridged event -> progress
+/// p50 went from 148-164 µs to 86-106 µs and p99 from 2.9-4.3 ms to 0.2-0.3 ms (docs/zenoh.md).
+pub const ZENOH_RUNTIME: &str = "(rx: (handover: app), acc: (handover: app), net: (handover: app))";
+
+/// The environment variable Zenoh reads its thread layout from ([`ZENOH_RUNTIME`]).
+pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
+
 /// A peer configuration that listens on `listen` and connects to `connect`, nothing else:
 /// multicast scouting and gossip off, so no traffic goes anywhere not named. A connect
 /// endpoint that is not up yet is retried in the background. The transport is Zenoh's

@@ -12,6 +12,10 @@ use tp2p_cli::exit::{Exit, Output, exit_code, is_broken_pipe};
 fn main() -> ExitCode {
     // clap prints its own usage errors and exits with 2.
     let cli = Cli::parse();
+    #[cfg(feature = "zenoh")]
+    if matches!(cli.command, tp2p_cli::cli::Command::Bridge(_)) {
+        lean_zenoh_runtime();
+    }
     let mut out = BufWriter::new(std::io::stdout().lock());
     let mut err = std::io::stderr();
     let result = cli
@@ -24,6 +28,21 @@ fn main() -> ExitCode {
             // Nothing more can be done if stderr is gone too.
             let _ = writeln!(err, "error: {e:#}");
             exit_code(&e).into()
+        }
+    }
+}
+
+/// Gives the bridge [`tp2p_bridge::ZENOH_RUNTIME`]'s thread layout unless the user set
+/// `ZENOH_RUNTIME`: Zenoh takes it from the environment only, so it is set here, in the binary,
+/// before any thread exists.
+#[cfg(feature = "zenoh")]
+fn lean_zenoh_runtime() {
+    if std::env::var_os(tp2p_bridge::ZENOH_RUNTIME_ENV).is_none() {
+        // SAFETY: only clap has run, and it starts no thread, so no other thread can read
+        // the environment while it changes.
+        #[allow(unsafe_code)]
+        unsafe {
+            std::env::set_var(tp2p_bridge::ZENOH_RUNTIME_ENV, tp2p_bridge::ZENOH_RUNTIME);
         }
     }
 }

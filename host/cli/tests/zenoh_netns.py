@@ -16,9 +16,11 @@ exit. Zenoh's multicast scouting and gossip are off everywhere (tp2p.ipc.zenoh_c
    event id as sent), the restart flagged (BRIDGE_RESTARTED) from then on, and nothing lost
    after it, through to the last event's progress.
 3. B drives the daemon: events published on Zenoh from B come back as their progress (the
-   bridge's forward path), and that round trip is timed against a plain TCP round trip between
-   the same namespaces (24 bytes there, 48 back). The ratio is printed, not asserted. With
-   --rust-client, both round trips are timed again from Rust clients (no Python on either path).
+   bridge's forward path), with the daemon's default wait and again with `--wait busy-poll`
+   (the daemon restarted under the running bridge). Those round trips are timed against a plain
+   TCP round trip between the same namespaces (24 bytes there, 48 back), once as the scheduler
+   places its ends and once pinned to two CPUs. The ratios are printed, not asserted. With
+   --rust-client, all of it is timed again from Rust clients (no Python on either path).
 Prints "N passed, N failed"; exit 1 if any failed.
 """
 
@@ -138,9 +140,9 @@ def zenoh_round_trips(session, sub, rounds: int) -> dict:
     return {"times": times, "missing": missing}
 
 
-def role_tcp_server() -> None:
+def role_tcp_server(port: int) -> None:
     """A: the plain TCP baseline's server: reads 24 bytes, answers 48."""
-    srv = socket.create_server((ADDR_A, TCP_PORT))
+    srv = socket.create_server((ADDR_A, port))
     print("listening", flush=True)
     conn, _ = srv.accept()
     conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
@@ -155,9 +157,9 @@ def role_tcp_server() -> None:
         conn.sendall(reply)
 
 
-def role_tcp_client(rounds: int) -> None:
+def role_tcp_client(rounds: int, port: int) -> None:
     """B: the plain TCP round trips to A."""
-    s = socket.create_connection((ADDR_A, TCP_PORT), timeout=TIMEOUT)
+    s = socket.create_connection((ADDR_A, port), timeout=TIMEOUT)
     s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     msg, times = bytes(24), []
     for _ in range(rounds):
@@ -192,11 +194,13 @@ def sh(*cmd: str) -> None:
 class Proc:
     """A child whose output lines are collected by a thread (so no pipe ever fills up)."""
 
-    def __init__(self, name: str, cmd: list, cwd: str, stdin: bool = False):
+    def __init__(self, name: str, cmd: list, cwd: str, stdin: bool = False, cpu: int | None = None):
         self.name = name
         self.p = subprocess.Popen(
             cmd,
             cwd=cwd,
+            # Pinned to one CPU (inherited through `ip netns exec`), for the cross-CPU baseline.
+            preexec_fn=None if cpu is None else (lambda: os.sched_setaffinity(0, {cpu})),
             stdin=subprocess.PIPE if stdin else subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
@@ -282,15 +286,88 @@ def check_stream(samples: list, events: int) -> None:
           f"(not on Zenoh), {len(after)} after the restart (from seq {start})")
 
 
-def report(z: dict, t: dict, rounds: int, clients: str) -> None:
-    """Prints the Zenoh and TCP round trips and the ratio of their medians (not asserted)."""
-    if not (z["times"] and t["times"]):
-        return
-    zp, tp = percentile(z["times"], 50), percentile(t["times"], 50)
+def p50_p99(times: list) -> str:
+    return f"p50 {percentile(times, 50):7.1f} µs, p99 {percentile(times, 99):8.1f} µs"
+
+
+def report(zenoh: dict, tcp: dict, rounds: int, clients: str) -> None:
+    """Prints the Zenoh round trips (per daemon wait mode) and the TCP baselines, and the ratios
+    of their medians (not asserted: a benchmark, docs/zenoh.md)."""
     print(f"     event -> progress across the namespaces, {rounds} round trips ({clients}):")
-    print(f"     Zenoh via tp2p bridge + monitor: p50 {zp:.1f} µs, p99 {percentile(z['times'], 99):.1f} µs")
-    print(f"     plain TCP, 24 B -> 48 B:         p50 {tp:.1f} µs, p99 {percentile(t['times'], 99):.1f} µs")
-    print(f"     Zenoh p50 / TCP p50 = {zp / tp:.2f} (target <= 2.00)")
+    zenoh = dict(sorted(zenoh.items()))  # adaptive, then busy-poll
+    for mode, z in zenoh.items():
+        print(f"     Zenoh via tp2p bridge + monitor --wait {mode:10} {p50_p99(z['times'])}")
+    for name, t in tcp.items():
+        print(f"     plain TCP, 24 B -> 48 B, {name:21}  {p50_p99(t['times'])}")
+    for mode, z in zenoh.items():
+        zp = percentile(z["times"], 50)
+        ratios = ", ".join(f"{zp / percentile(t['times'], 50):.2f}x TCP {name}" for name, t in tcp.items())
+        print(f"     Zenoh (--wait {mode}) p50 = {ratios} (target <= 2.00x)")
+
+
+def latencies(start, ns_a: str, ns_b: str, sub, daemon, daemon_cmd: list, rounds: int,
+              rust_client: str):
+    """Times event -> progress from B through the bridge and the daemon, with the daemon's
+    default wait and again with --wait busy-poll (it is restarted; the bridge stays), and the
+    plain TCP round trip between the same namespaces: as the scheduler places its two ends,
+    both pinned to one CPU, and pinned to two CPUs (as two hosts would run them).
+    Returns the daemon that runs at the end."""
+    me = [sys.executable, HERE, "--role"]
+    # Two hosts run the two ends on two CPUs; here the scheduler often puts both on one, where
+    # a round trip needs no cross-CPU wake-up (about 20 µs against 55-100 µs on this VM).
+    cpus = sorted(os.sched_getaffinity(0))
+    pins = {"as scheduled": (None, None), "both ends on one CPU": (cpus[0], cpus[0])}
+    if len(cpus) >= 2:
+        pins["ends on two CPUs"] = (cpus[0], cpus[1])
+    clients = {"Python clients": None}
+    if rust_client:  # the same from Rust clients (bridge/examples/zenoh_rtt.rs)
+        clients["Rust clients"] = rust_client
+    zenoh = {name: {} for name in clients}
+    mode_now = "adaptive"
+
+    def use(mode: str) -> None:
+        """The daemon restarted with `--wait mode` (the bridge keeps running)."""
+        nonlocal daemon, mode_now
+        if mode != mode_now:
+            daemon.stop()
+            args = daemon_cmd if mode == "adaptive" else [*daemon_cmd, "--wait", mode]
+            daemon = start(f"monitor --wait {mode}", ns_a, args)
+            daemon.expect("tp2p monitor: task")
+            mode_now = mode
+
+    # Python first (both modes), then the Rust client alone (the Python session gone, so the
+    # bridge publishes to one subscriber, as for the Python one): two daemon restarts.
+    for name, mode in (("Python clients", "adaptive"), ("Python clients", "busy-poll"),
+                       ("Rust clients", "busy-poll"), ("Rust clients", "adaptive")):
+        if name not in clients:
+            continue
+        use(mode)
+        if name == "Python clients":
+            sub.send("latency")
+            z = json.loads(sub.expect("latency ", timeout=4 * TIMEOUT)[8:])
+            if mode == "busy-poll":
+                sub.send("quit")
+        else:
+            rz = start("rust zenoh client", ns_b, [rust_client, "zenoh", ENDPOINT, TASK, str(rounds)])
+            z = json.loads(rz.expect("latency ", timeout=4 * TIMEOUT)[8:])
+        zenoh[name][mode] = z
+        check(f"{rounds} events from B over Zenoh ({name}, monitor --wait {mode}) each came "
+              "back as their progress", z["missing"] == 0 and len(z["times"]) == rounds,
+              f"missing {z['missing']}")
+    port = TCP_PORT
+    for name, binary in clients.items():
+        tcp = {}
+        for pin, (cpu_a, cpu_b) in pins.items():
+            port += 1
+            server, client = ((binary, "tcp-server", f"{ADDR_A}:{port}"),
+                              (binary, "tcp-client", f"{ADDR_A}:{port}", str(rounds))) if binary else (
+                (*me, "tcp-server", "--port", str(port)),
+                (*me, "tcp-client", "--rounds", str(rounds), "--port", str(port)))
+            start(f"tcp server ({name})", ns_a, list(server), cpu=cpu_a).expect("listening")
+            c = start(f"tcp client ({name})", ns_b, list(client), cpu=cpu_b)
+            tcp[pin] = json.loads(c.expect("latency ", timeout=4 * TIMEOUT)[8:])
+        report(zenoh[name], tcp, rounds, name)
+    return daemon
 
 
 def run(tp2p: str, events: int, rounds: int, rust_client: str = "") -> None:
@@ -324,13 +401,14 @@ def run(tp2p: str, events: int, rounds: int, rust_client: str = "") -> None:
             f.write(f'[global]\nroot-path = "{tmp}/iox2/"\nprefix = "tp2p_zns{tag}_"\n')
         sh(tp2p, "compile", "--sequence", ",".join(VOCAB[:2]), "--events", VOCAB[2], "-o", f"{tmp}/task.wfa")
 
-        def start(name, ns, args, stdin=False):
-            p = Proc(name, ["ip", "netns", "exec", ns, *args], tmp, stdin)
+        def start(name, ns, args, stdin=False, cpu=None):
+            p = Proc(name, ["ip", "netns", "exec", ns, *args], tmp, stdin, cpu)
             procs.append(p)
             return p
 
         me = [sys.executable, HERE, "--role"]
-        daemon = start("monitor", ns_a, [tp2p, "monitor", "--wfa", "task.wfa", "--task", TASK])
+        daemon_cmd = [tp2p, "monitor", "--wfa", "task.wfa", "--task", TASK]
+        daemon = start("monitor", ns_a, daemon_cmd)
         daemon.expect("tp2p monitor: task")
         bridge_cmd = [tp2p, "bridge", "--task", TASK, "--zenoh-listen", ENDPOINT]
         bridge = start("bridge", ns_a, bridge_cmd)
@@ -373,28 +451,8 @@ def run(tp2p: str, events: int, rounds: int, rust_client: str = "") -> None:
         samples = json.loads(sub.expect("samples ")[len("samples "):])
         check_stream(samples, events)
 
-        # B drives the daemon over Zenoh, timed; then the plain TCP baseline.
-        sub.send("latency")
-        z = json.loads(sub.expect("latency ", timeout=4 * TIMEOUT)[len("latency "):])
-        check(f"{rounds} events from B over Zenoh each came back as their progress",
-              z["missing"] == 0 and len(z["times"]) == rounds, f"missing {z['missing']}")
-        sub.send("quit")
-        server = start("tcp server", ns_a, [*me, "tcp-server"])
-        server.expect("listening")
-        client = start("tcp client", ns_b, [*me, "tcp-client", "--rounds", str(rounds)])
-        t = json.loads(client.expect("latency ", timeout=4 * TIMEOUT)[len("latency "):])
-        report(z, t, rounds, "Python clients")
-        if rust_client:
-            # The same two round trips from Rust clients (bridge/examples/zenoh_rtt.rs).
-            rz = start("rust zenoh client", ns_b, [rust_client, "zenoh", ENDPOINT, TASK, str(rounds)])
-            z = json.loads(rz.expect("latency ", timeout=4 * TIMEOUT)[len("latency "):])
-            check(f"{rounds} events from a Rust client over Zenoh each came back as their progress",
-                  z["missing"] == 0 and len(z["times"]) == rounds, f"missing {z['missing']}")
-            addr = f"{ADDR_A}:{TCP_PORT + 1}"
-            start("rust tcp server", ns_a, [rust_client, "tcp-server", addr]).expect("listening")
-            rt = start("rust tcp client", ns_b, [rust_client, "tcp-client", addr, str(rounds)])
-            t = json.loads(rt.expect("latency ", timeout=4 * TIMEOUT)[len("latency "):])
-            report(z, t, rounds, "Rust clients")
+        # B drives the daemon over Zenoh, timed (each daemon wait mode), against plain TCP.
+        daemon = latencies(start, ns_a, ns_b, sub, daemon, daemon_cmd, rounds, rust_client)
         for p in (bridge, daemon):
             p.stop()
         check("the bridge stops cleanly on SIGTERM", bridge.p.returncode == 0,
@@ -409,6 +467,7 @@ def main() -> int:
     ap.add_argument("--role")
     ap.add_argument("--events", type=int, default=10_000)
     ap.add_argument("--rounds", type=int, default=2_000)
+    ap.add_argument("--port", type=int, default=TCP_PORT)
     ap.add_argument("--rust-client", default="", help="bridge/examples/zenoh_rtt: also time Rust clients")
     a = ap.parse_args()
     if a.role == "emitter":
@@ -416,9 +475,9 @@ def main() -> int:
     elif a.role == "subscriber":
         role_subscriber(a.events, a.rounds)
     elif a.role == "tcp-server":
-        role_tcp_server()
+        role_tcp_server(a.port)
     elif a.role == "tcp-client":
-        role_tcp_client(a.rounds)
+        role_tcp_client(a.rounds, a.port)
     else:
         if os.geteuid() != 0:
             print("needs root (ip netns)")
