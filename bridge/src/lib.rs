@@ -129,9 +129,10 @@ pub fn progress_key(task: &Task) -> String {
 /// receive, accept and network runtimes handed over to its one application worker, the
 /// transmit runtime (keep-alives) on its own. Zenoh reads it from `ZENOH_RUNTIME` (RON) when
 /// the process opens its first session, and has no other way to take it. By default a process
-/// has six Zenoh workers (two receive); on a 2-core machine with a busy-polling daemon every
-/// extra worker is another cross-core wake-up: with this layout the bridged event -> progress
-/// p50 went from 148-164 µs to 86-106 µs and p99 from 2.9-4.3 ms to 0.2-0.3 ms (docs/zenoh.md).
+/// has six Zenoh workers (two receive), and a message handed between workers on two cores
+/// pays a cross-core wake-up. Measured on 2 cores (docs/zenoh.md § Thread layout), bridged
+/// event -> progress p50 over 5 alternating pairs: 92-97 µs against 116-162 µs with Zenoh's
+/// default layout when the daemon busy-polls, 279-311 µs against 258-426 µs when it does not.
 pub const ZENOH_RUNTIME: &str = "(rx: (handover: app), acc: (handover: app), net: (handover: app))";
 
 /// The environment variable Zenoh reads its thread layout from ([`ZENOH_RUNTIME`]).
