@@ -234,6 +234,15 @@ class ProgressSubscriber:
         return last
 
 
+#: Zenoh's thread layout as `tp2p bridge` runs it (the same string as Rust's
+#: `tp2p_bridge::ZENOH_RUNTIME`): receive, accept and network work on the one application
+#: worker, so a sample is not handed between Zenoh threads on different cores. Zenoh reads it
+#: from the environment variable ``ZENOH_RUNTIME`` when the process opens its first session;
+#: set it before that, e.g. ``os.environ.setdefault("ZENOH_RUNTIME", ipc.ZENOH_RUNTIME)``, or
+#: ``ZENOH_RUNTIME=... python ...``. tp2p does not set it for you (it is process-wide).
+ZENOH_RUNTIME = "(rx: (handover: app), acc: (handover: app), net: (handover: app))"
+
+
 def zenoh_config(connect: Iterable[str] = (), listen: Iterable[str] = ()):
     """A `zenoh.Config` that talks only to the endpoints given: multicast scouting and gossip
     off (docs/zenoh.md). A peer that listens on `listen` (nothing by default) and connects to

@@ -79,6 +79,7 @@ def role_subscriber(events: int, rounds: int) -> None:
     "latency" from stdin) drives the daemon from B and times the round trips."""
     from tp2p import ipc
 
+    os.environ.setdefault("ZENOH_RUNTIME", ipc.ZENOH_RUNTIME)  # as docs/zenoh.md recommends
     import zenoh
 
     session = zenoh.open(ipc.zenoh_config(connect=[ENDPOINT]))
