@@ -27,11 +27,11 @@ use std::sync::{Arc, OnceLock, mpsc};
 use std::time::Duration;
 
 use tp2p_ipc::daemon::{DaemonError, Marker, Role};
-use tp2p_ipc::{Event, IpcError, Node, Progress, Task, ThreadSafe, Wait, flags};
-use zenoh::Wait as _;
-use zenoh::qos::CongestionControl;
-use zenoh::sample::Locality;
+use tp2p_ipc::{IpcError, Node, Progress, Task, ThreadSafe, Wait, flags};
 
+mod link;
+
+pub use link::{EventsIn, Link};
 pub use zenoh::config::EndPoint;
 
 /// How often the bridge's loops look at the stop flag.
@@ -215,7 +215,6 @@ struct Counters {
     progress_out: AtomicU64,
     events_out: AtomicU64,
     events_in: AtomicU64,
-    bad_events: AtomicU64,
 }
 
 /// Stops the other threads when one of them ends, however it ends.
@@ -253,32 +252,29 @@ pub fn run(
     stop: &AtomicBool,
     ready: impl FnOnce(&BridgeStats),
 ) -> Result<BridgeStats, BridgeError> {
-    let zconf = zenoh_config(&config.listen, &config.connect)?;
     let main = node(config, "main")?;
     let root = std::path::PathBuf::from(main.config().global.root_path().to_string());
     let (marker, restarted) = Marker::acquire_as(&root, &config.task, Role::Bridge)?;
-    let session = zenoh::open(zconf)
-        .wait()
-        .map_err(zerr("open the Zenoh session"))?;
+    let link = Link::open(&config.task, &config.listen, &config.connect)?;
     let counters = Arc::new(Counters::default());
-    let inbound = Inbound::declare(config, &session, &counters)?;
+    let inbound = Inbound::declare(config, &link, &counters)?;
     let quit = AtomicBool::new(false);
     let done = || stop.load(Ordering::Relaxed) || quit.load(Ordering::Relaxed) || inbound.failed();
     let (up_tx, up_rx) = mpsc::channel::<()>();
-    let (quit, session, done, own) = (&quit, &session, &done, inbound.id);
+    let (quit, l, done, own) = (&quit, &link, &done, inbound.id);
     let result = std::thread::scope(|s| {
         let (tx, c) = (up_tx.clone(), &*counters);
         let events = s.spawn(move || {
             let _q = Quit(quit);
             // Without the inbound publisher's id every forwarded event would come back out.
-            publish_events(config, session, c, done, own, move || {
+            publish_events(config, l, c, done, own, move || {
                 let _ = tx.send(());
             })
         });
         let (tx, c) = (up_tx, &*counters);
         let progress = s.spawn(move || {
             let _q = Quit(quit);
-            publish_progress(config, session, c, done, restarted, move || {
+            publish_progress(config, l, c, done, restarted, move || {
                 let _ = tx.send(());
             })
         });
@@ -300,13 +296,10 @@ pub fn run(
         progress_out: counters.progress_out.load(Ordering::Relaxed),
         events_out: counters.events_out.load(Ordering::Relaxed),
         events_in: counters.events_in.load(Ordering::Relaxed),
-        bad_events: counters.bad_events.load(Ordering::Relaxed),
+        bad_events: forwarded.as_ref().map_or(0, |n| *n),
         restarted,
     };
-    let closed = session
-        .close()
-        .wait()
-        .map_err(zerr("close the Zenoh session"));
+    let closed = link.close();
     forwarded?;
     result?;
     closed?;
@@ -318,7 +311,7 @@ pub fn run(
 /// receive callback: no channel and no thread of ours between the socket and the daemon (the
 /// port is [`ThreadSafe`] for that). A failed send stops the bridge.
 struct Inbound {
-    sub: zenoh::pubsub::Subscriber<()>,
+    events: EventsIn,
     failure: Arc<OnceLock<IpcError>>,
     /// The iceoryx2 id of the publisher, whose events the outbound side skips.
     id: u128,
@@ -328,7 +321,7 @@ struct Inbound {
 impl Inbound {
     fn declare(
         config: &BridgeConfig,
-        session: &zenoh::Session,
+        link: &Link,
         counters: &Arc<Counters>,
     ) -> Result<Self, BridgeError> {
         let node = Node::thread_safe(&node_name(config, "in"), config.ipc.as_ref())?;
@@ -336,26 +329,16 @@ impl Inbound {
         let id = publisher.id();
         let failure = Arc::new(OnceLock::new());
         let (fail, counters) = (Arc::clone(&failure), Arc::clone(counters));
-        let key = events_key(&config.task);
-        let sub = session
-            .declare_subscriber(&key)
-            .allowed_origin(Locality::Remote)
-            .callback(move |sample| {
-                match Event::from_bytes(&sample.payload().to_bytes()) {
-                    Some(e) => match publisher.send(e) {
-                        Ok(_) => counters.events_in.fetch_add(1, Ordering::Relaxed),
-                        Err(err) => {
-                            let _ = fail.set(err);
-                            0
-                        }
-                    },
-                    None => counters.bad_events.fetch_add(1, Ordering::Relaxed),
-                };
-            })
-            .wait()
-            .map_err(zerr(format!("subscribe to Zenoh key {key}")))?;
+        let events = link.on_events(move |e| match publisher.send(e) {
+            Ok(_) => {
+                counters.events_in.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(err) => {
+                let _ = fail.set(err);
+            }
+        })?;
         Ok(Self {
-            sub,
+            events,
             failure,
             id,
             _node: node,
@@ -366,13 +349,9 @@ impl Inbound {
         self.failure.get().is_some()
     }
 
-    /// Stops forwarding; the first failure, if any.
-    fn close(self) -> Result<(), BridgeError> {
-        let undeclared = self
-            .sub
-            .undeclare()
-            .wait()
-            .map_err(zerr("undeclare the Zenoh events subscriber"));
+    /// Stops forwarding; the first failure, if any, or the count of malformed samples.
+    fn close(self) -> Result<u64, BridgeError> {
+        let undeclared = self.events.close();
         if let Some(e) = Arc::into_inner(self.failure).and_then(OnceLock::into_inner) {
             return Err(e.into());
         }
@@ -380,23 +359,10 @@ impl Inbound {
     }
 }
 
-/// A reliable publisher that blocks rather than drops when the network is slow.
-fn publisher<'a>(
-    session: &'a zenoh::Session,
-    key: &str,
-) -> Result<zenoh::pubsub::Publisher<'a>, BridgeError> {
-    session
-        .declare_publisher(key.to_owned())
-        .congestion_control(CongestionControl::Block)
-        .allowed_destination(Locality::Remote)
-        .wait()
-        .map_err(zerr(format!("declare a publisher on Zenoh key {key}")))
-}
-
 /// Local events (not forwarded by this bridge) → Zenoh.
 fn publish_events(
     config: &BridgeConfig,
-    session: &zenoh::Session,
+    link: &Link,
     counters: &Counters,
     done: &dyn Fn() -> bool,
     own: u128,
@@ -404,8 +370,6 @@ fn publish_events(
 ) -> Result<(), BridgeError> {
     let node = node(config, "events")?;
     let sub = node.event_subscriber(&config.task, Wait::Adaptive)?;
-    let key = events_key(&config.task);
-    let out = publisher(session, &key)?;
     up();
     while !done() {
         let Some(r) = sub.recv_timeout(TICK)? else {
@@ -414,9 +378,7 @@ fn publish_events(
         if r.publisher == own {
             continue;
         }
-        out.put(r.value.to_bytes().to_vec())
-            .wait()
-            .map_err(zerr(format!("publish on Zenoh key {key}")))?;
+        link.publish_event(&r.value)?;
         counters.events_out.fetch_add(1, Ordering::Relaxed);
     }
     Ok(())
@@ -425,7 +387,7 @@ fn publish_events(
 /// The daemon's progress → Zenoh, flagged when this bridge restarted after a crash.
 fn publish_progress(
     config: &BridgeConfig,
-    session: &zenoh::Session,
+    link: &Link,
     counters: &Counters,
     done: &dyn Fn() -> bool,
     restarted: bool,
@@ -433,8 +395,6 @@ fn publish_progress(
 ) -> Result<(), BridgeError> {
     let node = node(config, "progress")?;
     let sub = node.progress_subscriber(&config.task, Wait::Adaptive)?;
-    let key = progress_key(&config.task);
-    let out = publisher(session, &key)?;
     let mark = if restarted {
         flags::BRIDGE_RESTARTED
     } else {
@@ -449,9 +409,7 @@ fn publish_progress(
             flags: r.value.flags | mark,
             ..r.value
         };
-        out.put(p.to_bytes().to_vec())
-            .wait()
-            .map_err(zerr(format!("publish on Zenoh key {key}")))?;
+        link.publish_progress(&p)?;
         counters.progress_out.fetch_add(1, Ordering::Relaxed);
     }
     Ok(())

@@ -6,11 +6,16 @@
 #![allow(clippy::doc_markdown)]
 
 use std::io::Write;
+use std::path::Path;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use clap::{ArgGroup, Args};
-use tp2p_bridge::{BridgeConfig, EndPoint};
+use tp2p_bridge::{BridgeConfig, EndPoint, EventsIn, Link};
+use tp2p_ipc::daemon::{Marker, Role};
+use tp2p_ipc::{Event, Progress, Task, flags};
 
 use crate::commands::line as say;
+use crate::ipc_cmd::{Core, lock};
 
 /// `tp2p bridge --task NAME (--zenoh-listen ENDPOINT | --zenoh-connect ENDPOINT)...`.
 #[derive(Debug, Clone, Args)]
@@ -25,12 +30,36 @@ pub struct BridgeArgs {
     /// same names.
     #[arg(long, value_name = "NAME", default_value = tp2p_ipc::DEFAULT_TASK)]
     pub task: String,
+    /// Where to reach Zenoh peers.
+    #[command(flatten)]
+    pub zenoh: ZenohEndpoints,
+}
+
+/// `--zenoh-listen` / `--zenoh-connect`, for `tp2p bridge` and `tp2p monitor`.
+#[derive(Debug, Clone, Default, Args)]
+pub struct ZenohEndpoints {
     /// Listen for Zenoh peers on this endpoint, e.g. tcp/192.168.1.20:7447 (repeatable).
     #[arg(long, value_name = "ENDPOINT", value_parser = parse_endpoint)]
     pub zenoh_listen: Vec<EndPoint>,
     /// Connect to a Zenoh peer or router at this endpoint (repeatable; retried until it is up).
     #[arg(long, value_name = "ENDPOINT", value_parser = parse_endpoint)]
     pub zenoh_connect: Vec<EndPoint>,
+}
+
+impl ZenohEndpoints {
+    /// Whether any endpoint was given.
+    pub fn any(&self) -> bool {
+        !(self.zenoh_listen.is_empty() && self.zenoh_connect.is_empty())
+    }
+
+    /// "listen [..], connect [..]; scouting off", for the start-up line.
+    pub(crate) fn describe(&self) -> String {
+        format!(
+            "listen [{}], connect [{}]; scouting off",
+            names(&self.zenoh_listen),
+            names(&self.zenoh_connect)
+        )
+    }
 }
 
 fn parse_endpoint(s: &str) -> Result<EndPoint, String> {
@@ -49,8 +78,8 @@ pub(crate) fn bridge(args: &BridgeArgs, err: &mut dyn Write) -> anyhow::Result<(
     let task = crate::ipc_cmd::task_name(&args.task)?;
     let config = BridgeConfig {
         task,
-        listen: args.zenoh_listen.clone(),
-        connect: args.zenoh_connect.clone(),
+        listen: args.zenoh.zenoh_listen.clone(),
+        connect: args.zenoh.zenoh_connect.clone(),
         ipc: None,
     };
     let t = &config.task;
@@ -59,12 +88,10 @@ pub(crate) fn bridge(args: &BridgeArgs, err: &mut dyn Write) -> anyhow::Result<(
         announced = say(
             err,
             &format!(
-                "tp2p bridge: task {t}: {} and {} <-> Zenoh (listen [{}], connect [{}]; \
-                 scouting off){}",
+                "tp2p bridge: task {t}: {} and {} <-> Zenoh ({}){}",
                 t.progress_service(),
                 t.events_service(),
-                names(&config.listen),
-                names(&config.connect),
+                args.zenoh.describe(),
                 if s.restarted {
                     "; the previous bridge of this task died: progress is flagged bridge-restarted"
                 } else {
@@ -86,4 +113,141 @@ pub(crate) fn bridge(args: &BridgeArgs, err: &mut dyn Write) -> anyhow::Result<(
             if stats.restarted { ", restarted" } else { "" }
         ),
     )
+}
+
+/// Events from Zenoh reach the daemon's per-publisher `seq` check under this one id, as the
+/// bridge forwards them all through its one iceoryx2 publisher (so: one remote emitter per
+/// task, docs/zenoh.md).
+pub(crate) const ZENOH_PUBLISHER: u128 = u128::MAX;
+
+/// The Zenoh publisher of a monitor's progress, inside its [`Core`] (so that it publishes
+/// under the core's lock, in the same order as iceoryx2).
+pub(crate) struct Outbound {
+    link: Arc<Link>,
+    /// `BRIDGE_RESTARTED` if the bridge marker said its predecessor died, else 0.
+    mark: u16,
+}
+
+impl Outbound {
+    pub(crate) fn progress(&self, p: &Progress) -> anyhow::Result<()> {
+        let p = Progress {
+            flags: p.flags | self.mark,
+            ..*p
+        };
+        Ok(self.link.publish_progress(&p)?)
+    }
+}
+
+/// `tp2p monitor --zenoh-listen/--zenoh-connect`: the task served on Zenoh from the monitor's
+/// process, as `tp2p bridge` serves it (same keys, payloads, configuration and marker, so a
+/// bridge for the same task is refused), but remote events are stepped inside Zenoh's
+/// receive callback and the progress goes out from whichever thread stepped it.
+pub(crate) struct Served {
+    inner: Option<ServedLink>,
+}
+
+struct ServedLink {
+    link: Arc<Link>,
+    events: EventsIn,
+    failure: Arc<OnceLock<anyhow::Error>>,
+    marker: Marker,
+    endpoints: ZenohEndpoints,
+    task: Task,
+    restarted: bool,
+}
+
+impl Served {
+    /// Nothing without endpoints; else the session, the marker and the callback.
+    pub(crate) fn start(
+        endpoints: &ZenohEndpoints,
+        task: &Task,
+        root: &Path,
+        core: &Arc<Mutex<Core>>,
+    ) -> anyhow::Result<Self> {
+        if !endpoints.any() {
+            return Ok(Self { inner: None });
+        }
+        let (marker, restarted) = Marker::acquire_as(root, task, Role::Bridge)?;
+        let link = Arc::new(Link::open(
+            task,
+            &endpoints.zenoh_listen,
+            &endpoints.zenoh_connect,
+        )?);
+        let mark = if restarted {
+            flags::BRIDGE_RESTARTED
+        } else {
+            0
+        };
+        let link2 = Arc::clone(&link);
+        lock(core)?.zenoh = Some(Outbound { link: link2, mark });
+        let failure = Arc::new(OnceLock::new());
+        let (fail, core) = (Arc::clone(&failure), Arc::clone(core));
+        let events = link.on_events(move |e| {
+            if let Err(x) = lock(&core).and_then(|mut c| c.step(&e, ZENOH_PUBLISHER)) {
+                let _ = fail.set(x);
+            }
+        })?;
+        let endpoints = endpoints.clone();
+        Ok(Self {
+            inner: Some(ServedLink {
+                link,
+                events,
+                failure,
+                marker,
+                endpoints,
+                task: task.clone(),
+                restarted,
+            }),
+        })
+    }
+
+    /// For the start-up line: where Zenoh is served, if it is.
+    pub(crate) fn describe(&self) -> String {
+        self.inner.as_ref().map_or_else(String::new, |s| {
+            format!(
+                "; Zenoh: {} and {} ({}){}",
+                tp2p_bridge::progress_key(&s.task),
+                tp2p_bridge::events_key(&s.task),
+                s.endpoints.describe(),
+                if s.restarted {
+                    "; the previous bridge of this task died: progress on Zenoh is flagged \
+                     bridge-restarted"
+                } else {
+                    ""
+                }
+            )
+        })
+    }
+
+    /// Whether stepping an event from Zenoh failed (the monitor then stops with the error).
+    pub(crate) fn failed(&self) -> bool {
+        self.inner
+            .as_ref()
+            .is_some_and(|s| s.failure.get().is_some())
+    }
+
+    /// Publishes a local event on Zenoh (as the bridge does), if served.
+    pub(crate) fn event(&self, e: &Event) -> anyhow::Result<()> {
+        if let Some(s) = &self.inner {
+            s.link.publish_event(e)?;
+        }
+        Ok(())
+    }
+
+    /// Stops the callback, then closes the session; the callback's failure first, if any.
+    pub(crate) fn close(self, core: &Mutex<Core>) -> anyhow::Result<()> {
+        let Some(s) = self.inner else {
+            return Ok(());
+        };
+        let undeclared = s.events.close();
+        lock(core)?.zenoh = None;
+        if let Some(e) = Arc::into_inner(s.failure).and_then(OnceLock::into_inner) {
+            return Err(e.context("stepping an event from Zenoh"));
+        }
+        undeclared?;
+        if let Some(link) = Arc::into_inner(s.link) {
+            link.close()?;
+        }
+        Ok(s.marker.release()?)
+    }
 }

@@ -9,18 +9,50 @@
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 use tp2p_ipc::daemon::{Daemon, Marker, Outcome};
-use tp2p_ipc::{Event, Node, Progress, Publisher, Task, Wait};
+use tp2p_ipc::{Event, Node, Progress, Publisher, Subscriber, Task, ThreadSafe, Wait};
 use tp2p_monitor::RewardShaper;
 use tp2p_task::{Compiled, HOST_CAPACITY, read_task};
 
+#[cfg(feature = "zenoh")]
+use crate::bridge_cmd::Served;
 use crate::commands::line as say;
 use crate::exit::{Output, Usage};
+#[cfg(not(feature = "zenoh"))]
+use no_zenoh::Served;
+
+/// A build without Zenoh serves nothing there (the calls `tp2p monitor` makes of
+/// `bridge_cmd::Served`).
+#[cfg(not(feature = "zenoh"))]
+mod no_zenoh {
+    pub(crate) struct Served;
+
+    // The signatures of the Zenoh build's `Served`.
+    #[allow(clippy::unused_self, clippy::unnecessary_wraps)]
+    impl Served {
+        pub(crate) fn describe(&self) -> String {
+            String::new()
+        }
+
+        pub(crate) fn failed(&self) -> bool {
+            false
+        }
+
+        pub(crate) fn event(&self, _: &tp2p_ipc::Event) -> anyhow::Result<()> {
+            Ok(())
+        }
+
+        pub(crate) fn close(self, _: &std::sync::Mutex<super::Core>) -> anyhow::Result<()> {
+            Ok(())
+        }
+    }
+}
 
 /// How often an idle daemon checks for SIGINT/SIGTERM and hands history to new subscribers.
 const TICK: Duration = Duration::from_millis(50);
@@ -71,6 +103,12 @@ pub struct MonitorArgs {
     /// published), ignore or error (counted and reported, not published).
     #[arg(long, value_enum, value_name = "RULE", default_value_t = tp2p_monitor::UnknownEvent::OffTask)]
     pub unknown: tp2p_monitor::UnknownEvent,
+    /// Also serve the task on Zenoh from this process, as `tp2p bridge` would (and instead of
+    /// it): progress and local events published there, events from other hosts stepped inside
+    /// Zenoh's receive callback, one hop fewer each way.
+    #[cfg(feature = "zenoh")]
+    #[command(flatten)]
+    pub zenoh: crate::bridge_cmd::ZenohEndpoints,
 }
 
 /// `tp2p emit --wfa TASK.wfa EVENT...`.
@@ -151,15 +189,82 @@ fn shaper(args: &MonitorArgs) -> anyhow::Result<RewardShaper> {
     .context("invalid reward shaping")
 }
 
+/// What the daemon found worth a warning. The main loop prints them: the step may have run in
+/// Zenoh's receive callback, which has no terminal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Warning {
+    Lost {
+        lost: u64,
+        seq: u64,
+        publisher: u128,
+    },
+    Unknown {
+        id: u16,
+        seq: u64,
+        last: bool,
+    },
+}
+
+/// The daemon and its outputs behind one lock. The iceoryx2 loop and (with Zenoh) Zenoh's
+/// receive callback both step it; stepping and publishing under the lock keeps the progress
+/// in one order on every transport.
+pub(crate) struct Core {
+    daemon: Daemon<HOST_CAPACITY>,
+    progress: Publisher<Progress, ThreadSafe>,
+    warnings: Vec<Warning>,
+    #[cfg(feature = "zenoh")]
+    pub(crate) zenoh: Option<crate::bridge_cmd::Outbound>,
+}
+
+impl Core {
+    /// Steps on `event` from `publisher` and publishes the progress.
+    pub(crate) fn step(&mut self, event: &Event, publisher: u128) -> anyhow::Result<()> {
+        let before = self.daemon.stats;
+        let (lost, outcome) = self.daemon.handle(event, publisher);
+        if lost > 0 && before.gaps < REPORT_LIMIT {
+            let seq = event.seq;
+            self.warnings.push(Warning::Lost {
+                lost,
+                seq,
+                publisher,
+            });
+        }
+        match outcome {
+            Outcome::Progress(p) => {
+                self.progress.send(p)?;
+                #[cfg(feature = "zenoh")]
+                if let Some(z) = &self.zenoh {
+                    z.progress(&p)?;
+                }
+            }
+            Outcome::Unknown if before.unknown < REPORT_LIMIT => {
+                let last = before.unknown + 1 == REPORT_LIMIT;
+                let (id, seq) = (event.event, event.seq);
+                self.warnings.push(Warning::Unknown { id, seq, last });
+            }
+            Outcome::Unknown => {}
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn lock(core: &Mutex<Core>) -> anyhow::Result<MutexGuard<'_, Core>> {
+    core.lock()
+        .map_err(|_| anyhow::anyhow!("a thread of the monitor panicked"))
+}
+
 /// `tp2p monitor`: runs until SIGINT or SIGTERM, then prints its counts on stderr.
 ///
 /// # Errors
-/// Bad task file or name (exit 2); iceoryx2 failures, a second daemon for the task (exit 1).
+/// Bad task file or name (exit 2); iceoryx2 or Zenoh failures, a second daemon (or bridge,
+/// with Zenoh) for the task (exit 1).
 pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result<()> {
     let loaded = read_task(&args.wfa)?;
     let task = task_name(&args.task)?;
     let shaper = shaper(args)?;
-    let node = Node::new(&format!("tp2p-monitor-{task}"))?;
+    // Thread-safe ports: Zenoh's callback publishes too (the same shared memory as
+    // single-threaded ports; only a mutex more per operation).
+    let node = Node::thread_safe(&format!("tp2p-monitor-{task}"), None)?;
     let root = PathBuf::from(node.config().global.root_path().to_string());
     let (marker, crashed) = Marker::acquire(&root, &task)?;
     let wait = if args.busy_poll {
@@ -168,31 +273,23 @@ pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result
         args.wait
     };
     let events = node.event_subscriber(&task, wait)?;
-    let mut progress = node.progress_publisher(&task)?;
-    let mut daemon = Daemon::new(loaded.task.monitor(), shaper, crashed).with_unknown(args.unknown);
-    let out = |err: &mut dyn Write, s: &str| say(err, &s);
-    out(
-        err,
-        &format!(
-            "tp2p monitor: task {task} from {}: sigma_max {} ({} events), vocabulary of {}; \
-             {} -> {}{}",
-            args.wfa.display(),
-            loaded.task.sigma_max_names().join(" "),
-            loaded.task.len(),
-            loaded.task.vocabulary().len(),
-            task.events_service(),
-            task.progress_service(),
-            if crashed {
-                "; the previous monitor of this task died: progress is flagged restarted"
-            } else {
-                ""
-            }
-        ),
-    )?;
-    let result = run_daemon(&events, &mut progress, &mut daemon, &loaded.task, err);
-    let s = daemon.stats;
+    let core = std::sync::Arc::new(Mutex::new(Core {
+        daemon: Daemon::new(loaded.task.monitor(), shaper, crashed).with_unknown(args.unknown),
+        progress: node.progress_publisher(&task)?,
+        warnings: Vec::new(),
+        #[cfg(feature = "zenoh")]
+        zenoh: None,
+    }));
+    #[cfg(feature = "zenoh")]
+    let served = Served::start(&args.zenoh, &task, &root, &core)?;
+    #[cfg(not(feature = "zenoh"))]
+    let served = Served;
+    say(err, &started(args, &loaded.task, &task, crashed, &served))?;
+    let result = run_daemon(&events, &core, &served, &loaded.task, err);
+    let closed = served.close(&core);
+    let s = lock(&core)?.daemon.stats;
     // Report even after a failure, then release the marker only on a clean stop.
-    out(
+    say(
         err,
         &format!(
             "tp2p monitor: stopped: {} events, {} progress published, {} lost in {} gaps, {} unknown ids{}",
@@ -205,62 +302,87 @@ pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result
         ),
     )?;
     result?;
+    closed?;
     Ok(marker.release()?)
 }
 
+/// The start-up line.
+fn started(
+    args: &MonitorArgs,
+    compiled: &Compiled,
+    task: &Task,
+    crashed: bool,
+    served: &Served,
+) -> String {
+    format!(
+        "tp2p monitor: task {task} from {}: sigma_max {} ({} events), vocabulary of {}; \
+         {} -> {}{}{}",
+        args.wfa.display(),
+        compiled.sigma_max_names().join(" "),
+        compiled.len(),
+        compiled.vocabulary().len(),
+        task.events_service(),
+        task.progress_service(),
+        served.describe(),
+        if crashed {
+            "; the previous monitor of this task died: progress is flagged restarted"
+        } else {
+            ""
+        }
+    )
+}
+
 fn run_daemon(
-    events: &tp2p_ipc::Subscriber<Event>,
-    progress: &mut Publisher<Progress>,
-    daemon: &mut Daemon<HOST_CAPACITY>,
+    events: &Subscriber<Event, ThreadSafe>,
+    core: &Mutex<Core>,
+    served: &Served,
     task: &Compiled,
     err: &mut dyn Write,
 ) -> anyhow::Result<()> {
     let mut last_tick = Instant::now();
     loop {
         if last_tick.elapsed() >= TICK {
-            if stop_requested() {
+            if stop_requested() || served.failed() {
                 return Ok(());
             }
             // Hands the latest progress (history) to subscribers that joined while idle.
-            progress.update_connections()?;
+            lock(core)?.progress.update_connections()?;
+            report(&mut lock(core)?.warnings, task, err)?;
             last_tick = Instant::now();
         }
         let Some(r) = events.recv_timeout(TICK)? else {
             continue;
         };
-        let before = daemon.stats;
-        let (lost, outcome) = daemon.handle(&r.value, r.publisher);
-        if lost > 0 && before.gaps < REPORT_LIMIT {
-            writeln!(
-                err,
-                "tp2p monitor: warning: {lost} event(s) lost before seq {} of publisher {:032x}",
-                r.value.seq, r.publisher
-            )
-            .map_err(Output)?;
-        }
-        match outcome {
-            Outcome::Progress(p) => {
-                progress.send(p)?;
-            }
-            Outcome::Unknown => {
-                if before.unknown < REPORT_LIMIT {
-                    writeln!(
-                        err,
-                        "tp2p monitor: warning: event id {} (seq {}) is not in the vocabulary of {} events; ignored{}",
-                        r.value.event,
-                        r.value.seq,
-                        task.vocabulary().len(),
-                        if before.unknown + 1 == REPORT_LIMIT {
-                            " (further unknown ids are only counted)"
-                        } else {
-                            ""
-                        }
-                    )
-                    .map_err(Output)?;
-                }
-            }
-        }
+        let mut c = lock(core)?;
+        c.step(&r.value, r.publisher)?;
+        report(&mut c.warnings, task, err)?;
+        drop(c);
+        served.event(&r.value)?;
     }
+}
+
+/// Prints and forgets the warnings.
+fn report(warnings: &mut Vec<Warning>, task: &Compiled, err: &mut dyn Write) -> anyhow::Result<()> {
+    for w in warnings.drain(..) {
+        match w {
+            Warning::Lost { lost, seq, publisher } => writeln!(
+                err,
+                "tp2p monitor: warning: {lost} event(s) lost before seq {seq} of publisher {publisher:032x}"
+            ),
+            Warning::Unknown { id, seq, last } => writeln!(
+                err,
+                "tp2p monitor: warning: event id {id} (seq {seq}) is not in the vocabulary of {} events; ignored{}",
+                task.vocabulary().len(),
+                if last {
+                    " (further unknown ids are only counted)"
+                } else {
+                    ""
+                }
+            ),
+        }
+        .map_err(Output)?;
+    }
+    Ok(())
 }
 
 /// Maps `names` through the task's one naming rule ([`Compiled::resolve`]); ε, which that rule

@@ -13,7 +13,10 @@ fn main() -> ExitCode {
     // clap prints its own usage errors and exits with 2.
     let cli = Cli::parse();
     #[cfg(feature = "zenoh")]
-    if matches!(cli.command, tp2p_cli::cli::Command::Bridge(_)) {
+    if matches!(
+        cli.command,
+        tp2p_cli::cli::Command::Bridge(_) | tp2p_cli::cli::Command::Monitor(_)
+    ) {
         lean_zenoh_runtime();
     }
     let mut out = BufWriter::new(std::io::stdout().lock());
@@ -32,7 +35,8 @@ fn main() -> ExitCode {
     }
 }
 
-/// Gives the bridge [`tp2p_bridge::ZENOH_RUNTIME`]'s thread layout unless the user set
+/// Gives `tp2p bridge` and `tp2p monitor` (which serves Zenoh with `--zenoh-listen` or
+/// `--zenoh-connect`) [`tp2p_bridge::ZENOH_RUNTIME`]'s thread layout unless the user set
 /// `ZENOH_RUNTIME`: Zenoh takes it from the environment only, so it is set here, in the binary,
 /// before any thread exists.
 #[cfg(feature = "zenoh")]

@@ -55,7 +55,7 @@ def event_id(seq: int) -> int:
 # ---- roles run inside a namespace (this script, re-executed) ---------------------------------
 
 
-def role_emitter() -> None:
+def role_emitter(subscribers: int) -> None:
     """A: sends events over iceoryx2 in windows the orchestrator asks for ("emit N" on stdin),
     so no local buffer (the daemon's 1024 events, the bridge's 256 progress) can overflow on a
     loaded machine: whatever is lost is lost on the way over Zenoh."""
@@ -65,7 +65,7 @@ def role_emitter() -> None:
     node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
     pub = ipc.EventPublisher(node, TASK)
     end = time.monotonic() + TIMEOUT
-    while pub.subscribers() < 2 and time.monotonic() < end:  # the daemon and the bridge
+    while pub.subscribers() < subscribers and time.monotonic() < end:  # the daemon (and the bridge)
         time.sleep(0.01)
     print(f"subscribers {pub.subscribers()}", flush=True)
     for line in sys.stdin:
@@ -85,6 +85,7 @@ def role_subscriber(events: int, rounds: int) -> None:
     session = zenoh.open(ipc.zenoh_config(connect=[ENDPOINT]))
     sub = ipc.ZenohProgressSubscriber(TASK, session=session)
     got: list = []
+    mark = 0
     up = False
     commands: "queue.SimpleQueue[str]" = queue.SimpleQueue()
     threading.Thread(target=lambda: [commands.put(l.strip()) for l in sys.stdin], daemon=True).start()
@@ -106,6 +107,10 @@ def role_subscriber(events: int, rounds: int) -> None:
             continue
         if cmd == "report":
             print("samples " + json.dumps(got), flush=True)
+        elif cmd == "mark":
+            mark = len(got)
+        elif cmd == "since":
+            print("samples " + json.dumps(got[mark:]), flush=True)
         elif cmd == "last":
             print(f"last {got[-1][0] if got else -1}", flush=True)
         elif cmd == "latency":
@@ -292,83 +297,163 @@ def p50_p99(times: list) -> str:
 
 
 def report(zenoh: dict, tcp: dict, rounds: int, clients: str) -> None:
-    """Prints the Zenoh round trips (per daemon wait mode) and the TCP baselines, and the ratios
-    of their medians (not asserted: a benchmark, docs/zenoh.md)."""
+    """Prints the Zenoh round trips (per path and monitor wait mode) and the TCP baselines, and
+    the ratios of their medians (not asserted: a benchmark, docs/zenoh.md)."""
     print(f"     event -> progress across the namespaces, {rounds} round trips ({clients}):")
-    zenoh = dict(sorted(zenoh.items()))  # adaptive, then busy-poll
-    for mode, z in zenoh.items():
-        print(f"     Zenoh via tp2p bridge + monitor --wait {mode:10} {p50_p99(z['times'])}")
+    label = {"bridge": "tp2p bridge + monitor", "served": "monitor --zenoh-listen"}
+    zenoh = dict(sorted(zenoh.items()))  # bridge, served; adaptive, busy-poll
+    for (kind, mode), z in zenoh.items():
+        print(f"     Zenoh, {label[kind]:22} --wait {mode:9}  {p50_p99(z['times'])}")
     for name, t in tcp.items():
-        print(f"     plain TCP, 24 B -> 48 B, {name:21}  {p50_p99(t['times'])}")
-    for mode, z in zenoh.items():
+        print(f"     plain TCP, 24 B -> 48 B, {name:21}    {p50_p99(t['times'])}")
+    for (kind, mode), z in zenoh.items():
         zp = percentile(z["times"], 50)
         ratios = ", ".join(f"{zp / percentile(t['times'], 50):.2f}x TCP {name}" for name, t in tcp.items())
-        print(f"     Zenoh (--wait {mode}) p50 = {ratios} (target <= 2.00x)")
+        print(f"     {kind} --wait {mode}: p50 = {ratios} (target <= 2.00x)")
 
 
-def latencies(start, ns_a: str, ns_b: str, sub, daemon, daemon_cmd: list, rounds: int,
-              rust_client: str):
-    """Times event -> progress from B through the bridge and the daemon, with the daemon's
-    default wait and again with --wait busy-poll (it is restarted; the bridge stays), and the
-    plain TCP round trip between the same namespaces: as the scheduler places its two ends,
-    both pinned to one CPU, and pinned to two CPUs (as two hosts would run them).
-    Returns the daemon that runs at the end."""
+class Rig:
+    """Side A as each timing needs it: `tp2p monitor` and `tp2p bridge` ("bridge"), or one
+    `tp2p monitor --zenoh-listen` ("served"), the monitor with `--wait MODE`. B's Python
+    subscriber (while it runs) sees the Zenoh peer go and come back when the listener changes."""
+
+    def __init__(self, start, ns_a: str, tp2p: str, daemon, bridge, sub):
+        self.start, self.ns_a, self.tp2p = start, ns_a, tp2p
+        self.daemon, self.bridge, self.sub = daemon, bridge, sub
+        self.kind, self.mode = "bridge", "adaptive"
+
+    def use(self, kind: str, mode: str) -> None:
+        if (kind, mode) == (self.kind, self.mode):
+            return
+        listener_changes = kind != self.kind or kind == "served"
+        self.daemon.stop()
+        if self.bridge and kind != "bridge":
+            self.bridge.stop()
+            check("the bridge stops cleanly on SIGTERM", self.bridge.p.returncode == 0,
+                  f"exit {self.bridge.p.returncode}: {self.bridge.log[-3:]}")
+            self.bridge = None
+        if listener_changes and self.sub:
+            self.sub.expect("peer down")
+        args = [self.tp2p, "monitor", "--wfa", "task.wfa", "--task", TASK]
+        args += [] if mode == "adaptive" else ["--wait", mode]
+        args += ["--zenoh-listen", ENDPOINT] if kind == "served" else []
+        self.daemon = self.start(f"monitor ({kind}, --wait {mode})", self.ns_a, args)
+        self.daemon.expect("tp2p monitor: task")
+        if kind == "bridge" and not self.bridge:
+            self.bridge = self.start("bridge", self.ns_a, [self.tp2p, "bridge", "--task", TASK,
+                                                           "--zenoh-listen", ENDPOINT])
+            self.bridge.expect("tp2p bridge: task")
+        if listener_changes and self.sub:
+            self.sub.expect("peer up")
+        self.kind, self.mode = kind, mode
+
+    def stop(self) -> None:
+        for p in (self.bridge, self.daemon):
+            if p:
+                p.stop()
+
+
+def served_stream(rig: Rig, me: list) -> None:
+    """`tp2p monitor --zenoh-listen`: 200 local events (a new emitter) reach B over Zenoh as
+    their progress, in order, unflagged."""
+    rig.use("served", "adaptive")
+    rig.sub.send("mark")
+    emitter = rig.start("emitter (served)", rig.ns_a, [*me, "emitter", "--subscribers", "1"], True)
+    emitter.expect("subscribers 1")
+    emitter.send("emit 200")
+    emitter.expect("emitted 200")
+    end, got = time.monotonic() + TIMEOUT, []
+    while time.monotonic() < end and len(got) < 200:
+        time.sleep(0.05)
+        rig.sub.send("since")
+        got = json.loads(rig.sub.expect("samples ")[len("samples "):])
+    from tp2p import ipc
+
+    bad = ipc.RESTARTED | ipc.GAP | ipc.BRIDGE_RESTARTED
+    want = [(i, i, event_id(i)) for i in range(200)]
+    check("monitor --zenoh-listen: 200 local events came to B over Zenoh as their progress, "
+          "in order, unflagged", [tuple(g[:3]) for g in got] == want and not any(g[3] & bad for g in got),
+          f"{len(got)} samples; first wrong: {next((g for g, w in zip(got, want) if tuple(g[:3]) != w or g[3] & bad), None)}")
+    # Killed with SIGKILL and started again: its progress says so, on Zenoh as a bridge's would.
+    rig.daemon.kill(signal.SIGKILL)
+    rig.daemon.p.wait()
+    rig.sub.expect("peer down")
+    rig.sub.send("mark")
+    rig.daemon = rig.start("monitor (served, restarted)", rig.ns_a, rig.daemon.p.args[4:])
+    line = rig.daemon.expect("tp2p monitor: task")
+    rig.sub.expect("peer up")
+    emitter.send("emit 10")
+    emitter.expect("emitted 210")
+    end, got = time.monotonic() + TIMEOUT, []
+    while time.monotonic() < end and len(got) < 10:
+        time.sleep(0.05)
+        rig.sub.send("since")
+        got = json.loads(rig.sub.expect("samples ")[len("samples "):])
+    both = ipc.RESTARTED | ipc.BRIDGE_RESTARTED
+    check("monitor --zenoh-listen killed -9 and restarted: it says so, and its next 10 progress "
+          "are flagged restarted and bridge-restarted",
+          "previous monitor of this task died" in line and "previous bridge of this task died" in line
+          and [tuple(g[:3]) for g in got] == [(i, 200 + i, event_id(200 + i)) for i in range(10)]
+          and all(g[3] & both == both for g in got), f"{line}; {got[:3]}")
+    emitter.p.stdin.close()
+
+
+def latencies(rig: Rig, ns_b: str, rounds: int, rust_client: str) -> None:
+    """Times event -> progress from B, through the bridge and through a monitor serving Zenoh
+    itself, each with the monitor's default wait and with --wait busy-poll, against the plain
+    TCP round trip between the same namespaces: as the scheduler places its two ends, both
+    pinned to one CPU, and pinned to two CPUs (as two hosts would run them)."""
+    me = [sys.executable, HERE, "--role"]
+    paths = [("bridge", "adaptive"), ("bridge", "busy-poll"), ("served", "adaptive"),
+             ("served", "busy-poll")]
+    zenoh = {"Python clients": {}, "Rust clients": {}}
+    for i, (kind, mode) in enumerate(paths):
+        rig.use(kind, mode)
+        if (kind, mode) == ("served", "adaptive"):
+            served_stream(rig, me)
+        rig.sub.send("latency")
+        zenoh["Python clients"][(kind, mode)] = json.loads(rig.sub.expect("latency ", timeout=4 * TIMEOUT)[8:])
+    # The Rust client alone (the Python session gone, so that the progress goes to one
+    # subscriber, as for the Python one), the paths in reverse to save restarts.
+    rig.sub.send("quit")
+    rig.sub = None
+    for kind, mode in reversed(paths) if rust_client else []:
+        rig.use(kind, mode)
+        rz = rig.start("rust zenoh client", ns_b, [rust_client, "zenoh", ENDPOINT, TASK, str(rounds)])
+        zenoh["Rust clients"][(kind, mode)] = json.loads(rz.expect("latency ", timeout=4 * TIMEOUT)[8:])
+    for name, runs in zenoh.items():
+        for (kind, mode), z in runs.items():
+            check(f"{rounds} events from B over Zenoh ({name}, {kind}, monitor --wait {mode}) "
+                  "each came back as their progress", z["missing"] == 0 and len(z["times"]) == rounds,
+                  f"missing {z['missing']}")
+    clients = {"Python clients": None, "Rust clients": rust_client}
+    for name, binary in clients.items():
+        if zenoh[name]:
+            report(zenoh[name], tcp_baselines(rig, ns_b, name, binary, rounds), rounds, name)
+
+
+def tcp_baselines(rig: Rig, ns_b: str, name: str, binary: str | None, rounds: int) -> dict:
+    """Plain TCP round trips (24 B there, 48 back) from B to A, per CPU placement."""
     me = [sys.executable, HERE, "--role"]
     # Two hosts run the two ends on two CPUs; here the scheduler often puts both on one, where
-    # a round trip needs no cross-CPU wake-up (about 20 µs against 55-100 µs on this VM).
+    # a round trip needs no cross-CPU wake-up (about 20 µs against 55-135 µs on this VM).
     cpus = sorted(os.sched_getaffinity(0))
     pins = {"as scheduled": (None, None), "both ends on one CPU": (cpus[0], cpus[0])}
     if len(cpus) >= 2:
         pins["ends on two CPUs"] = (cpus[0], cpus[1])
-    clients = {"Python clients": None}
-    if rust_client:  # the same from Rust clients (bridge/examples/zenoh_rtt.rs)
-        clients["Rust clients"] = rust_client
-    zenoh = {name: {} for name in clients}
-    mode_now = "adaptive"
-
-    def use(mode: str) -> None:
-        """The daemon restarted with `--wait mode` (the bridge keeps running)."""
-        nonlocal daemon, mode_now
-        if mode != mode_now:
-            daemon.stop()
-            args = daemon_cmd if mode == "adaptive" else [*daemon_cmd, "--wait", mode]
-            daemon = start(f"monitor --wait {mode}", ns_a, args)
-            daemon.expect("tp2p monitor: task")
-            mode_now = mode
-
-    # Python first (both modes), then the Rust client alone (the Python session gone, so the
-    # bridge publishes to one subscriber, as for the Python one): two daemon restarts.
-    for name, mode in (("Python clients", "adaptive"), ("Python clients", "busy-poll"),
-                       ("Rust clients", "busy-poll"), ("Rust clients", "adaptive")):
-        if name not in clients:
-            continue
-        use(mode)
-        if name == "Python clients":
-            sub.send("latency")
-            z = json.loads(sub.expect("latency ", timeout=4 * TIMEOUT)[8:])
-            if mode == "busy-poll":
-                sub.send("quit")
+    tcp = {}
+    for pin, (cpu_a, cpu_b) in pins.items():
+        port = TCP_PORT + 1 + len(tcp) + (10 if binary else 0)
+        if binary:
+            server = [binary, "tcp-server", f"{ADDR_A}:{port}"]
+            client = [binary, "tcp-client", f"{ADDR_A}:{port}", str(rounds)]
         else:
-            rz = start("rust zenoh client", ns_b, [rust_client, "zenoh", ENDPOINT, TASK, str(rounds)])
-            z = json.loads(rz.expect("latency ", timeout=4 * TIMEOUT)[8:])
-        zenoh[name][mode] = z
-        check(f"{rounds} events from B over Zenoh ({name}, monitor --wait {mode}) each came "
-              "back as their progress", z["missing"] == 0 and len(z["times"]) == rounds,
-              f"missing {z['missing']}")
-    port = TCP_PORT
-    for name, binary in clients.items():
-        tcp = {}
-        for pin, (cpu_a, cpu_b) in pins.items():
-            port += 1
-            server, client = ((binary, "tcp-server", f"{ADDR_A}:{port}"),
-                              (binary, "tcp-client", f"{ADDR_A}:{port}", str(rounds))) if binary else (
-                (*me, "tcp-server", "--port", str(port)),
-                (*me, "tcp-client", "--rounds", str(rounds), "--port", str(port)))
-            start(f"tcp server ({name})", ns_a, list(server), cpu=cpu_a).expect("listening")
-            c = start(f"tcp client ({name})", ns_b, list(client), cpu=cpu_b)
-            tcp[pin] = json.loads(c.expect("latency ", timeout=4 * TIMEOUT)[8:])
-        report(zenoh[name], tcp, rounds, name)
-    return daemon
+            server = [*me, "tcp-server", "--port", str(port)]
+            client = [*me, "tcp-client", "--rounds", str(rounds), "--port", str(port)]
+        rig.start(f"tcp server ({name})", rig.ns_a, server, cpu=cpu_a).expect("listening")
+        c = rig.start(f"tcp client ({name})", ns_b, client, cpu=cpu_b)
+        tcp[pin] = json.loads(c.expect("latency ", timeout=4 * TIMEOUT)[8:])
+    return tcp
 
 
 def run(tp2p: str, events: int, rounds: int, rust_client: str = "") -> None:
@@ -452,12 +537,11 @@ def run(tp2p: str, events: int, rounds: int, rust_client: str = "") -> None:
         samples = json.loads(sub.expect("samples ")[len("samples "):])
         check_stream(samples, events)
 
-        # B drives the daemon over Zenoh, timed (each daemon wait mode), against plain TCP.
-        daemon = latencies(start, ns_a, ns_b, sub, daemon, daemon_cmd, rounds, rust_client)
-        for p in (bridge, daemon):
-            p.stop()
-        check("the bridge stops cleanly on SIGTERM", bridge.p.returncode == 0,
-              f"exit {bridge.p.returncode}: {bridge.log[-3:]}")
+        # B drives the daemon over Zenoh, timed (each path and wait mode), against plain TCP.
+        emitter.p.stdin.close()
+        rig = Rig(start, ns_a, tp2p, daemon, bridge, sub)
+        latencies(rig, ns_b, rounds, rust_client)
+        rig.stop()
     finally:
         cleanup()
 
@@ -469,10 +553,11 @@ def main() -> int:
     ap.add_argument("--events", type=int, default=10_000)
     ap.add_argument("--rounds", type=int, default=2_000)
     ap.add_argument("--port", type=int, default=TCP_PORT)
+    ap.add_argument("--subscribers", type=int, default=2)
     ap.add_argument("--rust-client", default="", help="bridge/examples/zenoh_rtt: also time Rust clients")
     a = ap.parse_args()
     if a.role == "emitter":
-        role_emitter()
+        role_emitter(a.subscribers)
     elif a.role == "subscriber":
         role_subscriber(a.events, a.rounds)
     elif a.role == "tcp-server":
