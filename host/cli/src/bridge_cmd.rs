@@ -234,20 +234,22 @@ impl Served {
         Ok(())
     }
 
-    /// Stops the callback, then closes the session; the callback's failure first, if any.
-    pub(crate) fn close(self, core: &Mutex<Core>) -> anyhow::Result<()> {
+    /// Stops the callback, then closes the session; the callback's failure first, if any,
+    /// else how many samples on the events key were not an event (`None`: not served).
+    pub(crate) fn close(self, core: &Mutex<Core>) -> anyhow::Result<Option<u64>> {
         let Some(s) = self.inner else {
-            return Ok(());
+            return Ok(None);
         };
         let undeclared = s.events.close();
         lock(core)?.zenoh = None;
         if let Some(e) = Arc::into_inner(s.failure).and_then(OnceLock::into_inner) {
             return Err(e.context("stepping an event from Zenoh"));
         }
-        undeclared?;
+        let malformed = undeclared?;
         if let Some(link) = Arc::into_inner(s.link) {
             link.close()?;
         }
-        Ok(s.marker.release()?)
+        s.marker.release()?;
+        Ok(Some(malformed))
     }
 }

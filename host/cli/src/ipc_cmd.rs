@@ -48,8 +48,11 @@ mod no_zenoh {
             Ok(())
         }
 
-        pub(crate) fn close(self, _: &std::sync::Mutex<super::Core>) -> anyhow::Result<()> {
-            Ok(())
+        pub(crate) fn close(
+            self,
+            _: &std::sync::Mutex<super::Core>,
+        ) -> anyhow::Result<Option<u64>> {
+            Ok(None)
         }
     }
 }
@@ -292,12 +295,16 @@ pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result
     say(
         err,
         &format!(
-            "tp2p monitor: stopped: {} events, {} progress published, {} lost in {} gaps, {} unknown ids{}",
+            "tp2p monitor: stopped: {} events, {} progress published, {} lost in {} gaps, {} unknown ids{}{}",
             s.events,
             s.published,
             s.lost,
             s.gaps,
             s.unknown,
+            match &closed {
+                Ok(Some(n)) => format!(", {n} malformed events from Zenoh dropped"),
+                _ => String::new(),
+            },
             if s.restarted { ", restarted" } else { "" }
         ),
     )?;
