@@ -62,13 +62,7 @@ impl Link {
     /// # Errors
     /// [`BridgeError::Zenoh`].
     pub fn publish_progress(&self, p: &Progress) -> Result<(), BridgeError> {
-        self.progress
-            .put(p.to_bytes().to_vec())
-            .wait()
-            .map_err(zerr(format!(
-                "publish on Zenoh key {}",
-                progress_key(&self.task)
-            )))
+        put(&self.progress, p.to_bytes().to_vec())
     }
 
     /// Publishes `e` on `tp2p/<task>/events`.
@@ -76,13 +70,7 @@ impl Link {
     /// # Errors
     /// [`BridgeError::Zenoh`].
     pub fn publish_event(&self, e: &Event) -> Result<(), BridgeError> {
-        self.events
-            .put(e.to_bytes().to_vec())
-            .wait()
-            .map_err(zerr(format!(
-                "publish on Zenoh key {}",
-                events_key(&self.task)
-            )))
+        put(&self.events, e.to_bytes().to_vec())
     }
 
     /// Calls `on_event` for every event that another Zenoh session publishes on
@@ -166,6 +154,13 @@ impl EventsIn {
             .map_err(zerr("undeclare the Zenoh events subscriber"))?;
         Ok(n)
     }
+}
+
+fn put(publisher: &zenoh::pubsub::Publisher<'static>, bytes: Vec<u8>) -> Result<(), BridgeError> {
+    publisher.put(bytes).wait().map_err(zerr(format!(
+        "publish on Zenoh key {}",
+        publisher.key_expr()
+    )))
 }
 
 /// A reliable publisher that blocks rather than drops when the network is slow, heard by

@@ -353,6 +353,16 @@ class Rig:
                 p.stop()
 
 
+def samples_since_mark(sub, n: int) -> list:
+    """The subscriber's samples since its last "mark", once there are `n` (or the timeout)."""
+    end, got = time.monotonic() + TIMEOUT, []
+    while time.monotonic() < end and len(got) < n:
+        time.sleep(0.05)
+        sub.send("since")
+        got = json.loads(sub.expect("samples ")[len("samples "):])
+    return got
+
+
 def served_stream(rig: Rig, me: list) -> None:
     """`tp2p monitor --zenoh-listen`: 200 local events (a new emitter) reach B over Zenoh as
     their progress, in order, unflagged."""
@@ -362,11 +372,7 @@ def served_stream(rig: Rig, me: list) -> None:
     emitter.expect("subscribers 1")
     emitter.send("emit 200")
     emitter.expect("emitted 200")
-    end, got = time.monotonic() + TIMEOUT, []
-    while time.monotonic() < end and len(got) < 200:
-        time.sleep(0.05)
-        rig.sub.send("since")
-        got = json.loads(rig.sub.expect("samples ")[len("samples "):])
+    got = samples_since_mark(rig.sub, 200)
     from tp2p import ipc
 
     bad = ipc.RESTARTED | ipc.GAP | ipc.BRIDGE_RESTARTED
@@ -384,11 +390,7 @@ def served_stream(rig: Rig, me: list) -> None:
     rig.sub.expect("peer up")
     emitter.send("emit 10")
     emitter.expect("emitted 210")
-    end, got = time.monotonic() + TIMEOUT, []
-    while time.monotonic() < end and len(got) < 10:
-        time.sleep(0.05)
-        rig.sub.send("since")
-        got = json.loads(rig.sub.expect("samples ")[len("samples "):])
+    got = samples_since_mark(rig.sub, 10)
     both = ipc.RESTARTED | ipc.BRIDGE_RESTARTED
     check("monitor --zenoh-listen killed -9 and restarted: it says so, and its next 10 progress "
           "are flagged restarted and bridge-restarted",
