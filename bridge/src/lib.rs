@@ -12,8 +12,8 @@
 //! - forwards events published on `tp2p/<task>/events` by other Zenoh sessions into the local
 //!   events service, where the daemon steps on them (their own `seq`, unchanged).
 //!
-//! Payloads are the contract's `repr(C)` bytes ([`Event::to_bytes`], [`Progress::to_bytes`]),
-//! so any Zenoh client reads them. Publications are reliable with blocking congestion control:
+//! Payloads are the contract's `repr(C)` bytes ([`tp2p_ipc::Event::to_bytes`],
+//! [`Progress::to_bytes`]), so any Zenoh client reads them. Publications are reliable with blocking congestion control:
 //! nothing is dropped while both ends run. A bridge that starts after a previous bridge for
 //! the task died (its marker, [`Role::Bridge`], was left non-empty) sets
 //! [`flags::BRIDGE_RESTARTED`] on all the progress it forwards, as the daemon sets
@@ -255,9 +255,18 @@ pub fn run(
     let main = node(config, "main")?;
     let root = std::path::PathBuf::from(main.config().global.root_path().to_string());
     let (marker, restarted) = Marker::acquire_as(&root, &config.task, Role::Bridge)?;
-    let link = Link::open(&config.task, &config.listen, &config.connect)?;
     let counters = Arc::new(Counters::default());
-    let inbound = Inbound::declare(config, &link, &counters)?;
+    let opened = Link::open(&config.task, &config.listen, &config.connect)
+        .and_then(|link| Ok((Inbound::declare(config, &link, &counters)?, link)));
+    let (inbound, link) = match opened {
+        Ok(parts) => parts,
+        Err(e) => {
+            // Nothing was served: the next bridge must not read this as a crash. (The error
+            // that stopped the start is the one to report, not the marker's.)
+            let _ = marker.give_up(restarted);
+            return Err(e);
+        }
+    };
     let quit = AtomicBool::new(false);
     let done = || stop.load(Ordering::Relaxed) || quit.load(Ordering::Relaxed) || inbound.failed();
     let (up_tx, up_rx) = mpsc::channel::<()>();

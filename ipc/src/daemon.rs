@@ -146,6 +146,17 @@ impl Marker {
         Ok((Self { file, path }, crashed))
     }
 
+    /// A start that failed before serving anything (a port in use, a second bridge): leaves
+    /// the marker as if this instance had not run. It is emptied, unless it still has to
+    /// report the predecessor's crash (`crashed`, from [`Marker::acquire`]), which the next
+    /// start must see.
+    ///
+    /// # Errors
+    /// As [`Marker::release`].
+    pub fn give_up(self, crashed: bool) -> Result<(), DaemonError> {
+        if crashed { Ok(()) } else { self.release() }
+    }
+
     /// A clean exit: empty the marker (the lock goes with the file handle).
     ///
     /// # Errors
@@ -336,6 +347,30 @@ mod tests {
         let (lost, o) = d.handle(&ev(5, u16::MAX), 1);
         assert_eq!((lost, o), (0, Outcome::Unknown));
         assert_eq!((d.stats.unknown, d.stats.published), (2, 3));
+    }
+
+    #[test]
+    fn a_start_given_up_leaves_the_marker_as_it_found_it() {
+        let dir = std::env::temp_dir().join(format!("tp2p-markers-{}", std::process::id()));
+        let task = Task::new("markers").unwrap();
+        let acquire = || Marker::acquire(&dir, &task).unwrap();
+        // A clean first start that gives up: the next start sees no crash.
+        let (m, crashed) = acquire();
+        assert!(!crashed);
+        m.give_up(crashed).unwrap();
+        let (m, crashed) = acquire();
+        assert!(!crashed);
+        // Dropped without release (a crash): the next start sees it ...
+        drop(m);
+        let (m, crashed) = acquire();
+        assert!(crashed);
+        // ... and a start that gives up keeps it for the one after.
+        m.give_up(crashed).unwrap();
+        let (m, crashed) = acquire();
+        assert!(crashed);
+        m.release().unwrap();
+        assert!(!acquire().1);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

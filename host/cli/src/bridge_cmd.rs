@@ -138,6 +138,39 @@ impl Outbound {
     }
 }
 
+/// What [`Served::start`] opens: the session, the callback and where it puts its failure.
+type Serving = (Arc<Link>, EventsIn, Arc<OnceLock<anyhow::Error>>);
+
+/// Opens the session, puts its publisher into the core and steps Zenoh's events in its
+/// receive callback.
+fn serve(
+    endpoints: &ZenohEndpoints,
+    task: &Task,
+    core: &Arc<Mutex<Core>>,
+    restarted: bool,
+) -> anyhow::Result<Serving> {
+    let link = Arc::new(Link::open(
+        task,
+        &endpoints.zenoh_listen,
+        &endpoints.zenoh_connect,
+    )?);
+    let mark = if restarted {
+        flags::BRIDGE_RESTARTED
+    } else {
+        0
+    };
+    let link2 = Arc::clone(&link);
+    lock(core)?.zenoh = Some(Outbound { link: link2, mark });
+    let failure = Arc::new(OnceLock::new());
+    let (fail, core) = (Arc::clone(&failure), Arc::clone(core));
+    let events = link.on_events(move |e| {
+        if let Err(x) = lock(&core).and_then(|mut c| c.step(&e, ZENOH_PUBLISHER)) {
+            let _ = fail.set(x);
+        }
+    })?;
+    Ok((link, events, failure))
+}
+
 /// `tp2p monitor --zenoh-listen/--zenoh-connect`: the task served on Zenoh from the monitor's
 /// process, as `tp2p bridge` serves it (same keys, payloads, configuration and marker, so a
 /// bridge for the same task is refused), but remote events are stepped inside Zenoh's
@@ -168,37 +201,24 @@ impl Served {
             return Ok(Self { inner: None });
         }
         let (marker, restarted) = Marker::acquire_as(root, task, Role::Bridge)?;
-        let link = Arc::new(Link::open(
-            task,
-            &endpoints.zenoh_listen,
-            &endpoints.zenoh_connect,
-        )?);
-        let mark = if restarted {
-            flags::BRIDGE_RESTARTED
-        } else {
-            0
-        };
-        let link2 = Arc::clone(&link);
-        lock(core)?.zenoh = Some(Outbound { link: link2, mark });
-        let failure = Arc::new(OnceLock::new());
-        let (fail, core) = (Arc::clone(&failure), Arc::clone(core));
-        let events = link.on_events(move |e| {
-            if let Err(x) = lock(&core).and_then(|mut c| c.step(&e, ZENOH_PUBLISHER)) {
-                let _ = fail.set(x);
-            }
-        })?;
-        let endpoints = endpoints.clone();
-        Ok(Self {
-            inner: Some(ServedLink {
-                link,
-                events,
-                failure,
-                marker,
-                endpoints,
-                task: task.clone(),
-                restarted,
+        match serve(endpoints, task, core, restarted) {
+            Ok((link, events, failure)) => Ok(Self {
+                inner: Some(ServedLink {
+                    link,
+                    events,
+                    failure,
+                    marker,
+                    endpoints: endpoints.clone(),
+                    task: task.clone(),
+                    restarted,
+                }),
             }),
-        })
+            Err(e) => {
+                // Nothing was served: the next start must not read this as a crash.
+                let _ = marker.give_up(restarted);
+                Err(e)
+            }
+        }
     }
 
     /// For the start-up line: where Zenoh is served, if it is.

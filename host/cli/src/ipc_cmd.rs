@@ -270,23 +270,16 @@ pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result
     let node = Node::thread_safe(&format!("tp2p-monitor-{task}"), None)?;
     let root = PathBuf::from(node.config().global.root_path().to_string());
     let (marker, crashed) = Marker::acquire(&root, &task)?;
-    let wait = if args.busy_poll {
-        Wait::BusyPoll
-    } else {
-        args.wait
+    let daemon = Daemon::new(loaded.task.monitor(), shaper, crashed).with_unknown(args.unknown);
+    let (events, core, served) = match set_up(args, &node, &task, &root, daemon) {
+        Ok(parts) => parts,
+        Err(e) => {
+            // Nothing was served (a port in use, a bridge running): the next monitor must not
+            // read this as a crash. The start's error is the one to report.
+            let _ = marker.give_up(crashed);
+            return Err(e);
+        }
     };
-    let events = node.event_subscriber(&task, wait)?;
-    let core = std::sync::Arc::new(Mutex::new(Core {
-        daemon: Daemon::new(loaded.task.monitor(), shaper, crashed).with_unknown(args.unknown),
-        progress: node.progress_publisher(&task)?,
-        warnings: Vec::new(),
-        #[cfg(feature = "zenoh")]
-        zenoh: None,
-    }));
-    #[cfg(feature = "zenoh")]
-    let served = Served::start(&args.zenoh, &task, &root, &core)?;
-    #[cfg(not(feature = "zenoh"))]
-    let served = Served;
     say(err, &started(args, &loaded.task, &task, crashed, &served))?;
     let result = run_daemon(&events, &core, &served, &loaded.task, err);
     let closed = served.close(&core);
@@ -311,6 +304,44 @@ pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result
     result?;
     closed?;
     Ok(marker.release()?)
+}
+
+/// The monitor's events subscriber, its core and its Zenoh side.
+type MonitorParts = (
+    Subscriber<Event, ThreadSafe>,
+    std::sync::Arc<Mutex<Core>>,
+    Served,
+);
+
+/// The monitor's ports, its core and (with endpoints) its Zenoh side.
+fn set_up(
+    args: &MonitorArgs,
+    node: &Node<ThreadSafe>,
+    task: &Task,
+    root: &std::path::Path,
+    daemon: Daemon<HOST_CAPACITY>,
+) -> anyhow::Result<MonitorParts> {
+    let wait = if args.busy_poll {
+        Wait::BusyPoll
+    } else {
+        args.wait
+    };
+    let events = node.event_subscriber(task, wait)?;
+    let core = std::sync::Arc::new(Mutex::new(Core {
+        daemon,
+        progress: node.progress_publisher(task)?,
+        warnings: Vec::new(),
+        #[cfg(feature = "zenoh")]
+        zenoh: None,
+    }));
+    #[cfg(feature = "zenoh")]
+    let served = Served::start(&args.zenoh, task, root, &core)?;
+    #[cfg(not(feature = "zenoh"))]
+    let served = {
+        let _ = root;
+        Served
+    };
+    Ok((events, core, served))
 }
 
 /// The start-up line.
