@@ -222,6 +222,12 @@ pub(crate) struct Core {
 impl Core {
     /// Steps on `event` from `publisher` and publishes the progress.
     pub(crate) fn step(&mut self, event: &Event, publisher: u128) -> anyhow::Result<()> {
+        let outcome = self.handle(event, publisher);
+        self.publish(outcome)
+    }
+
+    /// Steps on `event`; what to publish. Its warnings are queued.
+    fn handle(&mut self, event: &Event, publisher: u128) -> Outcome {
         let before = self.daemon.stats;
         let (lost, outcome) = self.daemon.handle(event, publisher);
         if lost > 0 && before.gaps < REPORT_LIMIT {
@@ -232,20 +238,22 @@ impl Core {
                 publisher,
             });
         }
-        match outcome {
-            Outcome::Progress(p) => {
-                self.progress.send(p)?;
-                #[cfg(feature = "zenoh")]
-                if let Some(z) = &self.zenoh {
-                    z.progress(&p)?;
-                }
+        if outcome == Outcome::Unknown && before.unknown < REPORT_LIMIT {
+            let last = before.unknown + 1 == REPORT_LIMIT;
+            let (id, seq) = (event.event, event.seq);
+            self.warnings.push(Warning::Unknown { id, seq, last });
+        }
+        outcome
+    }
+
+    /// Publishes a progress on iceoryx2 and, when served, on Zenoh.
+    fn publish(&self, outcome: Outcome) -> anyhow::Result<()> {
+        if let Outcome::Progress(p) = outcome {
+            self.progress.send(p)?;
+            #[cfg(feature = "zenoh")]
+            if let Some(z) = &self.zenoh {
+                z.progress(&p)?;
             }
-            Outcome::Unknown if before.unknown < REPORT_LIMIT => {
-                let last = before.unknown + 1 == REPORT_LIMIT;
-                let (id, seq) = (event.event, event.seq);
-                self.warnings.push(Warning::Unknown { id, seq, last });
-            }
-            Outcome::Unknown => {}
         }
         Ok(())
     }
@@ -392,8 +400,10 @@ fn run_daemon(
             continue;
         };
         let mut c = lock(core)?;
-        c.step(&r.value, r.publisher)?;
+        let outcome = c.handle(&r.value, r.publisher);
+        // Said before the progress goes out, so a reader of both sees the warning first.
         report(&mut c.warnings, task, err)?;
+        c.publish(outcome)?;
         drop(c);
         served.event(&r.value)?;
     }
