@@ -13,11 +13,11 @@
 //!   events service, where the daemon steps on them (their own `seq`, unchanged).
 //!
 //! Payloads are the contract's `repr(C)` bytes ([`tp2p_ipc::Event::to_bytes`],
-//! [`Progress::to_bytes`]), so any Zenoh client reads them. Publications are reliable with blocking congestion control:
-//! nothing is dropped while both ends run. A bridge that starts after a previous bridge for
-//! the task died (its marker, [`Role::Bridge`], was left non-empty) sets
-//! [`flags::BRIDGE_RESTARTED`] on all the progress it forwards, as the daemon sets
-//! `RESTARTED` after its own crash.
+//! [`Progress::to_bytes`]), so any Zenoh client reads them. Publications are reliable with
+//! blocking congestion control: nothing is dropped while both ends run. A bridge that starts
+//! after a previous bridge for the task died (its marker, [`Role::Bridge`], was left
+//! non-empty) sets [`flags::BRIDGE_RESTARTED`] on all the progress it forwards, as the daemon
+//! sets `RESTARTED` after its own crash.
 //!
 //! Zenoh is configured with explicit endpoints only: multicast scouting and gossip are off
 //! ([`zenoh_config`]), so the bridge never sends a packet anywhere it was not told to.
@@ -130,7 +130,7 @@ pub fn progress_key(task: &Task) -> String {
 /// transmit runtime (keep-alives) on its own. Zenoh reads it from `ZENOH_RUNTIME` (RON) when
 /// the process opens its first session, and has no other way to take it. By default a process
 /// has six Zenoh workers (two receive), and a message handed between workers on two cores
-/// pays a cross-core wake-up. Measured on 2 cores (docs/zenoh.md § Thread layout), bridged
+/// pays a cross-core wake-up. Measured on 2 cores (docs/zenoh.md, "Zenoh's thread layout"), bridged
 /// event -> progress p50 over 5 alternating pairs: 92-97 µs against 116-162 µs with Zenoh's
 /// default layout when the daemon busy-polls, 279-311 µs against 258-426 µs when it does not.
 pub const ZENOH_RUNTIME: &str = "(rx: (handover: app), acc: (handover: app), net: (handover: app))";
@@ -256,17 +256,11 @@ pub fn run(
     let root = std::path::PathBuf::from(main.config().global.root_path().to_string());
     let (marker, restarted) = Marker::acquire_as(&root, &config.task, Role::Bridge)?;
     let counters = Arc::new(Counters::default());
-    let opened = Link::open(&config.task, &config.listen, &config.connect)
-        .and_then(|link| Ok((Inbound::declare(config, &link, &counters)?, link)));
-    let (inbound, link) = match opened {
-        Ok(parts) => parts,
-        Err(e) => {
-            // Nothing was served: the next bridge must not read this as a crash. (The error
-            // that stopped the start is the one to report, not the marker's.)
-            let _ = marker.give_up(restarted);
-            return Err(e);
-        }
-    };
+    // A start that fails serves nothing: the next bridge must not read it as a crash.
+    let (marker, (inbound, link)) = marker.start(restarted, || {
+        let link = Link::open(&config.task, &config.listen, &config.connect)?;
+        Ok::<_, BridgeError>((Inbound::declare(config, &link, &counters)?, link))
+    })?;
     let quit = AtomicBool::new(false);
     let done = || stop.load(Ordering::Relaxed) || quit.load(Ordering::Relaxed) || inbound.failed();
     let (up_tx, up_rx) = mpsc::channel::<()>();

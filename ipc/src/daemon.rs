@@ -157,6 +157,26 @@ impl Marker {
         if crashed { Ok(()) } else { self.release() }
     }
 
+    /// Runs `start`, the set-up after the marker is taken; if it fails, gives the marker up
+    /// ([`Marker::give_up`]) and returns the start's error (the one worth reporting).
+    ///
+    /// # Errors
+    /// `start`'s.
+    pub fn start<T, E>(
+        self,
+        crashed: bool,
+        start: impl FnOnce() -> Result<T, E>,
+    ) -> Result<(Self, T), E> {
+        match start() {
+            Ok(t) => Ok((self, t)),
+            Err(e) => {
+                // Best effort: the file was writable a moment ago, when it was taken.
+                let _ = self.give_up(crashed);
+                Err(e)
+            }
+        }
+    }
+
     /// A clean exit: empty the marker (the lock goes with the file handle).
     ///
     /// # Errors

@@ -201,24 +201,20 @@ impl Served {
             return Ok(Self { inner: None });
         }
         let (marker, restarted) = Marker::acquire_as(root, task, Role::Bridge)?;
-        match serve(endpoints, task, core, restarted) {
-            Ok((link, events, failure)) => Ok(Self {
-                inner: Some(ServedLink {
-                    link,
-                    events,
-                    failure,
-                    marker,
-                    endpoints: endpoints.clone(),
-                    task: task.clone(),
-                    restarted,
-                }),
+        // A start that fails serves nothing: the next one must not read it as a crash.
+        let (marker, (link, events, failure)) =
+            marker.start(restarted, || serve(endpoints, task, core, restarted))?;
+        Ok(Self {
+            inner: Some(ServedLink {
+                link,
+                events,
+                failure,
+                marker,
+                endpoints: endpoints.clone(),
+                task: task.clone(),
+                restarted,
             }),
-            Err(e) => {
-                // Nothing was served: the next start must not read this as a crash.
-                let _ = marker.give_up(restarted);
-                Err(e)
-            }
-        }
+        })
     }
 
     /// For the start-up line: where Zenoh is served, if it is.

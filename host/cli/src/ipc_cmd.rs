@@ -220,7 +220,9 @@ pub(crate) struct Core {
 }
 
 impl Core {
-    /// Steps on `event` from `publisher` and publishes the progress.
+    /// Steps on `event` from `publisher` and publishes the progress (Zenoh's callback; the
+    /// iceoryx2 loop reports the warnings in between).
+    #[cfg(feature = "zenoh")]
     pub(crate) fn step(&mut self, event: &Event, publisher: u128) -> anyhow::Result<()> {
         let outcome = self.handle(event, publisher);
         self.publish(outcome)
@@ -279,15 +281,10 @@ pub(crate) fn monitor(args: &MonitorArgs, err: &mut dyn Write) -> anyhow::Result
     let root = PathBuf::from(node.config().global.root_path().to_string());
     let (marker, crashed) = Marker::acquire(&root, &task)?;
     let daemon = Daemon::new(loaded.task.monitor(), shaper, crashed).with_unknown(args.unknown);
-    let (events, core, served) = match set_up(args, &node, &task, &root, daemon) {
-        Ok(parts) => parts,
-        Err(e) => {
-            // Nothing was served (a port in use, a bridge running): the next monitor must not
-            // read this as a crash. The start's error is the one to report.
-            let _ = marker.give_up(crashed);
-            return Err(e);
-        }
-    };
+    // A start that fails (a port in use, a bridge running) serves nothing: the next monitor
+    // must not read it as a crash.
+    let (marker, (events, core, served)) =
+        marker.start(crashed, || set_up(args, &node, &task, &root, daemon))?;
     say(err, &started(args, &loaded.task, &task, crashed, &served))?;
     let result = run_daemon(&events, &core, &served, &loaded.task, err);
     let closed = served.close(&core);
@@ -392,8 +389,10 @@ fn run_daemon(
                 return Ok(());
             }
             // Hands the latest progress (history) to subscribers that joined while idle.
-            lock(core)?.progress.update_connections()?;
-            report(&mut lock(core)?.warnings, task, err)?;
+            let mut c = lock(core)?;
+            c.progress.update_connections()?;
+            report(&mut c.warnings, task, err)?;
+            drop(c);
             last_tick = Instant::now();
         }
         let Some(r) = events.recv_timeout(TICK)? else {
